@@ -1,0 +1,61 @@
+//! `xrheo`: X-ray rheography of granular flows on the command line.
+//!
+//! A thin shell over `xrheo-core`: parses arguments, draws progress bars and prints
+//! summaries. Exit codes: 0 success, 2 bad input or usage, 1 internal failure.
+
+mod cmd;
+mod progress;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// X-ray rheography of granular flows: radiographs in, 3-D velocity and fabric fields out.
+#[derive(Parser)]
+#[command(name = "xrheo", version, about, long_about = None)]
+struct Cli {
+    /// No progress bars.
+    #[arg(long, short, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render virtual radiographs of a synthetic scene or of DEM dumps.
+    Project(cmd::project::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            if e.chain().any(|c| {
+                c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            }) {
+                return ExitCode::SUCCESS;
+            }
+            eprintln!("error: {e:#}");
+            let input = e.chain().any(|c| {
+                c.downcast_ref::<xrheo_core::Error>().is_some_and(|x| x.is_input_error())
+                    || c.downcast_ref::<cmd::UsageError>().is_some()
+            });
+            ExitCode::from(if input { 2 } else { 1 })
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    let p = progress::Progress::new(cli.quiet);
+    match cli.command {
+        Command::Project(a) => cmd::project::run(&a, &p),
+    }
+}

@@ -1,0 +1,426 @@
+//! Lab axes, views (detectors), the reconstruction grid and the material mask.
+//!
+//! Conventions (DESIGN.md): lab frame X, Y, Z right-handed, Z up. A view has a `beam`
+//! direction and an image plane spanned by `columns` and `rows`, the lab directions along
+//! which column and row indices grow. `origin` holds the lab coordinates (measured along
+//! the unsigned axes, or along the vector itself for a non-axis direction) of the centre of
+//! pixel (row 0, column 0); `pixel_size` is length per pixel at the object.
+
+use crate::error::{Error, Result};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// One of the three lab axes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Axis {
+    /// Lab X.
+    X,
+    /// Lab Y.
+    Y,
+    /// Lab Z (up).
+    Z,
+}
+
+impl Axis {
+    /// 0, 1 or 2.
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+    /// The axis with index 0, 1 or 2.
+    pub fn from_index(i: usize) -> Axis {
+        [Axis::X, Axis::Y, Axis::Z][i % 3]
+    }
+    /// The unit vector.
+    pub fn unit(self) -> Vector3<f64> {
+        let mut v = Vector3::zeros();
+        v[self.index()] = 1.0;
+        v
+    }
+}
+
+impl fmt::Display for Axis {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(["X", "Y", "Z"][self.index()])
+    }
+}
+
+/// A lab direction: a signed axis written `"+X"`, `"-Z"`, or any vector `[x, y, z]`
+/// (normalised on use). Only signed axes can be used for reconstruction.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "DirectionRepr", into = "DirectionRepr")]
+pub enum Direction {
+    /// A signed lab axis; `negative` flips it.
+    Axis {
+        /// The axis.
+        axis: Axis,
+        /// True for `-X`, `-Y`, `-Z`.
+        negative: bool,
+    },
+    /// Any non-zero vector.
+    Vector([f64; 3]),
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(untagged)]
+enum DirectionRepr {
+    Text(String),
+    Vector([f64; 3]),
+}
+
+impl TryFrom<DirectionRepr> for Direction {
+    type Error = String;
+    fn try_from(r: DirectionRepr) -> std::result::Result<Self, String> {
+        match r {
+            DirectionRepr::Text(s) => s.parse(),
+            DirectionRepr::Vector(v) => {
+                let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                if !(n.is_finite() && n > 0.0) {
+                    return Err(format!("direction {v:?} must be a finite non-zero vector"));
+                }
+                Ok(Direction::Vector(v))
+            }
+        }
+    }
+}
+
+impl From<Direction> for DirectionRepr {
+    fn from(d: Direction) -> Self {
+        match d {
+            Direction::Axis { .. } => DirectionRepr::Text(d.to_string()),
+            Direction::Vector(v) => DirectionRepr::Vector(v),
+        }
+    }
+}
+
+impl std::str::FromStr for Direction {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let t = s.trim();
+        let (negative, rest) = match t.chars().next() {
+            Some('+') => (false, &t[1..]),
+            Some('-') => (true, &t[1..]),
+            _ => (false, t),
+        };
+        let axis = match rest.to_ascii_uppercase().as_str() {
+            "X" => Axis::X,
+            "Y" => Axis::Y,
+            "Z" => Axis::Z,
+            _ => return Err(format!("direction `{s}`: expected +X, -X, +Y, -Y, +Z, -Z or [x, y, z]")),
+        };
+        Ok(Direction::Axis { axis, negative })
+    }
+}
+
+impl fmt::Display for Direction {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Direction::Axis { axis, negative } => write!(f, "{}{}", if *negative { '-' } else { '+' }, axis),
+            Direction::Vector(v) => write!(f, "[{}, {}, {}]", v[0], v[1], v[2]),
+        }
+    }
+}
+
+impl Direction {
+    /// A positive axis.
+    pub fn plus(axis: Axis) -> Self {
+        Direction::Axis { axis, negative: false }
+    }
+    /// A negative axis.
+    pub fn minus(axis: Axis) -> Self {
+        Direction::Axis { axis, negative: true }
+    }
+    /// The unit vector of this direction.
+    pub fn unit(&self) -> Vector3<f64> {
+        match *self {
+            Direction::Axis { axis, negative } => axis.unit() * if negative { -1.0 } else { 1.0 },
+            Direction::Vector(v) => Vector3::from(v).normalize(),
+        }
+    }
+    /// The unit vector along which `origin` coordinates are measured: the unsigned axis
+    /// for a signed axis, the vector itself otherwise.
+    pub fn reference(&self) -> Vector3<f64> {
+        match *self {
+            Direction::Axis { axis, .. } => axis.unit(),
+            Direction::Vector(v) => Vector3::from(v).normalize(),
+        }
+    }
+    /// +1 or -1: how indices grow along [`Direction::reference`].
+    pub fn sign(&self) -> f64 {
+        match *self {
+            Direction::Axis { negative: true, .. } => -1.0,
+            _ => 1.0,
+        }
+    }
+    /// The lab axis, if this is a signed axis.
+    pub fn axis(&self) -> Option<Axis> {
+        match *self {
+            Direction::Axis { axis, .. } => Some(axis),
+            Direction::Vector(_) => None,
+        }
+    }
+}
+
+/// A parallel-beam detector: beam direction, image axes, pixel size, origin and size.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct View {
+    /// Name used in file names and messages (`"x"`).
+    pub name: String,
+    /// The stack this view reads or writes (multi-page TIFF, folder, or `file.h5:/dataset`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stack: Option<String>,
+    /// Beam direction (from source to detector).
+    pub beam: Direction,
+    /// Lab direction along which column indices grow.
+    pub columns: Direction,
+    /// Lab direction along which row indices grow (`"-Z"`: row 0 at the top).
+    pub rows: Direction,
+    /// Length per pixel at the object.
+    pub pixel_size: f64,
+    /// Lab coordinates (columns reference, rows reference) of the centre of pixel (0, 0).
+    pub origin: [f64; 2],
+    /// `[rows, columns]` in pixels.
+    pub size: [usize; 2],
+}
+
+impl View {
+    /// Checks that the axes are orthonormal, the pixel size positive and the size non-zero.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the view and what is wrong.
+    pub fn validate(&self) -> Result<()> {
+        let ctx = || format!("view `{}`", self.name);
+        if !(self.pixel_size.is_finite() && self.pixel_size > 0.0) {
+            return Err(Error::config(ctx(), format!("pixel_size must be positive, got {}", self.pixel_size)));
+        }
+        if self.size[0] == 0 || self.size[1] == 0 {
+            return Err(Error::config(ctx(), format!("size must be non-zero [rows, columns], got {:?}", self.size)));
+        }
+        if !self.origin.iter().all(|v| v.is_finite()) {
+            return Err(Error::config(ctx(), "origin must be finite"));
+        }
+        let (b, c, r) = (self.beam.unit(), self.columns.unit(), self.rows.unit());
+        for (n1, v1, n2, v2) in [("beam", b, "columns", c), ("beam", b, "rows", r), ("columns", c, "rows", r)] {
+            if v1.dot(&v2).abs() > 1e-9 {
+                return Err(Error::config(
+                    ctx(),
+                    format!(
+                        "{n1} {} is not orthogonal to {n2} {}: expected three orthogonal directions",
+                        self.dir(n1),
+                        self.dir(n2)
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn dir(&self, which: &str) -> Direction {
+        match which {
+            "beam" => self.beam,
+            "columns" => self.columns,
+            _ => self.rows,
+        }
+    }
+
+    /// Beam unit vector.
+    pub fn beam_unit(&self) -> Vector3<f64> {
+        self.beam.unit()
+    }
+
+    /// Continuous pixel coordinates `(row, column)` of a lab point's projection
+    /// (pixel centres at integers).
+    pub fn to_pixel(&self, p: &Vector3<f64>) -> (f64, f64) {
+        let c = (p.dot(&self.columns.reference()) - self.origin[0]) * self.columns.sign() / self.pixel_size;
+        let r = (p.dot(&self.rows.reference()) - self.origin[1]) * self.rows.sign() / self.pixel_size;
+        (r, c)
+    }
+
+    /// The lab point in the image plane through the lab origin at continuous pixel
+    /// coordinates `(row, column)`.
+    pub fn to_lab(&self, row: f64, col: f64) -> Vector3<f64> {
+        let cu = self.origin[0] + self.columns.sign() * col * self.pixel_size;
+        let ru = self.origin[1] + self.rows.sign() * row * self.pixel_size;
+        self.columns.reference() * cu + self.rows.reference() * ru
+    }
+
+    /// The lab axis of the beam, when the view is axis-aligned.
+    pub fn beam_axis(&self) -> Option<Axis> {
+        self.beam.axis()
+    }
+
+    /// Signed lab-axis unit vectors of columns and rows, as the in-plane displacement
+    /// axes: a displacement of +1 pixel along columns moves `pixel_size` along this vector.
+    pub fn in_plane(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (self.columns.unit(), self.rows.unit())
+    }
+}
+
+/// The reconstruction grid: values live at cell centres.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grid {
+    /// Lower corner (lab).
+    pub lower: [f64; 3],
+    /// Upper corner (lab).
+    pub upper: [f64; 3],
+    /// Number of cells `[nx, ny, nz]`.
+    pub cells: [usize; 3],
+}
+
+impl Grid {
+    /// Checks `upper > lower` and non-zero cell counts.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the axis.
+    pub fn validate(&self) -> Result<()> {
+        for a in 0..3 {
+            if !(self.lower[a].is_finite() && self.upper[a].is_finite() && self.upper[a] > self.lower[a]) {
+                return Err(Error::config(
+                    "grid",
+                    format!("upper[{a}] must exceed lower[{a}], got {} and {}", self.upper[a], self.lower[a]),
+                ));
+            }
+            if self.cells[a] == 0 {
+                return Err(Error::config("grid", format!("cells[{a}] must be at least 1")));
+            }
+        }
+        Ok(())
+    }
+    /// Cell size along each axis.
+    pub fn spacing(&self) -> [f64; 3] {
+        std::array::from_fn(|a| (self.upper[a] - self.lower[a]) / self.cells[a] as f64)
+    }
+    /// Lab coordinate of cell centre `i` along axis `a`.
+    pub fn center_1d(&self, a: usize, i: usize) -> f64 {
+        self.lower[a] + (i as f64 + 0.5) * self.spacing()[a]
+    }
+    /// Lab position of the centre of cell `[i, j, k]`.
+    pub fn center(&self, idx: [usize; 3]) -> Vector3<f64> {
+        Vector3::new(self.center_1d(0, idx[0]), self.center_1d(1, idx[1]), self.center_1d(2, idx[2]))
+    }
+    /// Total number of cells.
+    pub fn len(&self) -> usize {
+        self.cells.iter().product()
+    }
+    /// True when the grid has no cells.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// The material region: cells outside it get no value.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Mask {
+    /// A cylinder about Z (infinite along Z; the grid bounds it).
+    Cylinder {
+        /// Axis position `[x, y]`.
+        center: [f64; 2],
+        /// Radius.
+        radius: f64,
+    },
+    /// An axis-aligned box.
+    Box {
+        /// Lower corner.
+        lower: [f64; 3],
+        /// Upper corner.
+        upper: [f64; 3],
+    },
+}
+
+impl Mask {
+    /// True when `p` is inside the material region.
+    pub fn contains(&self, p: &Vector3<f64>) -> bool {
+        match self {
+            Mask::Cylinder { center, radius } => {
+                let (dx, dy) = (p.x - center[0], p.y - center[1]);
+                dx * dx + dy * dy <= radius * radius
+            }
+            Mask::Box { lower, upper } => (0..3).all(|a| p[a] >= lower[a] && p[a] <= upper[a]),
+        }
+    }
+    /// Checks positive radius / non-empty box.
+    ///
+    /// # Errors
+    /// [`Error::Config`] when the mask is empty.
+    pub fn validate(&self) -> Result<()> {
+        let ok = match self {
+            Mask::Cylinder { radius, center } => {
+                radius.is_finite() && *radius > 0.0 && center.iter().all(|c| c.is_finite())
+            }
+            Mask::Box { lower, upper } => (0..3).all(|a| upper[a] > lower[a]),
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(Error::config("mask", "the mask is empty: expected a positive radius or upper > lower"))
+        }
+    }
+}
+
+/// Whether cell `idx` of `grid` holds material under an optional mask.
+pub fn cell_in_mask(grid: &Grid, mask: Option<&Mask>, idx: [usize; 3]) -> bool {
+    mask.is_none_or(|m| m.contains(&grid.center(idx)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn xview() -> View {
+        View {
+            name: "x".into(),
+            stack: None,
+            beam: "+X".parse().unwrap(),
+            columns: "+Y".parse().unwrap(),
+            rows: "-Z".parse().unwrap(),
+            pixel_size: 0.1,
+            origin: [-50.0, 100.0],
+            size: [1000, 1000],
+        }
+    }
+
+    #[test]
+    fn pixel_round_trip_and_row_zero_at_top() {
+        let v = xview();
+        v.validate().unwrap();
+        let p = Vector3::new(3.0, -50.0, 100.0);
+        let (r, c) = v.to_pixel(&p);
+        assert!(r.abs() < 1e-12 && c.abs() < 1e-12);
+        let (r, c) = v.to_pixel(&Vector3::new(0.0, 0.0, 0.0));
+        assert!((r - 1000.0).abs() < 1e-9 && (c - 500.0).abs() < 1e-9);
+        let q = v.to_lab(r, c);
+        assert!((q - Vector3::new(0.0, 0.0, 0.0)).norm() < 1e-9);
+    }
+
+    #[test]
+    fn non_orthogonal_view_is_rejected() {
+        let mut v = xview();
+        v.columns = "+X".parse().unwrap();
+        let e = v.validate().unwrap_err().to_string();
+        assert!(e.contains("not orthogonal"), "{e}");
+    }
+
+    #[test]
+    fn direction_parse_and_display() {
+        let d: Direction = "-z".parse().unwrap();
+        assert_eq!(d.to_string(), "-Z");
+        assert_eq!(d.unit(), Vector3::new(0.0, 0.0, -1.0));
+        assert!("W".parse::<Direction>().is_err());
+    }
+
+    #[test]
+    fn grid_centres_and_mask() {
+        let g = Grid { lower: [-50.0, -50.0, 0.0], upper: [50.0, 50.0, 100.0], cells: [10, 10, 10] };
+        assert_eq!(g.center([0, 0, 0]), Vector3::new(-45.0, -45.0, 5.0));
+        let m = Mask::Cylinder { center: [0.0, 0.0], radius: 50.0 };
+        assert!(!cell_in_mask(&g, Some(&m), [0, 0, 0]));
+        assert!(cell_in_mask(&g, Some(&m), [5, 5, 0]));
+    }
+}

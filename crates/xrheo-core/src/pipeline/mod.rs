@@ -1,0 +1,6 @@
+//! One entry point per stage, taking and returning plain data: what an embedder calls.
+//!
+//! Each submodule wires the numerics of one stage to its inputs (scenes, stacks,
+//! experiments) without any file format or terminal concern.
+
+pub mod project;

@@ -1,0 +1,87 @@
+//! Stage 1: particles → radiographs, for synthetic scenes and DEM dumps.
+
+use crate::error::{Error, Result};
+use crate::field::{DataArray, ImageData};
+use crate::geom::View;
+use crate::io::config::SceneFile;
+use crate::particle::Particle;
+use crate::project::radiograph;
+use crate::scene::{advance, truth_field};
+use ndarray::Array2;
+use std::path::{Path, PathBuf};
+
+/// The radiographs of `view` for every frame of a scene, rendered lazily frame by frame
+/// from the packing `initial` (so a stack is never held in memory).
+pub fn scene_frames<'a>(
+    sf: &'a SceneFile,
+    initial: &[Particle],
+    view: &'a View,
+) -> impl Iterator<Item = Result<Array2<f32>>> + 'a {
+    let mut ps = initial.to_vec();
+    (0..sf.scene.frames).map(move |t| {
+        if t > 0 {
+            advance(&sf.scene, &mut ps, sf.scene.dt);
+        }
+        radiograph(&ps, view, &sf.projection)
+    })
+}
+
+/// The scene's truth velocity on its grid as image data (`velocity`, NaN outside the mask),
+/// with Origin = grid lower + half a cell and Spacing = cell size (DESIGN.md).
+pub fn truth_image(sf: &SceneFile) -> ImageData {
+    let mask = sf.mask.clone().unwrap_or_else(|| sf.scene.container.mask());
+    let t = truth_field(&sf.scene, &sf.grid, Some(&mask));
+    field_image(&sf.grid, vec![("velocity", &t)])
+}
+
+/// Grid-shaped arrays `[nx, ny, nz, c]` as point data on the grid's cell centres.
+pub fn field_image(grid: &crate::geom::Grid, arrays: Vec<(&str, &ndarray::Array4<f64>)>) -> ImageData {
+    let sp = grid.spacing();
+    let [nx, ny, nz] = grid.cells;
+    let arrays = arrays
+        .into_iter()
+        .map(|(name, a)| {
+            let c = a.dim().3;
+            let mut values = Vec::with_capacity(nx * ny * nz * c);
+            for k in 0..nz {
+                for j in 0..ny {
+                    for i in 0..nx {
+                        for q in 0..c {
+                            values.push(a[[i, j, k, q]]);
+                        }
+                    }
+                }
+            }
+            DataArray { name: name.to_string(), components: c, values }
+        })
+        .collect();
+    ImageData { origin: std::array::from_fn(|a| grid.lower[a] + 0.5 * sp[a]), spacing: sp, dims: grid.cells, arrays }
+}
+
+/// The dump files matching a glob, in natural order.
+///
+/// # Errors
+/// [`Error::Invalid`] for a bad pattern or no match.
+pub fn dump_files(pattern: &str) -> Result<Vec<PathBuf>> {
+    let paths = glob::glob(pattern).map_err(|e| Error::invalid("--dump", format!("`{pattern}`: {e}")))?;
+    let mut files: Vec<PathBuf> = paths.filter_map(|p| p.ok()).filter(|p| p.is_file()).collect();
+    files.sort_by(|a, b| crate::io::natural_cmp(&a.to_string_lossy(), &b.to_string_lossy()));
+    if files.is_empty() {
+        return Err(Error::invalid("--dump", format!("no file matches `{pattern}`")));
+    }
+    Ok(files)
+}
+
+/// Every timestep of the dump files, in order, as particle lists with attenuation `mu`.
+///
+/// # Errors
+/// The first malformed line, naming its file and line.
+pub fn read_dump_frames(files: &[PathBuf], mu: f64) -> Result<Vec<Vec<Particle>>> {
+    let mut out = Vec::new();
+    for f in files {
+        for fr in crate::io::dump::read_dump(Path::new(f), mu)? {
+            out.push(fr.particles);
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,257 @@
+//! Frame sources, the streamed temporal mean and log-normalisation (thesis eq. 3.7).
+//!
+//! Stacks are gigabytes (1000 frames of 1920×1536 u16 per view), so nothing here holds a
+//! stack: a [`FrameSource`] hands out one frame at a time, [`temporal_mean`] keeps a running
+//! sum, and [`Normalised`] yields `L = ln(I / mean_t I)` frame by frame.
+
+use crate::error::{Error, Result};
+use ndarray::{Array2, ArrayView2, Zip};
+
+/// Anything that yields frames by index: files, an HDF5 dataset, a camera SDK, memory.
+///
+/// Frames are `[rows, columns]` f32 intensities. Implementors must return every frame at
+/// the same shape; callers check it.
+pub trait FrameSource: Send {
+    /// Number of frames.
+    fn len(&self) -> usize;
+    /// True when there are no frames.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// `[rows, columns]` of every frame.
+    fn shape(&self) -> [usize; 2];
+    /// Frame `k` (0-based).
+    ///
+    /// # Errors
+    /// Whatever reading the frame can fail with, naming the source and frame.
+    fn frame(&mut self, k: usize) -> Result<Array2<f32>>;
+    /// A name for messages (a path, or `"memory"`).
+    fn name(&self) -> String;
+}
+
+/// Frames held in memory (tests, synthetic pipelines, small embedders).
+#[derive(Debug, Clone)]
+pub struct MemoryStack {
+    frames: Vec<Array2<f32>>,
+    name: String,
+}
+
+impl MemoryStack {
+    /// A stack of equal-shape frames.
+    ///
+    /// # Errors
+    /// [`Error::Frame`] when a frame's shape differs from the first's, [`Error::Invalid`] when empty.
+    pub fn new(frames: Vec<Array2<f32>>, name: impl Into<String>) -> Result<Self> {
+        let name = name.into();
+        let first = frames.first().ok_or_else(|| Error::invalid("stack", format!("{name}: no frames")))?.dim();
+        for (k, f) in frames.iter().enumerate() {
+            if f.dim() != first {
+                return Err(Error::Frame {
+                    source_name: name,
+                    frame: k,
+                    msg: format!("shape {:?}, expected {:?} like frame 0", f.dim(), first),
+                });
+            }
+        }
+        Ok(MemoryStack { frames, name })
+    }
+}
+
+impl FrameSource for MemoryStack {
+    fn len(&self) -> usize {
+        self.frames.len()
+    }
+    fn shape(&self) -> [usize; 2] {
+        let (r, c) = self.frames[0].dim();
+        [r, c]
+    }
+    fn frame(&mut self, k: usize) -> Result<Array2<f32>> {
+        self.frames.get(k).cloned().ok_or_else(|| Error::Frame {
+            source_name: self.name.clone(),
+            frame: k,
+            msg: format!("out of range: the stack has {} frames", self.frames.len()),
+        })
+    }
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+}
+
+/// Frames produced on demand by a closure `k -> frame` (e.g. a renderer or a camera SDK).
+pub struct FnSource<F> {
+    len: usize,
+    shape: [usize; 2],
+    name: String,
+    f: F,
+}
+
+impl<F: FnMut(usize) -> Result<Array2<f32>> + Send> FnSource<F> {
+    /// `len` frames of `shape`, frame `k` computed by `f(k)`.
+    pub fn new(len: usize, shape: [usize; 2], name: impl Into<String>, f: F) -> Self {
+        FnSource { len, shape, name: name.into(), f }
+    }
+}
+
+impl<F: FnMut(usize) -> Result<Array2<f32>> + Send> FrameSource for FnSource<F> {
+    fn len(&self) -> usize {
+        self.len
+    }
+    fn shape(&self) -> [usize; 2] {
+        self.shape
+    }
+    fn frame(&mut self, k: usize) -> Result<Array2<f32>> {
+        let f = (self.f)(k)?;
+        check_shape(&self.name, k, &f.view(), self.shape)?;
+        Ok(f)
+    }
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+}
+
+/// Checks a frame's shape.
+///
+/// # Errors
+/// [`Error::Frame`] naming source and frame.
+pub fn check_shape(name: &str, k: usize, f: &ArrayView2<f32>, shape: [usize; 2]) -> Result<()> {
+    let (r, c) = f.dim();
+    if [r, c] != shape {
+        return Err(Error::Frame {
+            source_name: name.into(),
+            frame: k,
+            msg: format!("{r}×{c} pixels, expected {}×{} like the first frame", shape[0], shape[1]),
+        });
+    }
+    Ok(())
+}
+
+/// Checks every pixel is finite and positive (the log of eq. 3.7 needs I > 0).
+///
+/// # Errors
+/// [`Error::Frame`] naming the first bad pixel.
+pub fn check_positive(name: &str, k: usize, f: &ArrayView2<f32>) -> Result<()> {
+    if let Some(((r, c), v)) = f.indexed_iter().find(|(_, v)| !(v.is_finite() && **v > 0.0)) {
+        return Err(Error::Frame {
+            source_name: name.into(),
+            frame: k,
+            msg: format!("pixel (row {r}, column {c}) is {v}: intensities must be finite and positive to take the log"),
+        });
+    }
+    Ok(())
+}
+
+/// Per-pixel temporal mean of frames `range` (running f64 sum; one frame in memory),
+/// checking shape, finiteness and positivity of every frame. `progress(done, total)` is
+/// called after each frame.
+///
+/// # Errors
+/// [`Error::Frame`] for a bad frame, [`Error::Invalid`] for an empty range.
+pub fn temporal_mean(
+    src: &mut dyn FrameSource,
+    range: std::ops::Range<usize>,
+    progress: &dyn Fn(usize, usize),
+) -> Result<Array2<f64>> {
+    let range = range.start..range.end.min(src.len());
+    if range.is_empty() {
+        return Err(Error::invalid("frames", format!("{}: no frames in the range", src.name())));
+    }
+    let shape = src.shape();
+    let name = src.name();
+    let mut sum = Array2::<f64>::zeros((shape[0], shape[1]));
+    let total = range.len();
+    for (i, k) in range.enumerate() {
+        let f = src.frame(k)?;
+        check_shape(&name, k, &f.view(), shape)?;
+        check_positive(&name, k, &f.view())?;
+        Zip::from(&mut sum).and(&f).for_each(|s, &v| *s += v as f64);
+        progress(i + 1, total);
+    }
+    sum /= total as f64;
+    Ok(sum)
+}
+
+/// A frame source seen through `L = ln(I / mean_t I)` (eq. 3.7), optionally divided first
+/// by an empty-container flat field (whose log cancels in the ratio, but whose zeros must not).
+pub struct Normalised<'a> {
+    src: &'a mut dyn FrameSource,
+    ln_mean: Array2<f64>,
+}
+
+impl<'a> Normalised<'a> {
+    /// Streams `src` once to take the mean of all its frames, then normalises on demand.
+    ///
+    /// # Errors
+    /// As [`temporal_mean`].
+    pub fn new(src: &'a mut dyn FrameSource, progress: &dyn Fn(usize, usize)) -> Result<Self> {
+        let n = src.len();
+        let mean = temporal_mean(src, 0..n, progress)?;
+        Ok(Normalised { src, ln_mean: mean.mapv(f64::ln) })
+    }
+    /// With a precomputed mean (e.g. from a different frame range).
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] when shapes differ or the mean is not positive.
+    pub fn with_mean(src: &'a mut dyn FrameSource, mean: &Array2<f64>) -> Result<Self> {
+        let s = src.shape();
+        if mean.dim() != (s[0], s[1]) || mean.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(Error::invalid(
+                "mean",
+                format!("{}: the mean must be positive with the stack's shape {s:?}", src.name()),
+            ));
+        }
+        Ok(Normalised { src, ln_mean: mean.mapv(f64::ln) })
+    }
+    /// Number of frames.
+    pub fn len(&self) -> usize {
+        self.src.len()
+    }
+    /// True when empty.
+    pub fn is_empty(&self) -> bool {
+        self.src.len() == 0
+    }
+    /// `[rows, columns]`.
+    pub fn shape(&self) -> [usize; 2] {
+        self.src.shape()
+    }
+    /// The source's name.
+    pub fn name(&self) -> String {
+        self.src.name()
+    }
+    /// `L_k = ln(I_k) − ln(mean)` of frame `k`.
+    ///
+    /// # Errors
+    /// [`Error::Frame`] for a bad frame.
+    pub fn frame(&mut self, k: usize) -> Result<Array2<f32>> {
+        let f = self.src.frame(k)?;
+        let name = self.src.name();
+        check_shape(&name, k, &f.view(), self.src.shape())?;
+        check_positive(&name, k, &f.view())?;
+        let mut out = Array2::<f32>::zeros(f.dim());
+        Zip::from(&mut out).and(&f).and(&self.ln_mean).for_each(|o, &i, &m| *o = ((i as f64).ln() - m) as f32);
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::array;
+
+    #[test]
+    fn normalised_frames_have_zero_temporal_mean_log_ratio() {
+        let frames = vec![array![[1.0f32, 2.0], [4.0, 8.0]], array![[3.0f32, 2.0], [4.0, 0.5]]];
+        let mut s = MemoryStack::new(frames, "m").unwrap();
+        let mut n = Normalised::new(&mut s, &|_, _| {}).unwrap();
+        let l0 = n.frame(0).unwrap();
+        assert!((l0[[0, 0]] - (1.0f32 / 2.0).ln()).abs() < 1e-6);
+        assert!(l0[[0, 1]].abs() < 1e-7);
+    }
+
+    #[test]
+    fn zero_pixel_is_an_error_naming_frame_and_pixel() {
+        let frames = vec![array![[1.0f32, 2.0]], array![[1.0f32, 0.0]]];
+        let mut s = MemoryStack::new(frames, "stack.tif").unwrap();
+        let e = temporal_mean(&mut s, 0..2, &|_, _| {}).unwrap_err().to_string();
+        assert!(e.contains("stack.tif: frame 1") && e.contains("column 1"), "{e}");
+    }
+}

@@ -1,0 +1,1 @@
+//! Hosts tests/ and benches/.
