@@ -22,13 +22,18 @@
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
+pub mod correlate;
+pub mod deconvolve;
 pub mod error;
 pub mod field;
 pub mod geom;
 pub mod io;
+pub mod matching;
 pub mod particle;
+pub mod pdf;
 pub mod pipeline;
 pub mod project;
+pub mod rheography;
 pub mod scene;
 pub mod stack;
 

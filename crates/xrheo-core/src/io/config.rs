@@ -40,19 +40,21 @@ pub struct Experiment {
     pub mask: Option<Mask>,
     /// The detectors.
     pub views: Vec<View>,
-    // STAGE_SETTINGS
+    /// Correlation settings (flags override).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub correlation: Option<crate::correlate::CorrelationSettings>,
+    /// Deconvolution settings (flags override).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deconvolution: Option<crate::deconvolve::DeconvolveSettings>,
+    /// Matching settings (flags override).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub matching: Option<crate::matching::MatchSettings>,
 }
 
 impl Experiment {
     /// An experiment with no stage settings tables.
     pub fn new(time: TimeSpec, grid: Grid, mask: Option<Mask>, views: Vec<View>) -> Self {
-        Experiment {
-            time,
-            grid,
-            mask,
-            views,
-            // STAGE_DEFAULTS
-        }
+        Experiment { time, grid, mask, views, correlation: None, deconvolution: None, matching: None }
     }
 
     /// Checks timing, grid, mask and views (names unique, axes orthogonal).

@@ -4,3 +4,5 @@
 //! experiments) without any file format or terminal concern.
 
 pub mod project;
+pub mod truth;
+pub mod velocimetry;

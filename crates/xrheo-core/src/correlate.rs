@@ -1,0 +1,558 @@
+//! Interrogation windows and their normalised auto- and cross-correlations
+//! (thesis eqs. 3.8/3.9 in 1-D, 4.6/4.7 in 2-D), by real-to-complex FFTs, averaged over pairs.
+//!
+//! # Normalisation and shift convention
+//! With `a = L1 − mean(L1)` and `b = L2 − mean(L2)` over the window (N pixels),
+//!
+//! - `A(m) = Σ_p a(p)·a(p+m) / Σ_p a(p)²` (so `A(0) = 1`; eq. 4.6 divided by N),
+//! - `C(m) = Σ_p a(p)·b(p+m) / √(Σ a² · Σ b²)` (eq. 4.7 divided by N),
+//!
+//! summed over pixels p where both terms exist (zero-padded, linear — not circular —
+//! correlation). If frame 2 is frame 1 moved by `d` pixels, `C(m) = A(m − d)`: the
+//! displacement PDF of `C = A * f` (eq. 4.8) then peaks at `+d`. Arrays are indexed
+//! `[S + m_row, S + m_col]` for shifts `−S ≤ m ≤ S` (rows first, then columns).
+//!
+//! Averaging over pairs is done on the spectra (the correlation is linear in them), so each
+//! window pays one inverse transform per stack, not per pair.
+
+use crate::error::{Error, Result};
+use crate::geom::{Grid, View};
+use crate::stack::Normalised;
+use ndarray::{Array2, ArrayView2, s};
+use rayon::prelude::*;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use rustfft::num_complex::Complex32;
+use rustfft::{Fft, FftPlanner};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Correlation parameters (thesis defaults: 180 px windows, 20 pairs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CorrelationSettings {
+    /// Square window side in pixels.
+    pub window: usize,
+    /// Number of frame pairs (t, t + lag) averaged, spread evenly over the stack.
+    pub pairs: usize,
+    /// Largest shift S computed (pixels); `None` = window / 4.
+    pub max_shift: Option<usize>,
+    /// Windows whose averaged cross-correlation peak is below this are flagged as
+    /// texture-poor and excluded.
+    pub min_quality: f64,
+}
+
+impl Default for CorrelationSettings {
+    fn default() -> Self {
+        CorrelationSettings { window: 180, pairs: 20, max_shift: None, min_quality: 0.15 }
+    }
+}
+
+impl CorrelationSettings {
+    /// The shift range S.
+    pub fn shift(&self) -> usize {
+        self.max_shift.unwrap_or(self.window / 4).max(1)
+    }
+    /// Checks ranges.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] naming the parameter.
+    pub fn validate(&self) -> Result<()> {
+        if self.window < 8 {
+            return Err(Error::invalid("window", format!("expected at least 8 pixels, got {}", self.window)));
+        }
+        if self.pairs == 0 {
+            return Err(Error::invalid("pairs", "expected at least one pair"));
+        }
+        if self.shift() >= self.window {
+            return Err(Error::invalid(
+                "max_shift",
+                format!("{} must be smaller than the window {}", self.shift(), self.window),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One interrogation window on an image.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Window {
+    /// Grid indices `[along the columns axis, along the rows axis]` (or a running index).
+    pub index: [usize; 2],
+    /// Centre in continuous pixel coordinates (row, column).
+    pub center: (f64, f64),
+    /// Pixel rows `start..end` after clipping to the image.
+    pub rows: (usize, usize),
+    /// Pixel columns `start..end` after clipping.
+    pub cols: (usize, usize),
+    /// Why the window is excluded, if it is.
+    pub excluded: Option<String>,
+}
+
+/// The windows of an axis-aligned view centred on the projections of the grid's cell
+/// centres (DESIGN.md). A window with less than half its area inside the image is excluded.
+///
+/// # Errors
+/// [`Error::Config`] when the view is not axis-aligned or its image misses the grid.
+pub fn grid_windows(view: &View, grid: &Grid, window: usize) -> Result<Vec<Window>> {
+    let (ca, ra) = match (view.columns.axis(), view.rows.axis(), view.beam.axis()) {
+        (Some(c), Some(r), Some(_)) => (c.index(), r.index()),
+        _ => {
+            return Err(Error::config(
+                format!("view `{}`", view.name),
+                "reconstruction needs axis-aligned beam, columns and rows",
+            ));
+        }
+    };
+    let [nr, nc] = view.size;
+    let mut out = Vec::new();
+    for ir in 0..grid.cells[ra] {
+        for ic in 0..grid.cells[ca] {
+            let mut idx = [0usize; 3];
+            idx[ca] = ic;
+            idx[ra] = ir;
+            let (r, c) = view.to_pixel(&grid.center(idx));
+            let (r0, c0) =
+                ((r - window as f64 / 2.0 + 0.5).floor() as isize, (c - window as f64 / 2.0 + 0.5).floor() as isize);
+            let clip = |a: isize, n: usize| {
+                (a.clamp(0, n as isize) as usize, (a + window as isize).clamp(0, n as isize) as usize)
+            };
+            let (rows, cols) = (clip(r0, nr), clip(c0, nc));
+            let area = (rows.1 - rows.0) * (cols.1 - cols.0);
+            let excluded = (2 * area < window * window)
+                .then(|| format!("only {area} of {} pixels inside the image", window * window));
+            out.push(Window { index: [ic, ir], center: (r, c), rows, cols, excluded });
+        }
+    }
+    if out.iter().all(|w| w.excluded.is_some()) {
+        return Err(Error::config(
+            format!("view `{}`", view.name),
+            "no interrogation window lies inside the image: the grid falls outside the view",
+        ));
+    }
+    Ok(out)
+}
+
+/// Regular windows of side `window` every `step` pixels over an image (for benchmarks and
+/// image-only analyses); `index` is `[column number, row number]`.
+pub fn regular_windows(shape: [usize; 2], window: usize, step: usize) -> Vec<Window> {
+    let step = step.max(1);
+    let mut out = Vec::new();
+    let (mut ir, mut r0) = (0, 0);
+    while r0 + window <= shape[0] {
+        let (mut ic, mut c0) = (0, 0);
+        while c0 + window <= shape[1] {
+            let center = (r0 as f64 + (window as f64 - 1.0) / 2.0, c0 as f64 + (window as f64 - 1.0) / 2.0);
+            out.push(Window {
+                index: [ic, ir],
+                center,
+                rows: (r0, r0 + window),
+                cols: (c0, c0 + window),
+                excluded: None,
+            });
+            c0 += step;
+            ic += 1;
+        }
+        r0 += step;
+        ir += 1;
+    }
+    out
+}
+
+/// The next size ≥ n whose prime factors are all ≤ 7 (fast FFT lengths).
+pub fn fast_len_pub(n: usize) -> usize {
+    fast_len(n)
+}
+
+fn fast_len(n: usize) -> usize {
+    (n..)
+        .find(|&m| {
+            let mut k = m;
+            for p in [2, 3, 5, 7] {
+                while k % p == 0 {
+                    k /= p;
+                }
+            }
+            k == 1
+        })
+        .unwrap_or(n)
+}
+
+/// FFT plans for windows up to `h × w` pixels and shifts up to `S`, built once and shared.
+#[derive(Clone)]
+pub struct CorrelationPlan {
+    ph: usize,
+    pw: usize,
+    s: usize,
+    r2c: Arc<dyn RealToComplex<f32>>,
+    c2r: Arc<dyn ComplexToReal<f32>>,
+    col_fwd: Arc<dyn Fft<f32>>,
+    col_inv: Arc<dyn Fft<f32>>,
+}
+
+/// Per-worker buffers of a [`CorrelationPlan`].
+pub struct Scratch {
+    row: Vec<f32>,
+    row_out: Vec<Complex32>,
+    fft: Vec<Complex32>,
+    out_row: Vec<f32>,
+    tmp: Vec<Complex32>,
+}
+
+impl CorrelationPlan {
+    /// Plans for windows of at most `h × w` pixels and shifts `|m| ≤ s`; the padded
+    /// transform sizes are the next 7-smooth sizes ≥ `h + s`, `w + s`.
+    pub fn new(h: usize, w: usize, s: usize) -> Self {
+        let (ph, pw) = (fast_len(h + s), fast_len(w + s));
+        let mut rp = RealFftPlanner::<f32>::new();
+        let mut cp = FftPlanner::<f32>::new();
+        CorrelationPlan {
+            ph,
+            pw,
+            s,
+            r2c: rp.plan_fft_forward(pw),
+            c2r: rp.plan_fft_inverse(pw),
+            col_fwd: cp.plan_fft_forward(ph),
+            col_inv: cp.plan_fft_inverse(ph),
+        }
+    }
+    /// Length of a spectrum buffer.
+    pub fn spectrum_len(&self) -> usize {
+        (self.pw / 2 + 1) * self.ph
+    }
+    /// Fresh per-worker buffers.
+    pub fn scratch(&self) -> Scratch {
+        let n = self
+            .r2c
+            .get_scratch_len()
+            .max(self.c2r.get_scratch_len())
+            .max(self.col_fwd.get_inplace_scratch_len())
+            .max(self.col_inv.get_inplace_scratch_len());
+        Scratch {
+            row: vec![0.0; self.pw],
+            row_out: vec![Complex32::default(); self.pw / 2 + 1],
+            fft: vec![Complex32::default(); n],
+            out_row: vec![0.0; self.pw],
+            tmp: vec![Complex32::default(); self.ph],
+        }
+    }
+
+    /// Spectrum of the mean-subtracted window `x` (zero-padded), stored column-major
+    /// (`[column frequency][row frequency]`) in `out`; returns `Σ (x − mean)²`.
+    pub fn spectrum_with_scratch(&self, x: ArrayView2<f32>, out: &mut [Complex32], sc: &mut Scratch) -> f64 {
+        let (h, w) = x.dim();
+        let n = (h * w) as f64;
+        let mean = x.iter().map(|&v| v as f64).sum::<f64>() / n;
+        let ss: f64 = x.iter().map(|&v| (v as f64 - mean).powi(2)).sum();
+        let nf = self.pw / 2 + 1;
+        out.iter_mut().for_each(|v| *v = Complex32::default());
+        let m = mean as f32;
+        for (r, row) in x.outer_iter().enumerate() {
+            sc.row.iter_mut().for_each(|v| *v = 0.0);
+            for (d, &v) in sc.row.iter_mut().zip(row.iter()) {
+                *d = v - m;
+            }
+            let _ = self.r2c.process_with_scratch(&mut sc.row, &mut sc.row_out, &mut sc.fft);
+            for (f, v) in sc.row_out.iter().enumerate() {
+                out[f * self.ph + r] = *v;
+            }
+        }
+        for f in 0..nf {
+            self.col_fwd.process_with_scratch(&mut out[f * self.ph..(f + 1) * self.ph], &mut sc.fft);
+        }
+        ss
+    }
+
+    /// The correlation for shifts `|m| ≤ S` from a (cross-)power spectrum: inverse
+    /// transforms of the columns, then only the 2S+1 rows needed.
+    pub fn shifts_with_scratch(&self, spec: &[Complex32], sc: &mut Scratch) -> Array2<f64> {
+        let s = self.s;
+        let nf = self.pw / 2 + 1;
+        let n = 2 * s + 1;
+        let scale = 1.0 / (self.ph * self.pw) as f64;
+        let mut cols = vec![Complex32::default(); nf * n];
+        for f in 0..nf {
+            sc.tmp.copy_from_slice(&spec[f * self.ph..(f + 1) * self.ph]);
+            self.col_inv.process_with_scratch(&mut sc.tmp, &mut sc.fft);
+            for (i, m) in (-(s as isize)..=s as isize).enumerate() {
+                cols[f * n + i] = sc.tmp[m.rem_euclid(self.ph as isize) as usize];
+            }
+        }
+        let mut out = Array2::<f64>::zeros((n, n));
+        for i in 0..n {
+            for f in 0..nf {
+                sc.row_out[f] = cols[f * n + i];
+            }
+            sc.row_out[0].im = 0.0;
+            if self.pw % 2 == 0 {
+                sc.row_out[nf - 1].im = 0.0;
+            }
+            let _ = self.c2r.process_with_scratch(&mut sc.row_out, &mut sc.out_row, &mut sc.fft);
+            for (j, m) in (-(s as isize)..=s as isize).enumerate() {
+                out[[i, j]] = sc.out_row[m.rem_euclid(self.pw as isize) as usize] as f64 * scale;
+            }
+        }
+        out
+    }
+}
+
+/// Auto- and cross-correlation of one window, averaged over pairs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WindowCorrelation {
+    /// `A`, `(2S+1)²`, `A[S, S] = 1` (all zero when no pair was usable).
+    pub auto: Array2<f64>,
+    /// `C`, `(2S+1)²`.
+    pub cross: Array2<f64>,
+    /// Pairs averaged.
+    pub pairs: usize,
+    /// Pairs skipped because a window was flat (σ = 0).
+    pub flat_pairs: usize,
+    /// Peak of the averaged cross-correlation: the window's texture/quality measure.
+    pub quality: f64,
+}
+
+/// Accumulates spectra of one window over pairs.
+struct Accumulator {
+    auto: Vec<Complex32>,
+    cross: Vec<Complex32>,
+    pairs: usize,
+    flat: usize,
+}
+
+/// A window's variance below this fraction of the mean variance of all windows counts as flat.
+const FLAT: f64 = 1e-10;
+
+fn accumulate(
+    plan: &CorrelationPlan,
+    l1: ArrayView2<f32>,
+    l2: ArrayView2<f32>,
+    acc: &mut Accumulator,
+    sc: &mut Scratch,
+    fa: &mut [Complex32],
+    fb: &mut [Complex32],
+) {
+    let n = l1.len() as f64;
+    let sa = plan.spectrum_with_scratch(l1, fa, sc);
+    let sb = plan.spectrum_with_scratch(l2, fb, sc);
+    if !(sa / n > FLAT && sb / n > FLAT) || !sa.is_finite() || !sb.is_finite() {
+        acc.flat += 1;
+        return;
+    }
+    let (ka, kc) = ((1.0 / sa) as f32, (1.0 / (sa * sb).sqrt()) as f32);
+    for ((au, cr), (a, b)) in acc.auto.iter_mut().zip(acc.cross.iter_mut()).zip(fa.iter().zip(fb.iter())) {
+        *au += a.norm_sqr() * ka;
+        *cr += a.conj() * b * kc;
+    }
+    acc.pairs += 1;
+}
+
+fn finish(plan: &CorrelationPlan, acc: &Accumulator, sc: &mut Scratch) -> WindowCorrelation {
+    let n = 2 * plan.s + 1;
+    if acc.pairs == 0 {
+        return WindowCorrelation {
+            auto: Array2::zeros((n, n)),
+            cross: Array2::zeros((n, n)),
+            pairs: 0,
+            flat_pairs: acc.flat,
+            quality: 0.0,
+        };
+    }
+    let k = 1.0 / acc.pairs as f64;
+    let auto = plan.shifts_with_scratch(&acc.auto, sc) * k;
+    let cross = plan.shifts_with_scratch(&acc.cross, sc) * k;
+    let quality = cross.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    WindowCorrelation { auto, cross, pairs: acc.pairs, flat_pairs: acc.flat, quality }
+}
+
+/// Correlations of windows of one pair of frames (no averaging): the building block.
+pub fn correlate_pair(
+    l1: ArrayView2<f32>,
+    l2: ArrayView2<f32>,
+    windows: &[Window],
+    max_shift: usize,
+) -> Vec<WindowCorrelation> {
+    let (h, w) =
+        windows.iter().fold((1, 1), |(h, w), win| (h.max(win.rows.1 - win.rows.0), w.max(win.cols.1 - win.cols.0)));
+    let plan = CorrelationPlan::new(h, w, max_shift);
+    windows
+        .par_iter()
+        .map_init(
+            || {
+                (
+                    plan.scratch(),
+                    vec![Complex32::default(); plan.spectrum_len()],
+                    vec![Complex32::default(); plan.spectrum_len()],
+                )
+            },
+            |(sc, fa, fb), win| {
+                let mut acc = Accumulator {
+                    auto: vec![Complex32::default(); plan.spectrum_len()],
+                    cross: vec![Complex32::default(); plan.spectrum_len()],
+                    pairs: 0,
+                    flat: 0,
+                };
+                let (a, b) = (
+                    l1.slice(s![win.rows.0..win.rows.1, win.cols.0..win.cols.1]),
+                    l2.slice(s![win.rows.0..win.rows.1, win.cols.0..win.cols.1]),
+                );
+                accumulate(&plan, a, b, &mut acc, sc, fa, fb);
+                finish(&plan, &acc, sc)
+            },
+        )
+        .collect()
+}
+
+/// The frame indices t of `pairs` pairs (t, t + lag) spread evenly over `n` frames.
+///
+/// # Errors
+/// [`Error::Invalid`] when the stack is too short for distinct pairs.
+pub fn pair_starts(n: usize, lag: usize, pairs: usize) -> Result<Vec<usize>> {
+    if n < lag + pairs {
+        return Err(Error::invalid(
+            "pairs",
+            format!(
+                "the stack has {n} frames but {pairs} distinct pairs at lag {lag} need at least {}: lower --pairs or --lag",
+                lag + pairs
+            ),
+        ));
+    }
+    let last = n - lag - 1;
+    Ok((0..pairs).map(|i| if pairs == 1 { 0 } else { (i * last + (pairs - 1) / 2) / (pairs - 1) }).collect())
+}
+
+/// Averaged correlations of every window over `settings.pairs` pairs of a normalised stack,
+/// streaming two frames at a time. Excluded windows get zero correlations and quality 0.
+/// `progress(done, total)` after each pair.
+///
+/// # Errors
+/// Frame errors from the stack; [`Error::Invalid`] for bad settings or a too-short stack.
+pub fn correlate_stack(
+    norm: &mut Normalised,
+    windows: &[Window],
+    settings: &CorrelationSettings,
+    lag: usize,
+    progress: &dyn Fn(usize, usize),
+) -> Result<Vec<WindowCorrelation>> {
+    settings.validate()?;
+    let starts = pair_starts(norm.len(), lag, settings.pairs)?;
+    let (h, w) =
+        windows.iter().fold((1, 1), |(h, w), win| (h.max(win.rows.1 - win.rows.0), w.max(win.cols.1 - win.cols.0)));
+    let plan = CorrelationPlan::new(h, w, settings.shift());
+    let len = plan.spectrum_len();
+    let mut accs: Vec<Accumulator> = windows
+        .iter()
+        .map(|_| Accumulator {
+            auto: vec![Complex32::default(); len],
+            cross: vec![Complex32::default(); len],
+            pairs: 0,
+            flat: 0,
+        })
+        .collect();
+    for (i, &t) in starts.iter().enumerate() {
+        let l1 = norm.frame(t)?;
+        let l2 = norm.frame(t + lag)?;
+        accs.par_iter_mut().zip(windows.par_iter()).filter(|(_, w)| w.excluded.is_none()).for_each_init(
+            || (plan.scratch(), vec![Complex32::default(); len], vec![Complex32::default(); len]),
+            |(sc, fa, fb), (acc, win)| {
+                let sl = s![win.rows.0..win.rows.1, win.cols.0..win.cols.1];
+                accumulate(&plan, l1.slice(sl), l2.slice(sl), acc, sc, fa, fb);
+            },
+        );
+        progress(i + 1, starts.len());
+    }
+    Ok(accs.par_iter().map_init(|| plan.scratch(), |sc, acc| finish(&plan, acc, sc)).collect())
+}
+
+/// Direct O(N·S²) correlation of one window (the test oracle for the FFT path).
+pub fn correlate_direct(l1: ArrayView2<f32>, l2: ArrayView2<f32>, s: usize) -> (Array2<f64>, Array2<f64>) {
+    let (h, w) = l1.dim();
+    let n = (h * w) as f64;
+    let m1 = l1.iter().map(|&v| v as f64).sum::<f64>() / n;
+    let m2 = l2.iter().map(|&v| v as f64).sum::<f64>() / n;
+    let a = l1.mapv(|v| v as f64 - m1);
+    let b = l2.mapv(|v| v as f64 - m2);
+    let (sa, sb) = (a.iter().map(|v| v * v).sum::<f64>(), b.iter().map(|v| v * v).sum::<f64>());
+    let k = 2 * s + 1;
+    let mut aa = Array2::zeros((k, k));
+    let mut cc = Array2::zeros((k, k));
+    for (i, dr) in (-(s as isize)..=s as isize).enumerate() {
+        for (j, dc) in (-(s as isize)..=s as isize).enumerate() {
+            let (mut x, mut y) = (0.0, 0.0);
+            for r in 0..h as isize {
+                let r2 = r + dr;
+                if r2 < 0 || r2 >= h as isize {
+                    continue;
+                }
+                for c in 0..w as isize {
+                    let c2 = c + dc;
+                    if c2 < 0 || c2 >= w as isize {
+                        continue;
+                    }
+                    let p = a[[r as usize, c as usize]];
+                    x += p * a[[r2 as usize, c2 as usize]];
+                    y += p * b[[r2 as usize, c2 as usize]];
+                }
+            }
+            aa[[i, j]] = x / sa;
+            cc[[i, j]] = y / (sa * sb).sqrt();
+        }
+    }
+    (aa, cc)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
+
+    fn noise(h: usize, w: usize, seed: u64) -> Array2<f32> {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        Array2::from_shape_fn((h, w), |_| rng.random_range(-1.0..1.0))
+    }
+
+    #[test]
+    fn fft_matches_direct_correlation() {
+        let a = noise(23, 19, 1);
+        let b = noise(23, 19, 2);
+        let win = vec![Window { index: [0, 0], center: (11.0, 9.0), rows: (0, 23), cols: (0, 19), excluded: None }];
+        let r = &correlate_pair(a.view(), b.view(), &win, 5)[0];
+        let (da, dc) = correlate_direct(a.view(), b.view(), 5);
+        for (x, y) in r.auto.iter().zip(da.iter()).chain(r.cross.iter().zip(dc.iter())) {
+            assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+        }
+        assert!((r.auto[[5, 5]] - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn shifted_frame_peaks_at_plus_d() {
+        // L2(p) = L1(p - d) with d = (2 rows, -3 columns).
+        let big = noise(80, 80, 3);
+        let l1 = big.slice(s![10..60, 10..60]).to_owned();
+        let l2 = big.slice(s![8..58, 13..63]).to_owned();
+        let win = vec![Window { index: [0, 0], center: (25.0, 25.0), rows: (0, 50), cols: (0, 50), excluded: None }];
+        let r = &correlate_pair(l1.view(), l2.view(), &win, 6)[0];
+        let (mut best, mut at) = (f64::MIN, (0, 0));
+        for ((i, j), &v) in r.cross.indexed_iter() {
+            if v > best {
+                best = v;
+                at = (i, j);
+            }
+        }
+        assert_eq!((at.0 as isize - 6, at.1 as isize - 6), (2, -3));
+    }
+
+    #[test]
+    fn flat_window_is_excluded_not_nan() {
+        let a = Array2::<f32>::from_elem((16, 16), 0.5);
+        let win = vec![Window { index: [0, 0], center: (8.0, 8.0), rows: (0, 16), cols: (0, 16), excluded: None }];
+        let r = &correlate_pair(a.view(), a.view(), &win, 3)[0];
+        assert_eq!(r.pairs, 0);
+        assert_eq!(r.flat_pairs, 1);
+        assert!(r.auto.iter().chain(r.cross.iter()).all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn pair_starts_are_spread_and_checked() {
+        assert_eq!(pair_starts(100, 1, 3).unwrap(), vec![0, 49, 98]);
+        assert!(pair_starts(10, 5, 6).is_err());
+    }
+}

@@ -1,0 +1,761 @@
+//! Displacement PDFs from `C = A * f` (thesis eq. 3.10/4.8) by Tikhonov-regularised,
+//! constrained least squares (eq. 3.12 with p = 2):
+//!
+//! `min_f  Σ_m (C(m) − (A*f)(m))² + α Σ (f(i) − f(i+1))²   s.t.  f ≥ 0,  Σ f = 1`,
+//!
+//! the differences taken between neighbours along both axes of the support.
+//!
+//! `f` lives on displacements `−M…M` (rows, columns); A is truncated to its significant
+//! support `|m| ≤ K`; the residual runs over every shift where `A*f` can be non-zero,
+//! `|m| ≤ M + K` (C must be known there).
+//!
+//! Two solvers reach the same optimum:
+//! - [`Solver::Clarabel`]: the interior-point QP, formulated so that it scales — the residual
+//!   `r = K f − c` is a variable, so the Hessian is `2·diag(α DᵀD, I)` (banded), and the
+//!   dense `KᵀK` is never formed;
+//! - [`Solver::Fast`]: FISTA with adaptive restart and exact Euclidean projection onto the
+//!   simplex, where the Gram operator `KᵀK` is the convolution with the autocorrelation of
+//!   A (exact, because the residual covers the full convolution), applied by one FFT pair.
+
+use crate::error::{Error, Result};
+use ndarray::{Array2, ArrayView2, s};
+use rustfft::num_complex::Complex64;
+use rustfft::{Fft, FftPlanner};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Which solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Solver {
+    /// Interior-point QP (Clarabel): the reference.
+    Clarabel,
+    /// Accelerated projected gradient: the same objective, much faster.
+    #[default]
+    Fast,
+}
+
+/// How large the PDF support is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Support {
+    /// From where the cross-correlation falls to its noise level, plus a margin.
+    #[default]
+    Auto,
+    /// A fixed half-width M (pixels): the support is (2M+1)².
+    #[serde(untagged)]
+    Fixed(usize),
+}
+
+impl std::str::FromStr for Support {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        if s == "auto" {
+            Ok(Support::Auto)
+        } else {
+            s.parse().map(Support::Fixed).map_err(|_| format!("`{s}`: expected `auto` or a half-width in pixels"))
+        }
+    }
+}
+
+/// Deconvolution parameters (thesis defaults: α = 0.01, p = 2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DeconvolveSettings {
+    /// Regularisation weight α of eq. 3.12.
+    pub alpha: f64,
+    /// Solver.
+    pub solver: Solver,
+    /// PDF support.
+    pub support: Support,
+    /// Kernel half-width K of A; `None` = where A falls below `kernel_threshold`.
+    pub kernel: Option<usize>,
+    /// |A| below this (relative to A(0) = 1) is outside the kernel's significant support.
+    pub kernel_threshold: f64,
+    /// Mass on the support's outer ring above this raises the edge warning.
+    pub edge_mass: f64,
+    /// Iteration limit of the fast solver.
+    pub max_iter: usize,
+    /// Stopping tolerance of the fast solver: the Frank–Wolfe duality gap relative to the
+    /// objective, an upper bound on `(F(f) − F*) / F(f)`.
+    pub tol: f64,
+}
+
+impl Default for DeconvolveSettings {
+    fn default() -> Self {
+        DeconvolveSettings {
+            alpha: 0.01,
+            solver: Solver::Fast,
+            support: Support::Auto,
+            kernel: None,
+            kernel_threshold: 0.02,
+            edge_mass: 0.02,
+            max_iter: 20_000,
+            tol: 1e-4,
+        }
+    }
+}
+
+impl DeconvolveSettings {
+    /// Checks ranges.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] naming the parameter.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.alpha.is_finite() && self.alpha >= 0.0) {
+            return Err(Error::invalid("alpha", format!("expected α ≥ 0, got {}", self.alpha)));
+        }
+        if matches!(self.support, Support::Fixed(0)) {
+            return Err(Error::invalid("support", "expected a half-width of at least 1 pixel"));
+        }
+        if self.max_iter == 0 {
+            return Err(Error::invalid("max_iter", "expected at least one iteration"));
+        }
+        Ok(())
+    }
+}
+
+/// Outcome of a solve: a status, never an `Err`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Status {
+    /// Converged to the requested accuracy.
+    Solved,
+    /// Converged to reduced accuracy.
+    AlmostSolved,
+    /// Stopped at the iteration limit.
+    MaxIterations,
+    /// The solver failed; the PDF must not be used.
+    Failed(String),
+    /// Nothing to solve (no usable correlation).
+    NoData,
+}
+
+impl Status {
+    /// True when the PDF can be used.
+    pub fn usable(&self) -> bool {
+        matches!(self, Status::Solved | Status::AlmostSolved)
+    }
+}
+
+/// A deconvolved PDF with its diagnostics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Deconvolution {
+    /// `f` on `(2Mr+1) × (2Mc+1)` displacements, rows then columns; sums to 1.
+    pub f: Array2<f64>,
+    /// Solver outcome.
+    pub status: Status,
+    /// Iterations taken.
+    pub iterations: usize,
+    /// Objective value of eq. 3.12 at `f`.
+    pub objective: f64,
+    /// `‖C − A*f‖ / ‖C‖` over the fitted shifts.
+    pub residual: f64,
+    /// Probability on the outermost ring of the support.
+    pub edge_mass: f64,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// Support half-widths M (rows, columns) used.
+    pub support: [usize; 2],
+    /// Kernel half-widths K (rows, columns) of A used.
+    pub kernel: [usize; 2],
+}
+
+/// The problem in the form both solvers take.
+struct Problem {
+    /// Support radii (rows, columns).
+    m: [usize; 2],
+    /// Kernel radii.
+    k: [usize; 2],
+    /// Kernel A on `(2kr+1) × (2kc+1)`.
+    a: Array2<f64>,
+    /// C on `(2(m+k)+1)` per axis.
+    c: Array2<f64>,
+    alpha: f64,
+}
+
+/// Smallest radius (per axis, Chebyshev rings) beyond which `|x| < thr` everywhere,
+/// for an array centred at its middle.
+fn radius_above(x: ArrayView2<f64>, thr: f64) -> [usize; 2] {
+    let (h, w) = x.dim();
+    let (cr, cc) = (h / 2, w / 2);
+    let mut rr = [0usize; 2];
+    for ((i, j), &v) in x.indexed_iter() {
+        if v.abs() >= thr {
+            rr[0] = rr[0].max(i.abs_diff(cr));
+            rr[1] = rr[1].max(j.abs_diff(cc));
+        }
+    }
+    rr
+}
+
+/// Chooses the support radius from C: where C stays above its noise level (estimated
+/// from the outermost two rings of C) or 2 % of its peak, whichever is larger, plus 2 px.
+pub fn auto_support(c: ArrayView2<f64>, kernel: [usize; 2]) -> [usize; 2] {
+    let (h, w) = c.dim();
+    let (sr, sc) = (h / 2, w / 2);
+    let mut ring = Vec::new();
+    for ((i, j), &v) in c.indexed_iter() {
+        if i.abs_diff(sr) + 2 > sr || j.abs_diff(sc) + 2 > sc {
+            ring.push(v);
+        }
+    }
+    let mean = ring.iter().sum::<f64>() / ring.len().max(1) as f64;
+    let sd = (ring.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / ring.len().max(1) as f64).sqrt();
+    let peak = c.iter().cloned().fold(0.0f64, f64::max);
+    let thr = (4.0 * sd).max(0.02 * peak);
+    let r = radius_above(c, thr);
+    [(r[0] + 2).clamp(1, sr.saturating_sub(kernel[0]).max(1)), (r[1] + 2).clamp(1, sc.saturating_sub(kernel[1]).max(1))]
+}
+
+/// Builds the problem from A and C on a common `(2S+1)` grid per axis (S may differ by axis).
+fn problem(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettings) -> Result<Problem> {
+    if a.dim() != c.dim() || a.nrows() % 2 == 0 || a.ncols() % 2 == 0 {
+        return Err(Error::invalid(
+            "correlations",
+            format!("A {:?} and C {:?} must share an odd shape", a.dim(), c.dim()),
+        ));
+    }
+    if a.iter().chain(c.iter()).any(|v| !v.is_finite()) {
+        return Err(Error::invalid("correlations", "A and C must be finite"));
+    }
+    let s = [a.nrows() / 2, a.ncols() / 2];
+    let k = match set.kernel {
+        Some(k) => [k.min(s[0]), k.min(s[1])],
+        None => {
+            let r = radius_above(a, set.kernel_threshold);
+            [r[0].min(s[0] / 2), r[1].min(s[1] / 2)]
+        }
+    };
+    let m = match set.support {
+        Support::Fixed(m) => [m.min(s[0]), m.min(s[1])],
+        Support::Auto => auto_support(c, k),
+    };
+    // 1-D problems (one axis of size 1) keep radius 0 on that axis.
+    let m = [if s[0] == 0 { 0 } else { m[0].max(1) }, if s[1] == 0 { 0 } else { m[1].max(1) }];
+    let k = [k[0].min(s[0].saturating_sub(m[0])), k[1].min(s[1].saturating_sub(m[1]))];
+    let ak = a.slice(s![s[0] - k[0]..=s[0] + k[0], s[1] - k[1]..=s[1] + k[1]]).to_owned();
+    let (er, ec) = (m[0] + k[0], m[1] + k[1]);
+    let cc = c.slice(s![s[0] - er..=s[0] + er, s[1] - ec..=s[1] + ec]).to_owned();
+    Ok(Problem { m, k, a: ak, c: cc, alpha: set.alpha })
+}
+
+impl Problem {
+    fn n(&self) -> [usize; 2] {
+        [2 * self.m[0] + 1, 2 * self.m[1] + 1]
+    }
+    /// `A * f` over the residual range (full convolution).
+    fn apply(&self, f: &Array2<f64>) -> Array2<f64> {
+        let mut out = Array2::zeros(self.c.dim());
+        let (kh, kw) = self.a.dim();
+        for ((i, j), &fv) in f.indexed_iter() {
+            if fv == 0.0 {
+                continue;
+            }
+            let mut o = out.slice_mut(s![i..i + kh, j..j + kw]);
+            o.scaled_add(fv, &self.a);
+        }
+        out
+    }
+    /// `Kᵀ c`: the correlation of C with A on the support.
+    fn kt(&self, c: &Array2<f64>) -> Array2<f64> {
+        let (kh, kw) = self.a.dim();
+        let n = self.n();
+        Array2::from_shape_fn((n[0], n[1]), |(i, j)| (&c.slice(s![i..i + kh, j..j + kw]) * &self.a).sum())
+    }
+    /// `Σ (f(i) − f(i+1))²` along both axes, and `DᵀD f`.
+    fn smooth(f: &Array2<f64>) -> (f64, Array2<f64>) {
+        let mut g = Array2::zeros(f.dim());
+        let v = Self::smooth_into(f, &mut g);
+        (v, g)
+    }
+    /// As [`Problem::smooth`], writing `DᵀD f` into `g`.
+    fn smooth_into(f: &Array2<f64>, g: &mut Array2<f64>) -> f64 {
+        let (h, w) = f.dim();
+        g.fill(0.0);
+        let mut v = 0.0;
+        for i in 0..h {
+            for j in 0..w {
+                if j + 1 < w {
+                    let d = f[[i, j]] - f[[i, j + 1]];
+                    v += d * d;
+                    g[[i, j]] += d;
+                    g[[i, j + 1]] -= d;
+                }
+                if i + 1 < h {
+                    let d = f[[i, j]] - f[[i + 1, j]];
+                    v += d * d;
+                    g[[i, j]] += d;
+                    g[[i + 1, j]] -= d;
+                }
+            }
+        }
+        v
+    }
+    fn objective(&self, f: &Array2<f64>) -> (f64, f64) {
+        let r = &self.apply(f) - &self.c;
+        let rr = r.iter().map(|v| v * v).sum::<f64>();
+        let (sm, _) = Self::smooth(f);
+        (rr + self.alpha * sm, (rr / self.c.iter().map(|v| v * v).sum::<f64>().max(1e-300)).sqrt())
+    }
+}
+
+/// Deconvolves one window: `a` and `c` are the averaged correlations on `(2S+1)` shifts
+/// per axis (a 1-row array gives the 1-D problem of the thesis' chapter 3).
+///
+/// # Errors
+/// [`Error::Invalid`] for mismatched or non-finite inputs or bad settings (solver
+/// trouble is a [`Status`], not an error).
+///
+/// # Example
+/// ```
+/// use ndarray::Array2;
+/// use xrheo_core::deconvolve::{deconvolve, DeconvolveSettings, Support};
+/// // A Gaussian auto-correlation, and C = A shifted by (+1 row, −2 columns).
+/// let g = |r: f64, c: f64| (-(r * r + c * c) / 4.0).exp();
+/// let a = Array2::from_shape_fn((15, 15), |(i, j)| g(i as f64 - 7.0, j as f64 - 7.0));
+/// let c = Array2::from_shape_fn((15, 15), |(i, j)| g(i as f64 - 8.0, j as f64 - 5.0));
+/// let set = DeconvolveSettings { support: Support::Fixed(3), kernel: Some(4), ..Default::default() };
+/// let d = deconvolve(a.view(), c.view(), &set).unwrap();
+/// assert!(d.status.usable());
+/// approx::assert_abs_diff_eq!(d.f[[4, 1]], 1.0, epsilon = 0.05);
+/// ```
+pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettings) -> Result<Deconvolution> {
+    set.validate()?;
+    let t0 = std::time::Instant::now();
+    let p = problem(a, c, set)?;
+    if p.c.iter().all(|&v| v == 0.0) && p.a.iter().all(|&v| v == 0.0) {
+        let n = p.n();
+        return Ok(Deconvolution {
+            f: Array2::from_elem((n[0], n[1]), 1.0 / (n[0] * n[1]) as f64),
+            status: Status::NoData,
+            iterations: 0,
+            objective: 0.0,
+            residual: 0.0,
+            edge_mass: 0.0,
+            seconds: 0.0,
+            support: p.m,
+            kernel: p.k,
+        });
+    }
+    let (f, status, iterations) = match set.solver {
+        Solver::Clarabel => solve_clarabel(&p),
+        Solver::Fast => solve_fast(&p, set.max_iter, set.tol),
+    };
+    let (objective, residual) = p.objective(&f);
+    let edge_mass = edge(&f);
+    Ok(Deconvolution {
+        f,
+        status,
+        iterations,
+        objective,
+        residual,
+        edge_mass,
+        seconds: t0.elapsed().as_secs_f64(),
+        support: p.m,
+        kernel: p.k,
+    })
+}
+
+/// Probability on the outermost ring of the support (per non-trivial axis).
+pub fn edge(f: &Array2<f64>) -> f64 {
+    let (h, w) = f.dim();
+    f.indexed_iter()
+        .filter(|((i, j), _)| (h > 1 && (*i == 0 || *i == h - 1)) || (w > 1 && (*j == 0 || *j == w - 1)))
+        .map(|(_, v)| v)
+        .sum()
+}
+
+fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT};
+    let n = p.n();
+    let nf = n[0] * n[1];
+    let (ch, cw) = p.c.dim();
+    let nr = ch * cw;
+    let (kh, kw) = p.a.dim();
+    // Variables x = [f (nf), r (nr)]; rows: K f − r = c (nr), Σ f = 1 (1), −f ≤ 0 (nf).
+    let mut a_col = vec![0usize];
+    let (mut a_row, mut a_val) = (Vec::new(), Vec::new());
+    let mut p_col = vec![0usize];
+    let (mut p_row, mut p_val) = (Vec::new(), Vec::new());
+    for i in 0..n[0] {
+        for j in 0..n[1] {
+            let col = i * n[1] + j;
+            for u in 0..kh {
+                for v in 0..kw {
+                    let val = p.a[[u, v]];
+                    if val != 0.0 {
+                        a_row.push((i + u) * cw + (j + v));
+                        a_val.push(val);
+                    }
+                }
+            }
+            a_row.push(nr);
+            a_val.push(1.0);
+            a_row.push(nr + 1 + col);
+            a_val.push(-1.0);
+            a_col.push(a_row.len());
+            // Upper triangle of 2α DᵀD: neighbours with smaller index, then the diagonal.
+            let mut deg = 0.0;
+            for (di, dj) in [(-1isize, 0isize), (0, -1), (0, 1), (1, 0)] {
+                let (ii, jj) = (i as isize + di, j as isize + dj);
+                if ii >= 0 && jj >= 0 && (ii as usize) < n[0] && (jj as usize) < n[1] {
+                    deg += 1.0;
+                    let other = ii as usize * n[1] + jj as usize;
+                    if other < col {
+                        p_row.push(other);
+                        p_val.push(-2.0 * p.alpha);
+                    }
+                }
+            }
+            p_row.push(col);
+            p_val.push(2.0 * p.alpha * deg + 1e-12);
+            p_col.push(p_row.len());
+        }
+    }
+    for m in 0..nr {
+        a_row.push(m);
+        a_val.push(-1.0);
+        a_col.push(a_row.len());
+        p_row.push(nf + m);
+        p_val.push(2.0);
+        p_col.push(p_row.len());
+    }
+    let nx = nf + nr;
+    let pm = CscMatrix::new(nx, nx, p_col, p_row, p_val);
+    let am = CscMatrix::new(nr + 1 + nf, nx, a_col, a_row, a_val);
+    let mut b: Vec<f64> = p.c.iter().copied().collect();
+    b.push(1.0);
+    b.extend(std::iter::repeat_n(0.0, nf));
+    let q = vec![0.0; nx];
+    let cones = [ZeroConeT(nr + 1), NonnegativeConeT(nf)];
+    // The objective can be ~1e-6 of ‖C‖² on clean data: Clarabel's default absolute gap
+    // (1e-8) would then be a 1e-2 relative error, so tighten the gaps.
+    let settings =
+        DefaultSettings { verbose: false, tol_gap_abs: 1e-12, tol_gap_rel: 1e-10, ..DefaultSettings::default() };
+    let mut solver = match DefaultSolver::new(&pm, &q, &am, &b, &cones, settings) {
+        Ok(s) => s,
+        Err(e) => return (Array2::from_elem((n[0], n[1]), 1.0 / nf as f64), Status::Failed(format!("{e:?}")), 0),
+    };
+    solver.solve();
+    let status = match solver.solution.status {
+        SolverStatus::Solved => Status::Solved,
+        SolverStatus::AlmostSolved => Status::AlmostSolved,
+        SolverStatus::MaxIterations | SolverStatus::MaxTime => Status::MaxIterations,
+        other => Status::Failed(format!("{other:?}")),
+    };
+    let mut f = Array2::from_shape_fn((n[0], n[1]), |(i, j)| solver.solution.x[i * n[1] + j].max(0.0));
+    let s = f.sum();
+    if s > 0.0 {
+        f /= s;
+    }
+    (f, status, solver.solution.iterations as usize)
+}
+
+/// Euclidean projection onto the probability simplex (Michelot 1986): repeatedly drop the
+/// entries below the current threshold; exact, usually a handful of O(n) passes.
+pub fn project_simplex(v: &mut [f64]) {
+    let mut active: Vec<usize> = (0..v.len()).collect();
+    let mut theta;
+    loop {
+        let sum: f64 = active.iter().map(|&i| v[i]).sum();
+        theta = (sum - 1.0) / active.len() as f64;
+        let before = active.len();
+        active.retain(|&i| v[i] > theta);
+        if active.len() == before || active.is_empty() {
+            break;
+        }
+    }
+    for x in v.iter_mut() {
+        *x = (*x - theta).max(0.0);
+    }
+}
+
+/// The Gram operator `f ↦ KᵀK f = R * f` (R the autocorrelation of the kernel), by FFT.
+struct Gram {
+    p: [usize; 2],
+    n: [usize; 2],
+    rhat: Vec<Complex64>,
+    fwd: [Arc<dyn Fft<f64>>; 2],
+    inv: [Arc<dyn Fft<f64>>; 2],
+    buf: Vec<Complex64>,
+    col: Vec<Complex64>,
+    scratch: Vec<Complex64>,
+    lmax: f64,
+}
+
+impl Gram {
+    fn new(pr: &Problem) -> Self {
+        let n = pr.n();
+        let (kh, kw) = pr.a.dim();
+        let fast = |x: usize| crate::correlate::fast_len_pub(x);
+        let p = [fast(n[0] + kh - 1), fast(n[1] + kw - 1)];
+        let mut planner = FftPlanner::<f64>::new();
+        let fwd = [planner.plan_fft_forward(p[0]), planner.plan_fft_forward(p[1])];
+        let inv = [planner.plan_fft_inverse(p[0]), planner.plan_fft_inverse(p[1])];
+        let sl = fwd.iter().chain(inv.iter()).map(|f| f.get_inplace_scratch_len()).max().unwrap_or(0);
+        // R(d) = Σ_u A(u) A(u + d), |d| ≤ 2k, placed circularly.
+        let mut r = vec![Complex64::default(); p[0] * p[1]];
+        for u0 in 0..kh {
+            for u1 in 0..kw {
+                for v0 in 0..kh {
+                    for v1 in 0..kw {
+                        let d0 = (v0 as isize - u0 as isize).rem_euclid(p[0] as isize) as usize;
+                        let d1 = (v1 as isize - u1 as isize).rem_euclid(p[1] as isize) as usize;
+                        r[d0 * p[1] + d1].re += pr.a[[u0, u1]] * pr.a[[v0, v1]];
+                    }
+                }
+            }
+        }
+        let mut g = Gram {
+            p,
+            n,
+            rhat: Vec::new(),
+            fwd,
+            inv,
+            buf: vec![Complex64::default(); p[0] * p[1]],
+            col: vec![Complex64::default(); p[0]],
+            scratch: vec![Complex64::default(); sl],
+            lmax: 0.0,
+        };
+        g.fft2(&mut r, true);
+        g.lmax = r.iter().map(|z| z.re).fold(0.0, f64::max);
+        g.rhat = r;
+        g
+    }
+    fn fft2(&mut self, x: &mut [Complex64], forward: bool) {
+        let [p0, p1] = self.p;
+        let (a, b) = if forward { (&self.fwd[0], &self.fwd[1]) } else { (&self.inv[0], &self.inv[1]) };
+        for row in x.chunks_mut(p1) {
+            b.process_with_scratch(row, &mut self.scratch);
+        }
+        for j in 0..p1 {
+            for i in 0..p0 {
+                self.col[i] = x[i * p1 + j];
+            }
+            a.process_with_scratch(&mut self.col, &mut self.scratch);
+            for i in 0..p0 {
+                x[i * p1 + j] = self.col[i];
+            }
+        }
+    }
+    fn apply(&mut self, f: &Array2<f64>, out: &mut Array2<f64>) {
+        let [p0, p1] = self.p;
+        let mut buf = std::mem::take(&mut self.buf);
+        buf.iter_mut().for_each(|z| *z = Complex64::default());
+        for ((i, j), &v) in f.indexed_iter() {
+            buf[i * p1 + j].re = v;
+        }
+        self.fft2(&mut buf, true);
+        for (z, r) in buf.iter_mut().zip(self.rhat.iter()) {
+            *z *= r;
+        }
+        self.fft2(&mut buf, false);
+        let scale = 1.0 / (p0 * p1) as f64;
+        for i in 0..self.n[0] {
+            for j in 0..self.n[1] {
+                out[[i, j]] = buf[i * p1 + j].re * scale;
+            }
+        }
+        self.buf = buf;
+    }
+}
+
+fn solve_fast(p: &Problem, max_iter: usize, tol: f64) -> (Array2<f64>, Status, usize) {
+    let n = p.n();
+    let mut gram = Gram::new(p);
+    let ktc = p.kt(&p.c);
+    let cc: f64 = p.c.iter().map(|v| v * v).sum();
+    // Lipschitz constant of ∇F = 2(KᵀK f − Kᵀc) + 2α DᵀD f; ‖DᵀD‖ ≤ 8 in 2-D (4 in 1-D).
+    let dmax = if n[0] > 1 && n[1] > 1 { 8.0 } else { 4.0 };
+    let lip = 2.0 * (1.05 * gram.lmax + p.alpha * dmax) + 1e-300;
+    let step = 1.0 / lip;
+    let shape = (n[0], n[1]);
+    let mut f = Array2::from_elem(shape, 1.0 / (n[0] * n[1]) as f64);
+    let mut y = f.clone();
+    let mut next = f.clone();
+    let (mut ky, mut kf, mut dtd) = (Array2::zeros(shape), Array2::zeros(shape), Array2::zeros(shape));
+    let mut t = 1.0f64;
+    let mut gap_rel = f64::INFINITY;
+    let mut it = 0;
+    // Certificate: the Frank–Wolfe gap ∇F(f)·f − min ∇F(f) ≥ F(f) − F*.
+    let certify = |f: &Array2<f64>, kf: &mut Array2<f64>, dtd: &mut Array2<f64>, gram: &mut Gram| -> f64 {
+        gram.apply(f, kf);
+        let sm = Problem::smooth_into(f, dtd);
+        let fval = (f * &*kf).sum() - 2.0 * (f * &ktc).sum() + cc + p.alpha * sm;
+        let g = (&*kf - &ktc) * 2.0 + &*dtd * (2.0 * p.alpha);
+        let gap = (&g * f).sum() - g.iter().cloned().fold(f64::INFINITY, f64::min);
+        gap.max(0.0) / fval.max(1e-14 * cc).max(1e-300)
+    };
+    while it < max_iter {
+        it += 1;
+        gram.apply(&y, &mut ky);
+        Problem::smooth_into(&y, &mut dtd);
+        ndarray::Zip::from(&mut next).and(&y).and(&ky).and(&ktc).and(&dtd).for_each(|x, &yv, &kyv, &b, &d| {
+            *x = yv - 2.0 * step * ((kyv - b) + p.alpha * d);
+        });
+        if let Some(sl) = next.as_slice_mut() {
+            project_simplex(sl);
+        }
+        // Gradient-based adaptive restart (O'Donoghue & Candès 2015).
+        let restart =
+            ndarray::Zip::from(&y).and(&next).and(&f).fold(0.0, |acc, &yv, &x1, &x0| acc + (yv - x1) * (x1 - x0)) > 0.0;
+        let t1 = if restart { 1.0 } else { 0.5 * (1.0 + (1.0 + 4.0 * t * t).sqrt()) };
+        let beta = if restart { 0.0 } else { (t - 1.0) / t1 };
+        ndarray::Zip::from(&mut y).and(&next).and(&f).for_each(|yv, &x1, &x0| *yv = x1 + beta * (x1 - x0));
+        t = t1;
+        std::mem::swap(&mut f, &mut next);
+        if it % 10 == 0 {
+            gap_rel = certify(&f, &mut kf, &mut dtd, &mut gram);
+            if gap_rel <= tol {
+                return (f, Status::Solved, it);
+            }
+        }
+    }
+    gap_rel = gap_rel.min(certify(&f, &mut kf, &mut dtd, &mut gram));
+    let status = if gap_rel <= tol {
+        Status::Solved
+    } else if gap_rel <= 1e-2 {
+        Status::AlmostSolved
+    } else {
+        Status::MaxIterations
+    };
+    (f, status, it)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gauss_kernel(s: usize, w: f64) -> Array2<f64> {
+        let n = 2 * s + 1;
+        Array2::from_shape_fn((n, n), |(i, j)| {
+            let (r, c) = (i as f64 - s as f64, j as f64 - s as f64);
+            (-(r * r + c * c) / (2.0 * w * w)).exp()
+        })
+    }
+
+    /// C = A * f_true on the full grid (2S+1)², A truncated to radius k.
+    fn synth(f_true: &Array2<f64>, s: usize, k: usize, w: f64) -> (Array2<f64>, Array2<f64>) {
+        let a_full = gauss_kernel(s, w);
+        let mut a = Array2::zeros(a_full.dim());
+        a.slice_mut(s![s - k..=s + k, s - k..=s + k]).assign(&a_full.slice(s![s - k..=s + k, s - k..=s + k]));
+        let m = f_true.nrows() / 2;
+        let mut c = Array2::zeros(a.dim());
+        for ((i, j), &fv) in f_true.indexed_iter() {
+            let (di, dj) = (i as isize - m as isize, j as isize - m as isize);
+            for ((u, v), &av) in a.indexed_iter() {
+                let (x, y) = (u as isize + di, v as isize + dj);
+                if x >= 0 && y >= 0 && (x as usize) < c.nrows() && (y as usize) < c.ncols() {
+                    c[[x as usize, y as usize]] += fv * av;
+                }
+            }
+        }
+        (a, c)
+    }
+
+    fn cases() -> Vec<(&'static str, Array2<f64>)> {
+        let m = 6;
+        let n = 2 * m + 1;
+        let norm = |mut f: Array2<f64>| {
+            let s = f.sum();
+            f /= s;
+            f
+        };
+        let gauss = norm(Array2::from_shape_fn((n, n), |(i, j)| {
+            let (r, c) = (i as f64 - 7.0, j as f64 - 5.0);
+            (-(r * r + c * c) / (2.0 * 1.5 * 1.5)).exp()
+        }));
+        let bimodal = norm(Array2::from_shape_fn((n, n), |(i, j)| {
+            let g = |r: f64, c: f64| (-(r * r + c * c) / 2.0).exp();
+            g(i as f64 - 3.5, j as f64 - 6.0) + g(i as f64 - 9.0, j as f64 - 6.0)
+        }));
+        let strip =
+            norm(Array2::from_shape_fn(
+                (n, n),
+                |(i, j)| if (2..=10).contains(&i) && (5..=7).contains(&j) { 1.0 } else { 0.0 },
+            ));
+        vec![("gaussian", gauss), ("bimodal", bimodal), ("strip", strip)]
+    }
+
+    #[test]
+    fn exact_cases_recovered_by_both_solvers() {
+        for (name, f_true) in cases() {
+            let (a, c) = synth(&f_true, 11, 5, 1.2);
+            let mut set =
+                DeconvolveSettings { support: Support::Fixed(6), kernel: Some(5), alpha: 1e-4, ..Default::default() };
+            let fast = deconvolve(a.view(), c.view(), &set).unwrap();
+            set.solver = Solver::Clarabel;
+            let qp = deconvolve(a.view(), c.view(), &set).unwrap();
+            for d in [&fast, &qp] {
+                let l1: f64 = (&d.f - &f_true).iter().map(|v| v.abs()).sum();
+                assert!(d.status.usable(), "{name}: {:?}", d.status);
+                assert!(l1 < 0.02, "{name}: L1 {l1} ({:?})", d.status);
+            }
+            let rel = (fast.objective - qp.objective).abs() / qp.objective.abs().max(1e-12);
+            assert!(
+                rel < 1e-4 || (fast.objective - qp.objective).abs() < 1e-9,
+                "{name}: objectives {} vs {}",
+                fast.objective,
+                qp.objective
+            );
+        }
+    }
+
+    #[test]
+    fn solvers_agree_at_the_default_alpha() {
+        let (_, f_true) = &cases()[1];
+        let (a, c) = synth(f_true, 11, 5, 1.2);
+        let mut set = DeconvolveSettings { support: Support::Fixed(6), kernel: Some(5), ..Default::default() };
+        let fast = deconvolve(a.view(), c.view(), &set).unwrap();
+        set.solver = Solver::Clarabel;
+        let qp = deconvolve(a.view(), c.view(), &set).unwrap();
+        let rel = (fast.objective - qp.objective) / qp.objective;
+        assert!(rel.abs() < 1e-4, "fast {} vs clarabel {}", fast.objective, qp.objective);
+    }
+
+    #[test]
+    fn simplex_projection_is_exact() {
+        let mut v = vec![0.5, 0.9, -0.2, 0.3];
+        project_simplex(&mut v);
+        assert!((v.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        assert!(v.iter().all(|&x| x >= 0.0));
+        // KKT: the positive entries share v_i - x_i = θ = (0.5 + 0.9 + 0.3 - 1) / 3.
+        let th = 0.7 / 3.0;
+        assert!((v[0] - (0.5 - th)).abs() < 1e-12 && (v[1] - (0.9 - th)).abs() < 1e-12 && v[2] == 0.0);
+        assert!((v[3] - (0.3 - th)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn zero_correlations_give_no_data_not_nan() {
+        let z = Array2::<f64>::zeros((11, 11));
+        let d = deconvolve(z.view(), z.view(), &DeconvolveSettings::default()).unwrap();
+        assert_eq!(d.status, Status::NoData);
+        assert!(d.f.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn one_dimensional_variant() {
+        let s = 12;
+        let a = Array2::from_shape_fn((1, 2 * s + 1), |(_, j)| (-((j as f64 - s as f64).powi(2)) / 3.0).exp());
+        let c = Array2::from_shape_fn((1, 2 * s + 1), |(_, j)| {
+            0.5 * (-((j as f64 - s as f64 - 2.0).powi(2)) / 3.0).exp()
+                + 0.5 * (-((j as f64 - s as f64 + 3.0).powi(2)) / 3.0).exp()
+        });
+        let set = DeconvolveSettings { support: Support::Fixed(5), kernel: Some(6), alpha: 1e-5, ..Default::default() };
+        let d = deconvolve(a.view(), c.view(), &set).unwrap();
+        assert_eq!(d.f.dim(), (1, 11));
+        assert!((d.f[[0, 7]] - 0.5).abs() < 0.05 && (d.f[[0, 2]] - 0.5).abs() < 0.05, "{:?}", d.f);
+    }
+
+    #[test]
+    fn mass_beyond_the_support_piles_on_the_edge() {
+        let n = 13;
+        let mut f_true = Array2::zeros((n + 8, n + 8));
+        f_true[[10, 19]] = 1.0; // displacement (0, +9): beyond a support of half-width 6
+        let (a, c) = synth(&f_true, 16, 4, 1.2);
+        let set = DeconvolveSettings { support: Support::Fixed(6), kernel: Some(4), ..Default::default() };
+        let d = deconvolve(a.view(), c.view(), &set).unwrap();
+        assert!(d.edge_mass > set.edge_mass, "edge mass {}", d.edge_mass);
+    }
+}

@@ -1,0 +1,380 @@
+//! Random-path matching of two orthogonal views, slice by slice (thesis eqs. 3.15–3.17,
+//! after Baker et al. 2018).
+//!
+//! In one slice, cell (p, q) must take one unused candidate of view A's window q (whose ray
+//! runs along p) and one of view B's window p (ray along q). A path visits the cells in a
+//! random order and at each takes the closest remaining pair, `ε = |a − b|` (eq. 3.16),
+//! assigning `(a + b)/2` (eq. 3.17); its error is `E = Σ ε` (eq. 3.15). Each window's
+//! remaining candidates stay sorted, so the closest pair is found by a linear merge:
+//! O(N) per cell and O(N³) per path instead of O(N⁴).
+//!
+//! `paths` paths run in parallel (rayon); the `best` of lowest E are averaged. Every path's
+//! random order comes from `(seed, slice, path index)` alone, so the result is bit-identical
+//! for any number of threads. `path_spread` — the standard deviation of a cell's value over
+//! the best paths — measures how non-unique the placement is.
+
+use crate::error::{Error, Result};
+use ndarray::Array2;
+use rand::{SeedableRng, rngs::Xoshiro256PlusPlus, seq::SliceRandom};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Matching parameters (thesis defaults: 5000 paths, best 50).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MatchSettings {
+    /// Random paths per slice.
+    pub paths: usize,
+    /// Lowest-error paths averaged.
+    pub best: usize,
+    /// Seed of every path's random order.
+    pub seed: u64,
+    /// A slice whose median path spread exceeds this fraction of its candidates' spread
+    /// is reported as non-unique. Calibrated on the thesis' chapter-3 flow from exact PDFs:
+    /// the median ratio is 0.29 with beams at 45° to the antisymmetry lines and 0.79 along
+    /// them; 0.5 separates the two.
+    pub spread_warning: f64,
+}
+
+impl Default for MatchSettings {
+    fn default() -> Self {
+        MatchSettings { paths: 5000, best: 50, seed: 2018, spread_warning: 0.5 }
+    }
+}
+
+impl MatchSettings {
+    /// Checks `1 ≤ best ≤ paths`.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] naming the parameter.
+    pub fn validate(&self) -> Result<()> {
+        if self.paths == 0 || self.best == 0 || self.best > self.paths {
+            return Err(Error::invalid(
+                "paths/best",
+                format!("expected 1 ≤ best ≤ paths, got best {} and paths {}", self.best, self.paths),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One slice to match.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SliceProblem {
+    /// `[np, nq]`.
+    pub shape: [usize; 2],
+    /// View A's candidates per window q (cells (·, q)), any order; empty when the window
+    /// is excluded (its cells stay undetermined).
+    pub a: Vec<Vec<f64>>,
+    /// View B's candidates per window p (cells (p, ·)).
+    pub b: Vec<Vec<f64>>,
+    /// The cells with material, `(p, q)`.
+    pub cells: Vec<(usize, usize)>,
+}
+
+/// The matched slice.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SliceMatch {
+    /// Mean of the best paths' values; NaN where there is no cell or no candidate.
+    pub value: Array2<f64>,
+    /// Mean `ε` of the cell over the best paths.
+    pub error: Array2<f64>,
+    /// Standard deviation of the cell's value over the best paths.
+    pub spread: Array2<f64>,
+    /// `E` of the best paths, ascending.
+    pub best_errors: Vec<f64>,
+    /// Standard deviation of all candidates (the scale `spread` is compared with).
+    pub candidate_spread: f64,
+    /// Median of `spread` over cells relative to `candidate_spread`.
+    pub spread_ratio: f64,
+}
+
+struct Flat {
+    data: Vec<f64>,
+    start: Vec<usize>,
+    len: Vec<usize>,
+}
+
+impl Flat {
+    fn new(v: &[Vec<f64>]) -> Flat {
+        let mut data = Vec::new();
+        let mut start = Vec::new();
+        let mut len = Vec::new();
+        for w in v {
+            start.push(data.len());
+            len.push(w.len());
+            let mut s = w.clone();
+            s.sort_by(f64::total_cmp);
+            data.extend(s);
+        }
+        Flat { data, start, len }
+    }
+}
+
+fn splitmix(mut x: u64) -> u64 {
+    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^ (x >> 31)
+}
+
+/// One path; writes `(value, ε)` per cell (in `cells` order) into `out` when given.
+fn run_path(prob: &SliceProblem, a0: &Flat, b0: &Flat, seed: u64, mut out: Option<&mut [(f64, f64)]>) -> f64 {
+    let mut order: Vec<usize> = (0..prob.cells.len()).collect();
+    order.shuffle(&mut Xoshiro256PlusPlus::seed_from_u64(seed));
+    let mut a = a0.data.clone();
+    let mut b = b0.data.clone();
+    let mut la = a0.len.clone();
+    let mut lb = b0.len.clone();
+    let mut total = 0.0;
+    for &ci in &order {
+        let (p, q) = prob.cells[ci];
+        let (sa, na, sb, nb) = (a0.start[q], la[q], b0.start[p], lb[p]);
+        if na == 0 || nb == 0 {
+            if let Some(o) = out.as_deref_mut() {
+                o[ci] = (f64::NAN, f64::NAN);
+            }
+            continue;
+        }
+        let (wa, wb) = (&a[sa..sa + na], &b[sb..sb + nb]);
+        let (mut i, mut j, mut best, mut bi, mut bj) = (0, 0, f64::INFINITY, 0, 0);
+        while i < na && j < nb {
+            let d = wa[i] - wb[j];
+            if d.abs() < best {
+                best = d.abs();
+                bi = i;
+                bj = j;
+            }
+            if d < 0.0 { i += 1 } else { j += 1 }
+        }
+        let v = 0.5 * (wa[bi] + wb[bj]);
+        a.copy_within(sa + bi + 1..sa + na, sa + bi);
+        b.copy_within(sb + bj + 1..sb + nb, sb + bj);
+        la[q] -= 1;
+        lb[p] -= 1;
+        total += best;
+        if let Some(o) = out.as_deref_mut() {
+            o[ci] = (v, best);
+        }
+    }
+    total
+}
+
+/// Matches one slice; `slice_id` decorrelates the paths of different slices.
+///
+/// # Errors
+/// [`Error::Invalid`] when a window's candidate count differs from its number of cells,
+/// or the settings are out of range.
+pub fn match_slice(prob: &SliceProblem, set: &MatchSettings, slice_id: u64) -> Result<SliceMatch> {
+    set.validate()?;
+    let [np, nq] = prob.shape;
+    if prob.a.len() != nq || prob.b.len() != np {
+        return Err(Error::invalid(
+            "slice",
+            format!("{} A windows and {} B windows for a {np}×{nq} slice", prob.a.len(), prob.b.len()),
+        ));
+    }
+    let (mut ca, mut cb) = (vec![0usize; nq], vec![0usize; np]);
+    for &(p, q) in &prob.cells {
+        if p >= np || q >= nq {
+            return Err(Error::invalid("slice", format!("cell ({p}, {q}) outside {np}×{nq}")));
+        }
+        ca[q] += 1;
+        cb[p] += 1;
+    }
+    for (q, w) in prob.a.iter().enumerate() {
+        if !w.is_empty() && w.len() != ca[q] {
+            return Err(Error::invalid("slice", format!("window A{q} has {} candidates for {} cells", w.len(), ca[q])));
+        }
+    }
+    for (p, w) in prob.b.iter().enumerate() {
+        if !w.is_empty() && w.len() != cb[p] {
+            return Err(Error::invalid("slice", format!("window B{p} has {} candidates for {} cells", w.len(), cb[p])));
+        }
+    }
+    if prob.a.iter().chain(prob.b.iter()).flatten().any(|v| !v.is_finite()) {
+        return Err(Error::invalid("slice", "candidates must be finite"));
+    }
+    let (fa, fb) = (Flat::new(&prob.a), Flat::new(&prob.b));
+    let base = splitmix(set.seed ^ splitmix(slice_id));
+    let seed_of = |k: usize| splitmix(base ^ (k as u64).wrapping_mul(0xD6E8_FEB8_6659_FD93));
+    let mut errs: Vec<(f64, usize)> =
+        (0..set.paths).into_par_iter().map(|k| (run_path(prob, &fa, &fb, seed_of(k), None), k)).collect();
+    errs.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+    errs.truncate(set.best);
+    let n = prob.cells.len();
+    let runs: Vec<Vec<(f64, f64)>> = errs
+        .par_iter()
+        .map(|&(_, k)| {
+            let mut o = vec![(f64::NAN, f64::NAN); n];
+            run_path(prob, &fa, &fb, seed_of(k), Some(&mut o));
+            o
+        })
+        .collect();
+    let mut value = Array2::from_elem((np, nq), f64::NAN);
+    let mut error = Array2::from_elem((np, nq), f64::NAN);
+    let mut spread = Array2::from_elem((np, nq), f64::NAN);
+    let kb = runs.len() as f64;
+    let mut spreads = Vec::new();
+    for (ci, &(p, q)) in prob.cells.iter().enumerate() {
+        if runs.iter().any(|r| r[ci].0.is_nan()) {
+            continue;
+        }
+        let m = runs.iter().map(|r| r[ci].0).sum::<f64>() / kb;
+        let e = runs.iter().map(|r| r[ci].1).sum::<f64>() / kb;
+        let s = (runs.iter().map(|r| (r[ci].0 - m).powi(2)).sum::<f64>() / kb).sqrt();
+        value[[p, q]] = m;
+        error[[p, q]] = e;
+        spread[[p, q]] = s;
+        spreads.push(s);
+    }
+    let all: Vec<f64> = prob.a.iter().chain(prob.b.iter()).flatten().copied().collect();
+    let mean = all.iter().sum::<f64>() / all.len().max(1) as f64;
+    let candidate_spread = (all.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / all.len().max(1) as f64).sqrt();
+    spreads.sort_by(f64::total_cmp);
+    let med = spreads.get(spreads.len() / 2).copied().unwrap_or(0.0);
+    let spread_ratio = if candidate_spread > 0.0 { med / candidate_spread } else { 0.0 };
+    Ok(SliceMatch {
+        value,
+        error,
+        spread,
+        best_errors: errs.iter().map(|e| e.0).collect(),
+        candidate_spread,
+        spread_ratio,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    fn problem_from_field(v: &Array2<f64>) -> SliceProblem {
+        let (np, nq) = v.dim();
+        SliceProblem {
+            shape: [np, nq],
+            a: (0..nq).map(|q| (0..np).map(|p| v[[p, q]]).collect()).collect(),
+            b: (0..np).map(|p| (0..nq).map(|q| v[[p, q]]).collect()).collect(),
+            cells: (0..np).flat_map(|p| (0..nq).map(move |q| (p, q))).collect(),
+        }
+    }
+
+    #[test]
+    fn distinct_values_are_placed_exactly() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let v = Array2::from_shape_fn((6, 7), |_| rng.random_range(-1.0..1.0));
+        let m = match_slice(&problem_from_field(&v), &MatchSettings { paths: 50, best: 5, ..Default::default() }, 0)
+            .unwrap();
+        assert_eq!(m.best_errors[0], 0.0);
+        assert!((&m.value - &v).iter().all(|d| d.abs() < 1e-15));
+    }
+
+    /// Brute force over every assignment of a 2×3 slice (the oracle).
+    fn brute_force(prob: &SliceProblem) -> f64 {
+        fn perms(n: usize) -> Vec<Vec<usize>> {
+            if n == 1 {
+                return vec![vec![0]];
+            }
+            let mut out = Vec::new();
+            for p in perms(n - 1) {
+                for i in 0..n {
+                    let mut q = p.clone();
+                    q.insert(i, n - 1);
+                    out.push(q);
+                }
+            }
+            out
+        }
+        let [np, nq] = prob.shape;
+        let (pa, pb) = (perms(np), perms(nq));
+        let mut best = f64::INFINITY;
+        let na = pa.len().pow(nq as u32);
+        let nb = pb.len().pow(np as u32);
+        for ia in 0..na {
+            for ib in 0..nb {
+                let (mut x, mut y) = (ia, ib);
+                let col: Vec<&Vec<usize>> = (0..nq)
+                    .map(|_| {
+                        let r = &pa[x % pa.len()];
+                        x /= pa.len();
+                        r
+                    })
+                    .collect();
+                let row: Vec<&Vec<usize>> = (0..np)
+                    .map(|_| {
+                        let r = &pb[y % pb.len()];
+                        y /= pb.len();
+                        r
+                    })
+                    .collect();
+                let e: f64 = (0..np)
+                    .flat_map(|p| (0..nq).map(move |q| (p, q)))
+                    .map(|(p, q)| (prob.a[q][col[q][p]] - prob.b[p][row[p][q]]).abs())
+                    .sum();
+                best = best.min(e);
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn best_path_is_never_below_and_usually_at_the_brute_force_optimum() {
+        let mut hits = 0;
+        for seed in 0..20 {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let prob = SliceProblem {
+                shape: [2, 3],
+                a: (0..3).map(|_| (0..2).map(|_| rng.random_range(0.0..1.0)).collect()).collect(),
+                b: (0..2).map(|_| (0..3).map(|_| rng.random_range(0.0..1.0)).collect()).collect(),
+                cells: (0..2).flat_map(|p| (0..3).map(move |q| (p, q))).collect(),
+            };
+            let opt = brute_force(&prob);
+            let m = match_slice(&prob, &MatchSettings { paths: 200, best: 1, ..Default::default() }, seed).unwrap();
+            assert!(m.best_errors[0] >= opt - 1e-12);
+            if m.best_errors[0] <= opt + 1e-12 {
+                hits += 1;
+            }
+        }
+        assert!(hits >= 12, "greedy reached the optimum in {hits}/20");
+    }
+
+    #[test]
+    fn identical_candidates_give_finite_values_and_zero_spread() {
+        let v = Array2::from_elem((4, 4), 0.25);
+        let m = match_slice(&problem_from_field(&v), &MatchSettings { paths: 20, best: 4, ..Default::default() }, 1)
+            .unwrap();
+        assert!(m.value.iter().all(|x| (*x - 0.25).abs() < 1e-15) && m.spread.iter().all(|s| *s == 0.0));
+        assert_eq!(m.spread_ratio, 0.0);
+    }
+
+    #[test]
+    fn same_seed_same_result_any_threads() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        let prob = SliceProblem {
+            shape: [5, 5],
+            a: (0..5).map(|_| (0..5).map(|_| rng.random_range(0.0..1.0)).collect()).collect(),
+            b: (0..5).map(|_| (0..5).map(|_| rng.random_range(0.0..1.0)).collect()).collect(),
+            cells: (0..5).flat_map(|p| (0..5).map(move |q| (p, q))).collect(),
+        };
+        let s = MatchSettings { paths: 300, best: 10, ..Default::default() };
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| match_slice(&prob, &s, 3).unwrap());
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap()
+            .install(|| match_slice(&prob, &s, 3).unwrap());
+        assert_eq!(one.best_errors, two.best_errors);
+        assert!(one.value.iter().zip(two.value.iter()).all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+
+    #[test]
+    fn miscounted_candidates_are_rejected() {
+        let mut p = problem_from_field(&Array2::from_elem((3, 3), 1.0));
+        p.a[1].pop();
+        assert!(match_slice(&p, &MatchSettings::default(), 0).is_err());
+    }
+}

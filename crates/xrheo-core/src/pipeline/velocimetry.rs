@@ -1,0 +1,183 @@
+//! Stages 2–4 for one view: stack → normalised frames → window correlations → PDFs,
+//! with the quality flags and warnings of DESIGN.md's failure regimes.
+
+use crate::correlate::{CorrelationSettings, correlate_stack, grid_windows};
+use crate::deconvolve::{Deconvolution, DeconvolveSettings, Status, deconvolve};
+use crate::error::Result;
+use crate::geom::{Grid, View};
+use crate::pdf::Pdf;
+use crate::rheography::ViewPdfs;
+use crate::stack::{FrameSource, Normalised};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Why a window has no usable PDF.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Flag {
+    /// Less than half of it inside the image.
+    OutsideImage,
+    /// Flat in every pair (σ = 0: empty container, outside the sample).
+    Flat,
+    /// Cross-correlation peak below the quality threshold (texture-poor, noisy).
+    LowQuality,
+    /// The solver did not converge.
+    NotConverged,
+}
+
+/// One view deconvolved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ViewDeconvolution {
+    /// Windows and usable PDFs, ready for matching.
+    pub pdfs: ViewPdfs,
+    /// Per-window solver results (`None` for windows not solved).
+    pub results: Vec<Option<Deconvolution>>,
+    /// Per-window correlation quality (peak of C).
+    pub quality: Vec<f64>,
+    /// Per-window flags (empty = usable).
+    pub flags: Vec<Option<Flag>>,
+    /// Per-window probability on the support edge above the warning level.
+    pub edge: Vec<bool>,
+    /// Warnings for the user, one line each.
+    pub warnings: Vec<String>,
+    /// Seconds spent normalising (the temporal-mean pass), correlating, deconvolving.
+    pub seconds: [f64; 3],
+}
+
+/// Where the stage is, for progress bars.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// Temporal mean over frames.
+    Mean,
+    /// Correlation over pairs.
+    Correlate,
+    /// Deconvolution over windows.
+    Deconvolve,
+}
+
+/// Normalises, correlates and deconvolves one view of an experiment.
+/// `progress(stage, done, total)` is called as work advances.
+///
+/// # Errors
+/// Frame and configuration errors (naming the stack and frame); bad settings.
+#[allow(clippy::too_many_arguments)]
+pub fn deconvolve_view(
+    src: &mut dyn FrameSource,
+    view: &View,
+    grid: &Grid,
+    dt: f64,
+    lag: usize,
+    corr: &CorrelationSettings,
+    dec: &DeconvolveSettings,
+    progress: &(dyn Fn(Stage, usize, usize) + Sync),
+) -> Result<ViewDeconvolution> {
+    corr.validate()?;
+    dec.validate()?;
+    let shape = src.shape();
+    if shape != view.size {
+        return Err(crate::Error::Frame {
+            source_name: src.name(),
+            frame: 0,
+            msg: format!(
+                "{}×{} pixels, but view `{}` has size [{}, {}]",
+                shape[0], shape[1], view.name, view.size[0], view.size[1]
+            ),
+        });
+    }
+    let windows = grid_windows(view, grid, corr.window)?;
+    crate::correlate::pair_starts(src.len(), lag, corr.pairs)
+        .map_err(|e| crate::Error::invalid("pairs", format!("{}: {e}", src.name())))?;
+    let t0 = std::time::Instant::now();
+    let mut norm = Normalised::new(src, &|d, t| progress(Stage::Mean, d, t))?;
+    let t1 = std::time::Instant::now();
+    let corrs = correlate_stack(&mut norm, &windows, corr, lag, &|d, t| progress(Stage::Correlate, d, t))?;
+    let t2 = std::time::Instant::now();
+    let n = windows.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<Option<Deconvolution>> = windows
+        .par_iter()
+        .zip(corrs.par_iter())
+        .map(|(w, c)| {
+            let r = if w.excluded.is_some() || c.pairs == 0 {
+                None
+            } else {
+                deconvolve(c.auto.view(), c.cross.view(), dec).ok()
+            };
+            progress(Stage::Deconvolve, done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, n);
+            r
+        })
+        .collect();
+    let t3 = std::time::Instant::now();
+    let (cu, ru) = view.in_plane();
+    let mut flags = Vec::with_capacity(n);
+    let mut pdfs = Vec::with_capacity(n);
+    let mut edge = Vec::with_capacity(n);
+    for ((w, c), r) in windows.iter().zip(&corrs).zip(&results) {
+        let flag = if w.excluded.is_some() {
+            Some(Flag::OutsideImage)
+        } else if c.pairs == 0 {
+            Some(Flag::Flat)
+        } else if c.quality < corr.min_quality {
+            Some(Flag::LowQuality)
+        } else if !r.as_ref().is_some_and(|d| d.status.usable()) {
+            Some(Flag::NotConverged)
+        } else {
+            None
+        };
+        edge.push(r.as_ref().is_some_and(|d| d.edge_mass > dec.edge_mass && d.status != Status::NoData));
+        pdfs.push(match (&flag, r) {
+            (None, Some(d)) => Some(Pdf {
+                f: d.f.clone(),
+                row_axis: ru.into(),
+                col_axis: cu.into(),
+                pixel_size: view.pixel_size,
+                dt,
+                lag,
+            }),
+            _ => None,
+        });
+        flags.push(flag);
+    }
+    let mut warnings = Vec::new();
+    let list = |pred: &dyn Fn(usize) -> bool| -> (usize, String) {
+        let idx: Vec<String> = (0..n).filter(|&i| pred(i)).map(|i| format!("{:?}", windows[i].index)).collect();
+        let shown = idx.iter().take(8).cloned().collect::<Vec<_>>().join(" ");
+        (idx.len(), if idx.len() > 8 { format!("{shown} …") } else { shown })
+    };
+    let (k, w) = list(&|i| flags[i] == Some(Flag::LowQuality));
+    if k > 0 {
+        warnings.push(format!("view {}: {k} of {n} windows excluded as texture-poor (correlation peak < {:.2}): {w}; use larger windows, more pairs, or finer pixels", view.name, corr.min_quality));
+    }
+    let (k, w) = list(&|i| flags[i] == Some(Flag::Flat));
+    if k > 0 {
+        warnings.push(format!(
+            "view {}: {k} of {n} windows excluded as flat (no texture, e.g. outside the sample): {w}",
+            view.name
+        ));
+    }
+    let (k, w) = list(&|i| flags[i] == Some(Flag::OutsideImage));
+    if k > 0 {
+        warnings.push(format!("view {}: {k} of {n} windows excluded: less than half inside the image: {w}", view.name));
+    }
+    let (k, w) = list(&|i| flags[i] == Some(Flag::NotConverged));
+    if k > 0 {
+        warnings.push(format!("view {}: {k} windows whose deconvolution did not converge: {w}", view.name));
+    }
+    let (k, w) = list(&|i| edge[i]);
+    if k > 0 {
+        let m = results.iter().flatten().map(|d| d.support[0].max(d.support[1])).max().unwrap_or(0);
+        warnings.push(format!(
+            "view {}: {k} windows pile probability on the PDF support edge (motion beyond the support, M ≤ {m} px): {w}; use a smaller --lag or a larger --support (e.g. {})",
+            view.name,
+            2 * m.max(1)
+        ));
+    }
+    Ok(ViewDeconvolution {
+        pdfs: ViewPdfs { view: view.clone(), windows, pdfs },
+        results,
+        quality: corrs.iter().map(|c| c.quality).collect(),
+        flags,
+        edge,
+        warnings,
+        seconds: [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64()],
+    })
+}

@@ -1,0 +1,78 @@
+//! Issue 4: rheography from exact PDFs — the antisymmetric flow at 45° and 0°, and
+//! rigid-body rotation seen by three views.
+
+mod common;
+use common::*;
+use xrheo_core::matching::MatchSettings;
+use xrheo_core::pipeline::truth::exact_view_pdfs;
+use xrheo_core::rheography::reconstruct;
+use xrheo_core::scene::{Container, Flow, truth_field};
+
+fn antisymmetric_error(phi0: f64) -> (f64, usize, Vec<String>) {
+    let u_max = 10.0;
+    let scene = antisymmetric(phi0, u_max);
+    let grid = cylinder_grid(21);
+    let mask = scene.container.mask();
+    let c = [0.0, 0.0, 50.0];
+    let vx = view("x", "+X", "+Y", "-Z", 0.0667, 1500, c);
+    let vy = view("y", "+Y", "-X", "-Z", 0.0667, 1500, c);
+    let views =
+        [exact_view_pdfs(&scene, &vx, &grid, 180, 1).unwrap(), exact_view_pdfs(&scene, &vy, &grid, 180, 1).unwrap()];
+    let rec = reconstruct(&grid, Some(&mask), &views, &MatchSettings::default(), &|_, _| {}).unwrap();
+    let truth = truth_field(&scene, &grid, Some(&mask));
+    // Never filled outside the mask; u, v not matched with two views.
+    for ((i, j, k, a), v) in rec.velocity.indexed_iter() {
+        if !mask.contains(&grid.center([i, j, k])) || a < 2 {
+            assert!(v.is_nan());
+        }
+    }
+    let (e, n) = rms(rec
+        .velocity
+        .indexed_iter()
+        .filter(|((_, _, _, a), _)| *a == 2)
+        .map(|((i, j, k, _), v)| (*v, truth[[i, j, k, 2]])));
+    let mut r: Vec<f64> = rec.slices.iter().map(|s| s.spread_ratio).collect();
+    r.sort_by(f64::total_cmp);
+    eprintln!("phi0 {phi0}: spread ratios min {:.3} median {:.3} max {:.3}", r[0], r[r.len() / 2], r[r.len() - 1]);
+    (e / u_max, n, rec.non_unique_warnings())
+}
+
+#[test]
+fn antisymmetric_flow_at_45_degrees_is_recovered_and_at_0_degrees_is_not() {
+    let (e45, n45, w45) = antisymmetric_error(45.0);
+    let (e0, _, w0) = antisymmetric_error(0.0);
+    eprintln!(
+        "antisymmetric: RMS(w)/U_max 45° = {e45:.4} over {n45} cells, 0° = {e0:.4}; warnings 45°: {w45:?}; 0°: {w0:?}"
+    );
+    assert!(n45 > 5000);
+    assert!(e45 < 0.10, "45°: {e45}");
+    assert!(e0 > 2.0 * e45, "0° should be clearly worse: {e0} vs {e45}");
+    assert!(!w0.is_empty(), "the non-uniqueness warning must fire at 0°");
+    assert!(w45.is_empty(), "no warning at 45°: {w45:?}");
+}
+
+#[test]
+fn rigid_rotation_seen_by_three_views() {
+    let omega = 0.2;
+    let mut scene = antisymmetric(0.0, 0.0);
+    scene.flows = vec![Flow::Rotation { omega, center: [0.0, 0.0] }];
+    scene.container = Container::Cylinder { center: [0.0, 0.0], radius: 50.0, height: 100.0 };
+    let grid = cylinder_grid(15);
+    let mask = scene.container.mask();
+    let c = [0.0, 0.0, 50.0];
+    let views = [
+        exact_view_pdfs(&scene, &view("x", "+X", "+Y", "-Z", 0.1, 1000, c), &grid, 120, 1).unwrap(),
+        exact_view_pdfs(&scene, &view("y", "+Y", "-X", "-Z", 0.1, 1000, c), &grid, 120, 1).unwrap(),
+        exact_view_pdfs(&scene, &view("z", "-Z", "+X", "+Y", 0.1, 1000, c), &grid, 120, 1).unwrap(),
+    ];
+    let rec = reconstruct(&grid, Some(&mask), &views, &MatchSettings::default(), &|_, _| {}).unwrap();
+    assert_eq!(rec.matched, [true, true, true]);
+    let truth = truth_field(&scene, &grid, Some(&mask));
+    let vmax = omega * 50.0;
+    let (eu, _) = rms(rec.velocity.indexed_iter().filter(|(i, _)| i.3 == 0).map(|(i, v)| (*v, truth[i])));
+    let (ev, _) = rms(rec.velocity.indexed_iter().filter(|(i, _)| i.3 == 1).map(|(i, v)| (*v, truth[i])));
+    let (ew, _) = rms(rec.velocity.indexed_iter().filter(|(i, _)| i.3 == 2).map(|(_, v)| (*v, 0.0)));
+    eprintln!("rotation: RMS u/vmax {:.4}, v/vmax {:.4}, w/vmax {:.4}", eu / vmax, ev / vmax, ew / vmax);
+    assert!(eu / vmax < 0.10 && ev / vmax < 0.10, "u {eu} v {ev}");
+    assert!(ew / vmax < 0.05, "w {ew}");
+}
