@@ -4,7 +4,7 @@ setup:
 	@bash scripts/setup.sh
 
 demo: setup
-	cargo run --release -p xrheo-cli -- project --scene data/example_scene.toml --out demo
+	cargo run --release -p xrheo-cli -- demo --out demo
 
 test: setup
 	cargo test --workspace

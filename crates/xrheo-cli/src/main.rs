@@ -24,6 +24,12 @@ struct Cli {
 enum Command {
     /// Render virtual radiographs of a synthetic scene or of DEM dumps.
     Project(cmd::project::Args),
+    /// Displacement PDFs per interrogation window from radiograph stacks.
+    Deconvolve(cmd::deconvolve::Args),
+    /// Match the PDFs of orthogonal views into a 3-D velocity field.
+    Match(cmd::matching::Args),
+    /// Run the whole method on embedded synthetic scenes and report errors against truth.
+    Demo(cmd::demo::Args),
 }
 
 fn main() -> ExitCode {
@@ -57,5 +63,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     let p = progress::Progress::new(cli.quiet);
     match cli.command {
         Command::Project(a) => cmd::project::run(&a, &p),
+        Command::Deconvolve(a) => cmd::deconvolve::run(&a, &p),
+        Command::Match(a) => cmd::matching::run(&a, &p),
+        Command::Demo(a) => cmd::demo::run(&a, &p),
     }
 }

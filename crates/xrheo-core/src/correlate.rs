@@ -2,14 +2,17 @@
 //! (thesis eqs. 3.8/3.9 in 1-D, 4.6/4.7 in 2-D), by real-to-complex FFTs, averaged over pairs.
 //!
 //! # Normalisation and shift convention
-//! With `a = L1 − mean(L1)` and `b = L2 − mean(L2)` over the window (N pixels),
+//! The window W of frame 1 (N pixels) is correlated against its *search region* — W grown
+//! by S on every side — of frame 1 (for A) and of frame 2 (for C). With `a = L1 − mean_W(L1)`
+//! and `b = L2 − mean_W(L2)`,
 //!
-//! - `A(m) = Σ_p a(p)·a(p+m) / Σ_p a(p)²` (so `A(0) = 1`; eq. 4.6 divided by N),
-//! - `C(m) = Σ_p a(p)·b(p+m) / √(Σ a² · Σ b²)` (eq. 4.7 divided by N),
+//! - `A(m) = Σ_{p∈W} a(p)·a(p+m) / Σ_{p∈W} a(p)²` (so `A(0) = 1`; eq. 4.6 divided by N),
+//! - `C(m) = Σ_{p∈W} a(p)·b(p+m) / Σ_{p∈W} a(p)²`.
 //!
-//! summed over pixels p where both terms exist (zero-padded, linear — not circular —
-//! correlation). If frame 2 is frame 1 moved by `d` pixels, `C(m) = A(m − d)`: the
-//! displacement PDF of `C = A * f` (eq. 4.8) then peaks at `+d`. Arrays are indexed
+//! C is divided by σ1² rather than the thesis' σ1σ2 (eq. 4.7): with the search region, a
+//! rigid translation by `d` then gives `C(m) = A(m − d)` *exactly*, and extra noise in frame 2
+//! does not scale C down (which would bias `C = A * f` under `Σ f = 1`). If frame 2 is frame
+//! 1 moved by `d` pixels, the PDF of `C = A * f` (eq. 4.8) peaks at `+d`. Arrays are indexed
 //! `[S + m_row, S + m_col]` for shifts `−S ≤ m ≤ S` (rows first, then columns).
 //!
 //! Averaging over pairs is done on the spectra (the correlation is linear in them), so each
@@ -39,11 +42,25 @@ pub struct CorrelationSettings {
     /// Windows whose averaged cross-correlation peak is below this are flagged as
     /// texture-poor and excluded.
     pub min_quality: f64,
+    /// High-pass filter applied to both A and C: `G(k) = 1 − exp(−2π²σ²|k|²)` with σ in
+    /// pixels (`None` = off). Because `g*C = (g*A)*f` for any linear filter g, the PDF is
+    /// unchanged in expectation, but A becomes narrow and the deconvolution well-posed
+    /// when grains are many pixels wide.
+    pub highpass: Option<f64>,
+    /// How frames are normalised before correlating.
+    pub normalisation: crate::stack::Normalisation,
 }
 
 impl Default for CorrelationSettings {
     fn default() -> Self {
-        CorrelationSettings { window: 180, pairs: 20, max_shift: None, min_quality: 0.15 }
+        CorrelationSettings {
+            window: 180,
+            pairs: 20,
+            max_shift: None,
+            min_quality: 0.15,
+            highpass: Some(2.0),
+            normalisation: crate::stack::Normalisation::MeanIntensity,
+        }
     }
 }
 
@@ -62,6 +79,9 @@ impl CorrelationSettings {
         }
         if self.pairs == 0 {
             return Err(Error::invalid("pairs", "expected at least one pair"));
+        }
+        if self.highpass.is_some_and(|s| !(s.is_finite() && s > 0.0)) {
+            return Err(Error::invalid("highpass", "expected a positive filter width σ in pixels"));
         }
         if self.shift() >= self.window {
             return Err(Error::invalid(
@@ -177,7 +197,15 @@ fn fast_len(n: usize) -> usize {
         .unwrap_or(n)
 }
 
-/// FFT plans for windows up to `h × w` pixels and shifts up to `S`, built once and shared.
+/// FFT plans for windows up to `h × w` pixels and shifts up to `S`, built once and shared
+/// by every window, pair and worker.
+///
+/// The window W of frame 1 is correlated against the *search region* W grown by S on every
+/// side (clipped to the image) of frame 1 (for A) and of frame 2 (for C), both
+/// mean-subtracted with the window's own means. For a rigid translation by d this makes
+/// `C(m) = A(m − d)` exact for every |m| ≤ S: no overlap bias, unlike correlating two
+/// equal windows. The padded transform is `(h + 2S) × (w + 2S)` (next 7-smooth sizes), so
+/// the circular correlation equals the linear one on the shifts kept.
 #[derive(Clone)]
 pub struct CorrelationPlan {
     ph: usize,
@@ -196,13 +224,13 @@ pub struct Scratch {
     fft: Vec<Complex32>,
     out_row: Vec<f32>,
     tmp: Vec<Complex32>,
+    spec: [Vec<Complex32>; 3],
 }
 
 impl CorrelationPlan {
-    /// Plans for windows of at most `h × w` pixels and shifts `|m| ≤ s`; the padded
-    /// transform sizes are the next 7-smooth sizes ≥ `h + s`, `w + s`.
+    /// Plans for windows of at most `h × w` pixels and shifts `|m| ≤ s`.
     pub fn new(h: usize, w: usize, s: usize) -> Self {
-        let (ph, pw) = (fast_len(h + s), fast_len(w + s));
+        let (ph, pw) = (fast_len(h + 2 * s), fast_len(w + 2 * s));
         let mut rp = RealFftPlanner::<f32>::new();
         let mut cp = FftPlanner::<f32>::new();
         CorrelationPlan {
@@ -227,43 +255,47 @@ impl CorrelationPlan {
             .max(self.c2r.get_scratch_len())
             .max(self.col_fwd.get_inplace_scratch_len())
             .max(self.col_inv.get_inplace_scratch_len());
+        let z = || vec![Complex32::default(); self.spectrum_len()];
         Scratch {
             row: vec![0.0; self.pw],
             row_out: vec![Complex32::default(); self.pw / 2 + 1],
             fft: vec![Complex32::default(); n],
             out_row: vec![0.0; self.pw],
             tmp: vec![Complex32::default(); self.ph],
+            spec: [z(), z(), z()],
         }
     }
 
-    /// Spectrum of the mean-subtracted window `x` (zero-padded), stored column-major
-    /// (`[column frequency][row frequency]`) in `out`; returns `Σ (x − mean)²`.
-    pub fn spectrum_with_scratch(&self, x: ArrayView2<f32>, out: &mut [Complex32], sc: &mut Scratch) -> f64 {
-        let (h, w) = x.dim();
-        let n = (h * w) as f64;
-        let mean = x.iter().map(|&v| v as f64).sum::<f64>() / n;
-        let ss: f64 = x.iter().map(|&v| (v as f64 - mean).powi(2)).sum();
+    /// Spectrum of `x − mean` placed with its top-left pixel at `at` of the zero-padded
+    /// array, stored column-major (`[column frequency][row frequency]`) in `out`.
+    pub fn spectrum_with_scratch(
+        &self,
+        x: ArrayView2<f32>,
+        mean: f32,
+        at: (usize, usize),
+        out: &mut [Complex32],
+        sc: &mut Scratch,
+    ) {
         let nf = self.pw / 2 + 1;
         out.iter_mut().for_each(|v| *v = Complex32::default());
-        let m = mean as f32;
         for (r, row) in x.outer_iter().enumerate() {
             sc.row.iter_mut().for_each(|v| *v = 0.0);
-            for (d, &v) in sc.row.iter_mut().zip(row.iter()) {
-                *d = v - m;
+            for (d, &v) in sc.row[at.1..].iter_mut().zip(row.iter()) {
+                *d = v - mean;
             }
             let _ = self.r2c.process_with_scratch(&mut sc.row, &mut sc.row_out, &mut sc.fft);
             for (f, v) in sc.row_out.iter().enumerate() {
-                out[f * self.ph + r] = *v;
+                out[f * self.ph + at.0 + r] = *v;
             }
         }
         for f in 0..nf {
             self.col_fwd.process_with_scratch(&mut out[f * self.ph..(f + 1) * self.ph], &mut sc.fft);
         }
-        ss
     }
 
-    /// The correlation for shifts `|m| ≤ S` from a (cross-)power spectrum: inverse
-    /// transforms of the columns, then only the 2S+1 rows needed.
+    /// The correlation for shifts `|m| ≤ S` from a (cross-)power spectrum
+    /// `conj(F_window)·F_region`: inverse transforms of the columns, then only the 2S+1
+    /// rows needed. Index `[S + m_row, S + m_col]`.
     pub fn shifts_with_scratch(&self, spec: &[Complex32], sc: &mut Scratch) -> Array2<f64> {
         let s = self.s;
         let nf = self.pw / 2 + 1;
@@ -283,7 +315,7 @@ impl CorrelationPlan {
                 sc.row_out[f] = cols[f * n + i];
             }
             sc.row_out[0].im = 0.0;
-            if self.pw % 2 == 0 {
+            if self.pw.is_multiple_of(2) {
                 sc.row_out[nf - 1].im = 0.0;
             }
             let _ = self.c2r.process_with_scratch(&mut sc.row_out, &mut sc.out_row, &mut sc.fft);
@@ -318,34 +350,64 @@ struct Accumulator {
     flat: usize,
 }
 
-/// A window's variance below this fraction of the mean variance of all windows counts as flat.
+impl Accumulator {
+    fn new(len: usize) -> Self {
+        Accumulator { auto: vec![Complex32::default(); len], cross: vec![Complex32::default(); len], pairs: 0, flat: 0 }
+    }
+}
+
+/// A window's variance (per pixel) below this counts as flat.
 const FLAT: f64 = 1e-10;
+
+fn mean_ss(x: ArrayView2<f32>) -> (f64, f64) {
+    let n = x.len().max(1) as f64;
+    let mean = x.iter().map(|&v| v as f64).sum::<f64>() / n;
+    (mean, x.iter().map(|&v| (v as f64 - mean).powi(2)).sum())
+}
+
+/// The search region of a window: W grown by S, clipped to the image, and its top-left in
+/// the padded array.
+fn region(win: &Window, s: usize, shape: (usize, usize)) -> ((usize, usize), (usize, usize), (usize, usize)) {
+    let (r0, c0) = (win.rows.0.saturating_sub(s), win.cols.0.saturating_sub(s));
+    let (r1, c1) = ((win.rows.1 + s).min(shape.0), (win.cols.1 + s).min(shape.1));
+    ((r0, r1), (c0, c1), (r0 + s - win.rows.0, c0 + s - win.cols.0))
+}
 
 fn accumulate(
     plan: &CorrelationPlan,
     l1: ArrayView2<f32>,
     l2: ArrayView2<f32>,
+    win: &Window,
     acc: &mut Accumulator,
     sc: &mut Scratch,
-    fa: &mut [Complex32],
-    fb: &mut [Complex32],
 ) {
-    let n = l1.len() as f64;
-    let sa = plan.spectrum_with_scratch(l1, fa, sc);
-    let sb = plan.spectrum_with_scratch(l2, fb, sc);
-    if !(sa / n > FLAT && sb / n > FLAT) || !sa.is_finite() || !sb.is_finite() {
+    let w = s![win.rows.0..win.rows.1, win.cols.0..win.cols.1];
+    let (a, b) = (l1.slice(w), l2.slice(w));
+    let n = a.len() as f64;
+    let ((m1, sa), (m2, sb)) = (mean_ss(a), mean_ss(b));
+    if !(sa / n > FLAT && sb / n > FLAT && sa.is_finite() && sb.is_finite()) {
         acc.flat += 1;
         return;
     }
-    let (ka, kc) = ((1.0 / sa) as f32, (1.0 / (sa * sb).sqrt()) as f32);
-    for ((au, cr), (a, b)) in acc.auto.iter_mut().zip(acc.cross.iter_mut()).zip(fa.iter().zip(fb.iter())) {
-        *au += a.norm_sqr() * ka;
-        *cr += a.conj() * b * kc;
+    let ((er0, er1), (ec0, ec1), at) = region(win, plan.s, l1.dim());
+    let e = s![er0..er1, ec0..ec1];
+    let [mut fa, mut f1, mut f2] = std::mem::take(&mut sc.spec);
+    plan.spectrum_with_scratch(a, m1 as f32, (plan.s, plan.s), &mut fa, sc);
+    plan.spectrum_with_scratch(l1.slice(e), m1 as f32, at, &mut f1, sc);
+    plan.spectrum_with_scratch(l2.slice(e), m2 as f32, at, &mut f2, sc);
+    let k = (1.0 / sa) as f32;
+    for (((au, cr), x), (y1, y2)) in
+        acc.auto.iter_mut().zip(acc.cross.iter_mut()).zip(fa.iter()).zip(f1.iter().zip(f2.iter()))
+    {
+        let xc = x.conj();
+        *au += xc * y1 * k;
+        *cr += xc * y2 * k;
     }
+    sc.spec = [fa, f1, f2];
     acc.pairs += 1;
 }
 
-fn finish(plan: &CorrelationPlan, acc: &Accumulator, sc: &mut Scratch) -> WindowCorrelation {
+fn finish(plan: &CorrelationPlan, acc: &mut Accumulator, sc: &mut Scratch, highpass: Option<f64>) -> WindowCorrelation {
     let n = 2 * plan.s + 1;
     if acc.pairs == 0 {
         return WindowCorrelation {
@@ -356,46 +418,51 @@ fn finish(plan: &CorrelationPlan, acc: &Accumulator, sc: &mut Scratch) -> Window
             quality: 0.0,
         };
     }
-    let k = 1.0 / acc.pairs as f64;
-    let auto = plan.shifts_with_scratch(&acc.auto, sc) * k;
-    let cross = plan.shifts_with_scratch(&acc.cross, sc) * k;
+    if let Some(sigma) = highpass {
+        let c = -2.0 * (std::f64::consts::PI * sigma).powi(2);
+        for f in 0..plan.pw / 2 + 1 {
+            let kc = f as f64 / plan.pw as f64;
+            for r in 0..plan.ph {
+                let kr = if r <= plan.ph / 2 { r as f64 } else { r as f64 - plan.ph as f64 } / plan.ph as f64;
+                let g = (1.0 - (c * (kr * kr + kc * kc)).exp()) as f32;
+                acc.auto[f * plan.ph + r] *= g;
+                acc.cross[f * plan.ph + r] *= g;
+            }
+        }
+    }
+    let mut auto = plan.shifts_with_scratch(&acc.auto, sc);
+    let mut cross = plan.shifts_with_scratch(&acc.cross, sc);
+    // Keep A(0) = 1 after averaging and filtering (C scaled alike).
+    let k = 1.0 / auto[[plan.s, plan.s]].max(1e-300);
+    auto *= k;
+    cross *= k;
     let quality = cross.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     WindowCorrelation { auto, cross, pairs: acc.pairs, flat_pairs: acc.flat, quality }
 }
 
-/// Correlations of windows of one pair of frames (no averaging): the building block.
+fn plan_for(windows: &[Window], s: usize) -> CorrelationPlan {
+    let (h, w) =
+        windows.iter().fold((1, 1), |(h, w), win| (h.max(win.rows.1 - win.rows.0), w.max(win.cols.1 - win.cols.0)));
+    CorrelationPlan::new(h, w, s)
+}
+
+/// Correlations of the windows of one pair of frames (no averaging): the building block.
+/// `l1`, `l2` are whole frames, so each window sees its search region.
 pub fn correlate_pair(
     l1: ArrayView2<f32>,
     l2: ArrayView2<f32>,
     windows: &[Window],
     max_shift: usize,
 ) -> Vec<WindowCorrelation> {
-    let (h, w) =
-        windows.iter().fold((1, 1), |(h, w), win| (h.max(win.rows.1 - win.rows.0), w.max(win.cols.1 - win.cols.0)));
-    let plan = CorrelationPlan::new(h, w, max_shift);
+    let plan = plan_for(windows, max_shift);
     windows
         .par_iter()
         .map_init(
-            || {
-                (
-                    plan.scratch(),
-                    vec![Complex32::default(); plan.spectrum_len()],
-                    vec![Complex32::default(); plan.spectrum_len()],
-                )
-            },
-            |(sc, fa, fb), win| {
-                let mut acc = Accumulator {
-                    auto: vec![Complex32::default(); plan.spectrum_len()],
-                    cross: vec![Complex32::default(); plan.spectrum_len()],
-                    pairs: 0,
-                    flat: 0,
-                };
-                let (a, b) = (
-                    l1.slice(s![win.rows.0..win.rows.1, win.cols.0..win.cols.1]),
-                    l2.slice(s![win.rows.0..win.rows.1, win.cols.0..win.cols.1]),
-                );
-                accumulate(&plan, a, b, &mut acc, sc, fa, fb);
-                finish(&plan, &acc, sc)
+            || plan.scratch(),
+            |sc, win| {
+                let mut acc = Accumulator::new(plan.spectrum_len());
+                accumulate(&plan, l1, l2, win, &mut acc, sc);
+                finish(&plan, &mut acc, sc, None)
             },
         )
         .collect()
@@ -434,66 +501,50 @@ pub fn correlate_stack(
 ) -> Result<Vec<WindowCorrelation>> {
     settings.validate()?;
     let starts = pair_starts(norm.len(), lag, settings.pairs)?;
-    let (h, w) =
-        windows.iter().fold((1, 1), |(h, w), win| (h.max(win.rows.1 - win.rows.0), w.max(win.cols.1 - win.cols.0)));
-    let plan = CorrelationPlan::new(h, w, settings.shift());
-    let len = plan.spectrum_len();
-    let mut accs: Vec<Accumulator> = windows
-        .iter()
-        .map(|_| Accumulator {
-            auto: vec![Complex32::default(); len],
-            cross: vec![Complex32::default(); len],
-            pairs: 0,
-            flat: 0,
-        })
-        .collect();
+    let plan = plan_for(windows, settings.shift());
+    let mut accs: Vec<Accumulator> = windows.iter().map(|_| Accumulator::new(plan.spectrum_len())).collect();
     for (i, &t) in starts.iter().enumerate() {
         let l1 = norm.frame(t)?;
         let l2 = norm.frame(t + lag)?;
-        accs.par_iter_mut().zip(windows.par_iter()).filter(|(_, w)| w.excluded.is_none()).for_each_init(
-            || (plan.scratch(), vec![Complex32::default(); len], vec![Complex32::default(); len]),
-            |(sc, fa, fb), (acc, win)| {
-                let sl = s![win.rows.0..win.rows.1, win.cols.0..win.cols.1];
-                accumulate(&plan, l1.slice(sl), l2.slice(sl), acc, sc, fa, fb);
-            },
-        );
+        accs.par_iter_mut()
+            .zip(windows.par_iter())
+            .filter(|(_, w)| w.excluded.is_none())
+            .for_each_init(|| plan.scratch(), |sc, (acc, win)| accumulate(&plan, l1.view(), l2.view(), win, acc, sc));
         progress(i + 1, starts.len());
     }
-    Ok(accs.par_iter().map_init(|| plan.scratch(), |sc, acc| finish(&plan, acc, sc)).collect())
+    Ok(accs.par_iter_mut().map_init(|| plan.scratch(), |sc, acc| finish(&plan, acc, sc, settings.highpass)).collect())
 }
 
-/// Direct O(N·S²) correlation of one window (the test oracle for the FFT path).
-pub fn correlate_direct(l1: ArrayView2<f32>, l2: ArrayView2<f32>, s: usize) -> (Array2<f64>, Array2<f64>) {
-    let (h, w) = l1.dim();
-    let n = (h * w) as f64;
-    let m1 = l1.iter().map(|&v| v as f64).sum::<f64>() / n;
-    let m2 = l2.iter().map(|&v| v as f64).sum::<f64>() / n;
-    let a = l1.mapv(|v| v as f64 - m1);
-    let b = l2.mapv(|v| v as f64 - m2);
-    let (sa, sb) = (a.iter().map(|v| v * v).sum::<f64>(), b.iter().map(|v| v * v).sum::<f64>());
+/// Direct O(N·S²) correlation of one window against its search region (the test oracle
+/// of the FFT path), same definitions as [`CorrelationPlan`].
+pub fn correlate_direct(
+    l1: ArrayView2<f32>,
+    l2: ArrayView2<f32>,
+    win: &Window,
+    s: usize,
+) -> (Array2<f64>, Array2<f64>) {
+    let w = s![win.rows.0..win.rows.1, win.cols.0..win.cols.1];
+    let ((m1, sa), (m2, _)) = (mean_ss(l1.slice(w)), mean_ss(l2.slice(w)));
+    let (nr, nc) = (l1.nrows() as isize, l1.ncols() as isize);
     let k = 2 * s + 1;
     let mut aa = Array2::zeros((k, k));
     let mut cc = Array2::zeros((k, k));
     for (i, dr) in (-(s as isize)..=s as isize).enumerate() {
         for (j, dc) in (-(s as isize)..=s as isize).enumerate() {
             let (mut x, mut y) = (0.0, 0.0);
-            for r in 0..h as isize {
-                let r2 = r + dr;
-                if r2 < 0 || r2 >= h as isize {
-                    continue;
-                }
-                for c in 0..w as isize {
-                    let c2 = c + dc;
-                    if c2 < 0 || c2 >= w as isize {
+            for r in win.rows.0 as isize..win.rows.1 as isize {
+                for c in win.cols.0 as isize..win.cols.1 as isize {
+                    let (r2, c2) = (r + dr, c + dc);
+                    if r2 < 0 || c2 < 0 || r2 >= nr || c2 >= nc {
                         continue;
                     }
-                    let p = a[[r as usize, c as usize]];
-                    x += p * a[[r2 as usize, c2 as usize]];
-                    y += p * b[[r2 as usize, c2 as usize]];
+                    let p = l1[[r as usize, c as usize]] as f64 - m1;
+                    x += p * (l1[[r2 as usize, c2 as usize]] as f64 - m1);
+                    y += p * (l2[[r2 as usize, c2 as usize]] as f64 - m2);
                 }
             }
             aa[[i, j]] = x / sa;
-            cc[[i, j]] = y / (sa * sb).sqrt();
+            cc[[i, j]] = y / sa;
         }
     }
     (aa, cc)
@@ -509,42 +560,47 @@ mod tests {
         Array2::from_shape_fn((h, w), |_| rng.random_range(-1.0..1.0))
     }
 
-    #[test]
-    fn fft_matches_direct_correlation() {
-        let a = noise(23, 19, 1);
-        let b = noise(23, 19, 2);
-        let win = vec![Window { index: [0, 0], center: (11.0, 9.0), rows: (0, 23), cols: (0, 19), excluded: None }];
-        let r = &correlate_pair(a.view(), b.view(), &win, 5)[0];
-        let (da, dc) = correlate_direct(a.view(), b.view(), 5);
-        for (x, y) in r.auto.iter().zip(da.iter()).chain(r.cross.iter().zip(dc.iter())) {
-            assert!((x - y).abs() < 1e-5, "{x} vs {y}");
-        }
-        assert!((r.auto[[5, 5]] - 1.0).abs() < 1e-6);
+    fn win(rows: (usize, usize), cols: (usize, usize)) -> Window {
+        Window { index: [0, 0], center: (0.0, 0.0), rows, cols, excluded: None }
     }
 
     #[test]
-    fn shifted_frame_peaks_at_plus_d() {
-        // L2(p) = L1(p - d) with d = (2 rows, -3 columns).
-        let big = noise(80, 80, 3);
-        let l1 = big.slice(s![10..60, 10..60]).to_owned();
-        let l2 = big.slice(s![8..58, 13..63]).to_owned();
-        let win = vec![Window { index: [0, 0], center: (25.0, 25.0), rows: (0, 50), cols: (0, 50), excluded: None }];
-        let r = &correlate_pair(l1.view(), l2.view(), &win, 6)[0];
-        let (mut best, mut at) = (f64::MIN, (0, 0));
-        for ((i, j), &v) in r.cross.indexed_iter() {
-            if v > best {
-                best = v;
-                at = (i, j);
+    fn fft_matches_direct_correlation_inside_and_at_the_border() {
+        let a = noise(40, 36, 1);
+        let b = noise(40, 36, 2);
+        for w in [win((8, 31), (6, 25)), win((0, 17), (20, 36))] {
+            let r = &correlate_pair(a.view(), b.view(), std::slice::from_ref(&w), 5)[0];
+            let (da, dc) = correlate_direct(a.view(), b.view(), &w, 5);
+            for (x, y) in r.auto.iter().zip(da.iter()).chain(r.cross.iter().zip(dc.iter())) {
+                assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+            }
+            assert!((r.auto[[5, 5]] - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn translation_gives_c_equal_to_shifted_a_exactly() {
+        // L2(p) = L1(p - d), d = (2 rows, -3 columns): C(m) = A(m - d) for every kept shift.
+        let big = noise(90, 90, 3);
+        let l1 = big.slice(s![10..80, 10..80]).to_owned();
+        let l2 = big.slice(s![8..78, 13..83]).to_owned();
+        let w = win((20, 50), (20, 50));
+        let r = &correlate_pair(l1.view(), l2.view(), &[w], 8)[0];
+        for i in 0..17usize {
+            for j in 0..17usize {
+                let (ii, jj) = (i as isize - 2, j as isize + 3);
+                if (0..17).contains(&ii) && (0..17).contains(&jj) {
+                    assert!((r.cross[[i, j]] - r.auto[[ii as usize, jj as usize]]).abs() < 1e-5);
+                }
             }
         }
-        assert_eq!((at.0 as isize - 6, at.1 as isize - 6), (2, -3));
+        assert!((r.cross[[8 + 2, 8 - 3]] - 1.0).abs() < 1e-5);
     }
 
     #[test]
     fn flat_window_is_excluded_not_nan() {
         let a = Array2::<f32>::from_elem((16, 16), 0.5);
-        let win = vec![Window { index: [0, 0], center: (8.0, 8.0), rows: (0, 16), cols: (0, 16), excluded: None }];
-        let r = &correlate_pair(a.view(), a.view(), &win, 3)[0];
+        let r = &correlate_pair(a.view(), a.view(), &[win((0, 16), (0, 16))], 3)[0];
         assert_eq!(r.pairs, 0);
         assert_eq!(r.flat_pairs, 1);
         assert!(r.auto.iter().chain(r.cross.iter()).all(|v| v.is_finite()));

@@ -5,17 +5,24 @@
 //!
 //! the differences taken between neighbours along both axes of the support.
 //!
-//! `f` lives on displacements `−M…M` (rows, columns); A is truncated to its significant
-//! support `|m| ≤ K`; the residual runs over every shift where `A*f` can be non-zero,
-//! `|m| ≤ M + K` (C must be known there).
+//! `f` lives on displacements `−M…M` (rows, columns); A and C are known on shifts `−S…S`.
+//! Two models of the convolution, both exact where they apply:
+//!
+//! - **valid** (default, `kernel = None`): all of A is used, and the residual runs only over
+//!   the shifts `|m| ≤ S − M`, where every term `A(m − i)` of `(A*f)(m)` is known. No
+//!   assumption on how fast A decays — for grains many pixels wide A does not decay inside
+//!   any practical shift range, and truncating it biases f badly.
+//! - **full** (`kernel = Some(K)`): A is taken as zero beyond `|m| ≤ K`, and the residual
+//!   runs over every shift where `A*f` can be non-zero, `|m| ≤ M + K`. Right for compact
+//!   kernels (fine grains, a high-pass filter), with a larger fitted region.
 //!
 //! Two solvers reach the same optimum:
 //! - [`Solver::Clarabel`]: the interior-point QP, formulated so that it scales — the residual
 //!   `r = K f − c` is a variable, so the Hessian is `2·diag(α DᵀD, I)` (banded), and the
 //!   dense `KᵀK` is never formed;
-//! - [`Solver::Fast`]: FISTA with adaptive restart and exact Euclidean projection onto the
-//!   simplex, where the Gram operator `KᵀK` is the convolution with the autocorrelation of
-//!   A (exact, because the residual covers the full convolution), applied by one FFT pair.
+//! - [`Solver::Fast`]: FISTA with gradient-based adaptive restart and exact Euclidean
+//!   projection onto the simplex; `K f` and `Kᵀ r` are applied by FFT, and a Frank–Wolfe
+//!   duality gap certifies the accuracy.
 
 use crate::error::{Error, Result};
 use ndarray::{Array2, ArrayView2, s};
@@ -68,10 +75,9 @@ pub struct DeconvolveSettings {
     pub solver: Solver,
     /// PDF support.
     pub support: Support,
-    /// Kernel half-width K of A; `None` = where A falls below `kernel_threshold`.
+    /// `None`: the exact "valid" model using all of A. `Some(K)`: A truncated to half-width
+    /// K, the "full" model.
     pub kernel: Option<usize>,
-    /// |A| below this (relative to A(0) = 1) is outside the kernel's significant support.
-    pub kernel_threshold: f64,
     /// Mass on the support's outer ring above this raises the edge warning.
     pub edge_mass: f64,
     /// Iteration limit of the fast solver.
@@ -88,7 +94,6 @@ impl Default for DeconvolveSettings {
             solver: Solver::Fast,
             support: Support::Auto,
             kernel: None,
-            kernel_threshold: 0.02,
             edge_mass: 0.02,
             max_iter: 20_000,
             tol: 1e-4,
@@ -120,7 +125,9 @@ impl DeconvolveSettings {
 pub enum Status {
     /// Converged to the requested accuracy.
     Solved,
-    /// Converged to reduced accuracy.
+    /// Converged to reduced accuracy: Clarabel's reduced tolerances, or for the fast solver
+    /// a Frank–Wolfe certificate within 1e-2, or an objective that stopped decreasing
+    /// (relative change below 1e-7 over 100 iterations) before the certificate reached `tol`.
     AlmostSolved,
     /// Stopped at the iteration limit.
     MaxIterations,
@@ -160,56 +167,57 @@ pub struct Deconvolution {
     pub kernel: [usize; 2],
 }
 
-/// The problem in the form both solvers take.
+/// The problem in the form both solvers take: `r = K f − c` with
+/// `(K f)[u] = Σ_i f[i] · a[u + off − i]` (indices per axis; terms outside `a` are zero).
 struct Problem {
     /// Support radii (rows, columns).
     m: [usize; 2],
-    /// Kernel radii.
+    /// Kernel radii of `a`.
     k: [usize; 2],
-    /// Kernel A on `(2kr+1) × (2kc+1)`.
+    /// Kernel A on `(2k+1)` per axis.
     a: Array2<f64>,
-    /// C on `(2(m+k)+1)` per axis.
+    /// C on the fitted shifts.
     c: Array2<f64>,
+    /// Offset of the fitted region in the full convolution.
+    off: [usize; 2],
     alpha: f64,
 }
 
-/// Smallest radius (per axis, Chebyshev rings) beyond which `|x| < thr` everywhere,
-/// for an array centred at its middle.
-fn radius_above(x: ArrayView2<f64>, thr: f64) -> [usize; 2] {
-    let (h, w) = x.dim();
-    let (cr, cc) = (h / 2, w / 2);
-    let mut rr = [0usize; 2];
+/// Radius of a "half-maximum" blob around `at`: the largest offset, per axis, of the
+/// points above half of `x[at]`.
+fn half_width(x: ArrayView2<f64>, at: (usize, usize)) -> [usize; 2] {
+    let thr = 0.5 * x[at];
+    let mut r = [0usize; 2];
     for ((i, j), &v) in x.indexed_iter() {
-        if v.abs() >= thr {
-            rr[0] = rr[0].max(i.abs_diff(cr));
-            rr[1] = rr[1].max(j.abs_diff(cc));
+        if v > thr {
+            r[0] = r[0].max(i.abs_diff(at.0));
+            r[1] = r[1].max(j.abs_diff(at.1));
         }
     }
-    rr
+    r
 }
 
-/// Chooses the support radius from C: where C stays above its noise level (estimated
-/// from the outermost two rings of C) or 2 % of its peak, whichever is larger, plus 2 px.
-pub fn auto_support(c: ArrayView2<f64>, kernel: [usize; 2]) -> [usize; 2] {
+/// Chooses the support radius M per axis: the offset of C's peak plus twice the excess of
+/// C's half-maximum width over A's (C = A * f is wider than A by about the spread of f),
+/// plus a 3 px margin; at least 2 px, at most S/2 (so the valid model keeps a fitted region
+/// at least as wide as the support).
+pub fn auto_support(a: ArrayView2<f64>, c: ArrayView2<f64>) -> [usize; 2] {
     let (h, w) = c.dim();
     let (sr, sc) = (h / 2, w / 2);
-    let mut ring = Vec::new();
-    for ((i, j), &v) in c.indexed_iter() {
-        if i.abs_diff(sr) + 2 > sr || j.abs_diff(sc) + 2 > sc {
-            ring.push(v);
-        }
-    }
-    let mean = ring.iter().sum::<f64>() / ring.len().max(1) as f64;
-    let sd = (ring.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / ring.len().max(1) as f64).sqrt();
-    let peak = c.iter().cloned().fold(0.0f64, f64::max);
-    let thr = (4.0 * sd).max(0.02 * peak);
-    let r = radius_above(c, thr);
-    [(r[0] + 2).clamp(1, sr.saturating_sub(kernel[0]).max(1)), (r[1] + 2).clamp(1, sc.saturating_sub(kernel[1]).max(1))]
+    let peak = c
+        .indexed_iter()
+        .fold(((sr, sc), f64::NEG_INFINITY), |best, (ij, &v)| if v > best.1 { (ij, v) } else { best })
+        .0;
+    let (hc, ha) = (half_width(c, peak), half_width(a, (sr, sc)));
+    let pick = |off: usize, wc: usize, wa: usize, s: usize| {
+        (off + 2 * wc.saturating_sub(wa) + 3).clamp(2.min(s), (s / 2).max(1))
+    };
+    [pick(peak.0.abs_diff(sr), hc[0], ha[0], sr), pick(peak.1.abs_diff(sc), hc[1], ha[1], sc)]
 }
 
 /// Builds the problem from A and C on a common `(2S+1)` grid per axis (S may differ by axis).
 fn problem(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettings) -> Result<Problem> {
-    if a.dim() != c.dim() || a.nrows() % 2 == 0 || a.ncols() % 2 == 0 {
+    if a.dim() != c.dim() || a.nrows().is_multiple_of(2) || a.ncols().is_multiple_of(2) {
         return Err(Error::invalid(
             "correlations",
             format!("A {:?} and C {:?} must share an odd shape", a.dim(), c.dim()),
@@ -219,48 +227,56 @@ fn problem(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettings) -> 
         return Err(Error::invalid("correlations", "A and C must be finite"));
     }
     let s = [a.nrows() / 2, a.ncols() / 2];
-    let k = match set.kernel {
-        Some(k) => [k.min(s[0]), k.min(s[1])],
-        None => {
-            let r = radius_above(a, set.kernel_threshold);
-            [r[0].min(s[0] / 2), r[1].min(s[1] / 2)]
-        }
-    };
     let m = match set.support {
-        Support::Fixed(m) => [m.min(s[0]), m.min(s[1])],
-        Support::Auto => auto_support(c, k),
+        Support::Fixed(m) => [m, m],
+        Support::Auto => auto_support(a, c),
     };
     // 1-D problems (one axis of size 1) keep radius 0 on that axis.
-    let m = [if s[0] == 0 { 0 } else { m[0].max(1) }, if s[1] == 0 { 0 } else { m[1].max(1) }];
-    let k = [k[0].min(s[0].saturating_sub(m[0])), k[1].min(s[1].saturating_sub(m[1]))];
-    let ak = a.slice(s![s[0] - k[0]..=s[0] + k[0], s[1] - k[1]..=s[1] + k[1]]).to_owned();
-    let (er, ec) = (m[0] + k[0], m[1] + k[1]);
-    let cc = c.slice(s![s[0] - er..=s[0] + er, s[1] - ec..=s[1] + ec]).to_owned();
-    Ok(Problem { m, k, a: ak, c: cc, alpha: set.alpha })
+    let axis = |mm: usize, ss: usize, cap: usize| if ss == 0 { 0 } else { mm.clamp(1, cap.max(1)) };
+    match set.kernel {
+        None => {
+            let m = [axis(m[0], s[0], s[0] / 2), axis(m[1], s[1], s[1] / 2)];
+            let r = [s[0] - m[0], s[1] - m[1]];
+            let cc = c.slice(s![s[0] - r[0]..=s[0] + r[0], s[1] - r[1]..=s[1] + r[1]]).to_owned();
+            Ok(Problem { m, k: s, a: a.to_owned(), c: cc, off: [2 * m[0], 2 * m[1]], alpha: set.alpha })
+        }
+        Some(k) => {
+            let m = [axis(m[0], s[0], s[0]), axis(m[1], s[1], s[1])];
+            let k = [k.min(s[0] - m[0]), k.min(s[1] - m[1])];
+            let ak = a.slice(s![s[0] - k[0]..=s[0] + k[0], s[1] - k[1]..=s[1] + k[1]]).to_owned();
+            let (er, ec) = (m[0] + k[0], m[1] + k[1]);
+            let cc = c.slice(s![s[0] - er..=s[0] + er, s[1] - ec..=s[1] + ec]).to_owned();
+            Ok(Problem { m, k, a: ak, c: cc, off: [0, 0], alpha: set.alpha })
+        }
+    }
 }
 
 impl Problem {
     fn n(&self) -> [usize; 2] {
         [2 * self.m[0] + 1, 2 * self.m[1] + 1]
     }
-    /// `A * f` over the residual range (full convolution).
+    /// The kernel index range `lo..hi` along one axis that output `u` meets from support
+    /// index `i`: `a[u + off − i]`.
+    #[inline]
+    fn tap(&self, axis: usize, u: usize, i: usize) -> Option<usize> {
+        let t = (u + self.off[axis]) as isize - i as isize;
+        (t >= 0 && (t as usize) < 2 * self.k[axis] + 1).then_some(t as usize)
+    }
+    /// `K f` on the fitted shifts (direct; the reference for the FFT operator).
     fn apply(&self, f: &Array2<f64>) -> Array2<f64> {
         let mut out = Array2::zeros(self.c.dim());
-        let (kh, kw) = self.a.dim();
-        for ((i, j), &fv) in f.indexed_iter() {
-            if fv == 0.0 {
-                continue;
+        for ((u, v), o) in out.indexed_iter_mut() {
+            let mut acc = 0.0;
+            for ((i, j), &fv) in f.indexed_iter() {
+                if fv != 0.0
+                    && let (Some(p), Some(q)) = (self.tap(0, u, i), self.tap(1, v, j))
+                {
+                    acc += fv * self.a[[p, q]];
+                }
             }
-            let mut o = out.slice_mut(s![i..i + kh, j..j + kw]);
-            o.scaled_add(fv, &self.a);
+            *o = acc;
         }
         out
-    }
-    /// `Kᵀ c`: the correlation of C with A on the support.
-    fn kt(&self, c: &Array2<f64>) -> Array2<f64> {
-        let (kh, kw) = self.a.dim();
-        let n = self.n();
-        Array2::from_shape_fn((n[0], n[1]), |(i, j)| (&c.slice(s![i..i + kh, j..j + kw]) * &self.a).sum())
     }
     /// `Σ (f(i) − f(i+1))²` along both axes, and `DᵀD f`.
     fn smooth(f: &Array2<f64>) -> (f64, Array2<f64>) {
@@ -310,21 +326,24 @@ impl Problem {
 /// ```
 /// use ndarray::Array2;
 /// use xrheo_core::deconvolve::{deconvolve, DeconvolveSettings, Support};
-/// // A Gaussian auto-correlation, and C = A shifted by (+1 row, −2 columns).
+/// // A Gaussian auto-correlation on shifts −12…12, and C = A shifted by (+1 row, −2 columns).
 /// let g = |r: f64, c: f64| (-(r * r + c * c) / 4.0).exp();
-/// let a = Array2::from_shape_fn((15, 15), |(i, j)| g(i as f64 - 7.0, j as f64 - 7.0));
-/// let c = Array2::from_shape_fn((15, 15), |(i, j)| g(i as f64 - 8.0, j as f64 - 5.0));
-/// let set = DeconvolveSettings { support: Support::Fixed(3), kernel: Some(4), ..Default::default() };
+/// let a = Array2::from_shape_fn((25, 25), |(i, j)| g(i as f64 - 12.0, j as f64 - 12.0));
+/// let c = Array2::from_shape_fn((25, 25), |(i, j)| g(i as f64 - 13.0, j as f64 - 10.0));
+/// let set = DeconvolveSettings { support: Support::Fixed(4), ..Default::default() };
 /// let d = deconvolve(a.view(), c.view(), &set).unwrap();
 /// assert!(d.status.usable());
-/// approx::assert_abs_diff_eq!(d.f[[4, 1]], 1.0, epsilon = 0.05);
+/// // Mean displacement (rows, columns) of the recovered PDF: f is indexed from −4.
+/// let mean = |axis: usize| d.f.indexed_iter().map(|(ij, v)| ([ij.0, ij.1][axis] as f64 - 4.0) * v).sum::<f64>();
+/// approx::assert_abs_diff_eq!(mean(0), 1.0, epsilon = 0.05);
+/// approx::assert_abs_diff_eq!(mean(1), -2.0, epsilon = 0.05);
 /// ```
 pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettings) -> Result<Deconvolution> {
     set.validate()?;
     let t0 = std::time::Instant::now();
     let p = problem(a, c, set)?;
+    let n = p.n();
     if p.c.iter().all(|&v| v == 0.0) && p.a.iter().all(|&v| v == 0.0) {
-        let n = p.n();
         return Ok(Deconvolution {
             f: Array2::from_elem((n[0], n[1]), 1.0 / (n[0] * n[1]) as f64),
             status: Status::NoData,
@@ -372,7 +391,6 @@ fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
     let nf = n[0] * n[1];
     let (ch, cw) = p.c.dim();
     let nr = ch * cw;
-    let (kh, kw) = p.a.dim();
     // Variables x = [f (nf), r (nr)]; rows: K f − r = c (nr), Σ f = 1 (1), −f ≤ 0 (nf).
     let mut a_col = vec![0usize];
     let (mut a_row, mut a_val) = (Vec::new(), Vec::new());
@@ -381,12 +399,15 @@ fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
     for i in 0..n[0] {
         for j in 0..n[1] {
             let col = i * n[1] + j;
-            for u in 0..kh {
-                for v in 0..kw {
-                    let val = p.a[[u, v]];
-                    if val != 0.0 {
-                        a_row.push((i + u) * cw + (j + v));
-                        a_val.push(val);
+            for u in 0..ch {
+                let Some(tu) = p.tap(0, u, i) else { continue };
+                for v in 0..cw {
+                    if let Some(tv) = p.tap(1, v, j) {
+                        let val = p.a[[tu, tv]];
+                        if val != 0.0 {
+                            a_row.push(u * cw + v);
+                            a_val.push(val);
+                        }
                     }
                 }
             }
@@ -471,46 +492,40 @@ pub fn project_simplex(v: &mut [f64]) {
     }
 }
 
-/// The Gram operator `f ↦ KᵀK f = R * f` (R the autocorrelation of the kernel), by FFT.
-struct Gram {
+/// `K` and `Kᵀ` by FFT: the full convolution of f with A on a P-grid large enough that
+/// nothing wraps (`P ≥ n + 2k`), cropped to the fitted region at `off`.
+struct Conv {
     p: [usize; 2],
     n: [usize; 2],
-    rhat: Vec<Complex64>,
+    off: [usize; 2],
+    len: [usize; 2],
+    ahat: Vec<Complex64>,
     fwd: [Arc<dyn Fft<f64>>; 2],
     inv: [Arc<dyn Fft<f64>>; 2],
     buf: Vec<Complex64>,
     col: Vec<Complex64>,
     scratch: Vec<Complex64>,
+    /// `max |Â|²` = ‖K‖² bound (the fitted region is a restriction of the full convolution).
     lmax: f64,
 }
 
-impl Gram {
+impl Conv {
     fn new(pr: &Problem) -> Self {
         let n = pr.n();
         let (kh, kw) = pr.a.dim();
-        let fast = |x: usize| crate::correlate::fast_len_pub(x);
+        let fast = crate::correlate::fast_len_pub;
         let p = [fast(n[0] + kh - 1), fast(n[1] + kw - 1)];
         let mut planner = FftPlanner::<f64>::new();
         let fwd = [planner.plan_fft_forward(p[0]), planner.plan_fft_forward(p[1])];
         let inv = [planner.plan_fft_inverse(p[0]), planner.plan_fft_inverse(p[1])];
         let sl = fwd.iter().chain(inv.iter()).map(|f| f.get_inplace_scratch_len()).max().unwrap_or(0);
-        // R(d) = Σ_u A(u) A(u + d), |d| ≤ 2k, placed circularly.
-        let mut r = vec![Complex64::default(); p[0] * p[1]];
-        for u0 in 0..kh {
-            for u1 in 0..kw {
-                for v0 in 0..kh {
-                    for v1 in 0..kw {
-                        let d0 = (v0 as isize - u0 as isize).rem_euclid(p[0] as isize) as usize;
-                        let d1 = (v1 as isize - u1 as isize).rem_euclid(p[1] as isize) as usize;
-                        r[d0 * p[1] + d1].re += pr.a[[u0, u1]] * pr.a[[v0, v1]];
-                    }
-                }
-            }
-        }
-        let mut g = Gram {
+        let (ch, cw) = pr.c.dim();
+        let mut g = Conv {
             p,
             n,
-            rhat: Vec::new(),
+            off: pr.off,
+            len: [ch, cw],
+            ahat: vec![Complex64::default(); p[0] * p[1]],
             fwd,
             inv,
             buf: vec![Complex64::default(); p[0] * p[1]],
@@ -518,9 +533,13 @@ impl Gram {
             scratch: vec![Complex64::default(); sl],
             lmax: 0.0,
         };
-        g.fft2(&mut r, true);
-        g.lmax = r.iter().map(|z| z.re).fold(0.0, f64::max);
-        g.rhat = r;
+        let mut a = vec![Complex64::default(); p[0] * p[1]];
+        for ((u0, u1), &v) in pr.a.indexed_iter() {
+            a[u0 * p[1] + u1].re = v;
+        }
+        g.fft2(&mut a, true);
+        g.lmax = a.iter().map(|z| z.norm_sqr()).fold(0.0, f64::max);
+        g.ahat = a;
         g
     }
     fn fft2(&mut self, x: &mut [Complex64], forward: bool) {
@@ -539,6 +558,7 @@ impl Gram {
             }
         }
     }
+    /// `out = K f` (fitted region).
     fn apply(&mut self, f: &Array2<f64>, out: &mut Array2<f64>) {
         let [p0, p1] = self.p;
         let mut buf = std::mem::take(&mut self.buf);
@@ -547,8 +567,29 @@ impl Gram {
             buf[i * p1 + j].re = v;
         }
         self.fft2(&mut buf, true);
-        for (z, r) in buf.iter_mut().zip(self.rhat.iter()) {
-            *z *= r;
+        for (z, a) in buf.iter_mut().zip(self.ahat.iter()) {
+            *z *= a;
+        }
+        self.fft2(&mut buf, false);
+        let scale = 1.0 / (p0 * p1) as f64;
+        for u in 0..self.len[0] {
+            for v in 0..self.len[1] {
+                out[[u, v]] = buf[(u + self.off[0]) * p1 + v + self.off[1]].re * scale;
+            }
+        }
+        self.buf = buf;
+    }
+    /// `out = Kᵀ r`: the correlation of r (placed at `off`) with A.
+    fn adjoint(&mut self, r: &Array2<f64>, out: &mut Array2<f64>) {
+        let [p0, p1] = self.p;
+        let mut buf = std::mem::take(&mut self.buf);
+        buf.iter_mut().for_each(|z| *z = Complex64::default());
+        for ((u, v), &x) in r.indexed_iter() {
+            buf[(u + self.off[0]) * p1 + v + self.off[1]].re = x;
+        }
+        self.fft2(&mut buf, true);
+        for (z, a) in buf.iter_mut().zip(self.ahat.iter()) {
+            *z *= a.conj();
         }
         self.fft2(&mut buf, false);
         let scale = 1.0 / (p0 * p1) as f64;
@@ -563,37 +604,47 @@ impl Gram {
 
 fn solve_fast(p: &Problem, max_iter: usize, tol: f64) -> (Array2<f64>, Status, usize) {
     let n = p.n();
-    let mut gram = Gram::new(p);
-    let ktc = p.kt(&p.c);
+    let mut op = Conv::new(p);
     let cc: f64 = p.c.iter().map(|v| v * v).sum();
-    // Lipschitz constant of ∇F = 2(KᵀK f − Kᵀc) + 2α DᵀD f; ‖DᵀD‖ ≤ 8 in 2-D (4 in 1-D).
+    // Lipschitz constant of ∇F = 2Kᵀ(K f − c) + 2α DᵀD f; ‖DᵀD‖ ≤ 8 in 2-D (4 in 1-D).
     let dmax = if n[0] > 1 && n[1] > 1 { 8.0 } else { 4.0 };
-    let lip = 2.0 * (1.05 * gram.lmax + p.alpha * dmax) + 1e-300;
+    let lip = 2.0 * (1.05 * op.lmax + p.alpha * dmax) + 1e-300;
     let step = 1.0 / lip;
     let shape = (n[0], n[1]);
     let mut f = Array2::from_elem(shape, 1.0 / (n[0] * n[1]) as f64);
     let mut y = f.clone();
     let mut next = f.clone();
-    let (mut ky, mut kf, mut dtd) = (Array2::zeros(shape), Array2::zeros(shape), Array2::zeros(shape));
+    let mut res = Array2::zeros(p.c.dim());
+    let (mut grad, mut dtd) = (Array2::zeros(shape), Array2::zeros(shape));
     let mut t = 1.0f64;
     let mut gap_rel = f64::INFINITY;
     let mut it = 0;
-    // Certificate: the Frank–Wolfe gap ∇F(f)·f − min ∇F(f) ≥ F(f) − F*.
-    let certify = |f: &Array2<f64>, kf: &mut Array2<f64>, dtd: &mut Array2<f64>, gram: &mut Gram| -> f64 {
-        gram.apply(f, kf);
-        let sm = Problem::smooth_into(f, dtd);
-        let fval = (f * &*kf).sum() - 2.0 * (f * &ktc).sum() + cc + p.alpha * sm;
-        let g = (&*kf - &ktc) * 2.0 + &*dtd * (2.0 * p.alpha);
-        let gap = (&g * f).sum() - g.iter().cloned().fold(f64::INFINITY, f64::min);
-        gap.max(0.0) / fval.max(1e-14 * cc).max(1e-300)
+    // ∇F(x)/2 into `grad`; returns F(x).
+    let gradient =
+        |x: &Array2<f64>, op: &mut Conv, res: &mut Array2<f64>, grad: &mut Array2<f64>, dtd: &mut Array2<f64>| -> f64 {
+            op.apply(x, res);
+            *res -= &p.c;
+            op.adjoint(res, grad);
+            let sm = Problem::smooth_into(x, dtd);
+            grad.scaled_add(p.alpha, dtd);
+            res.iter().map(|v| v * v).sum::<f64>() + p.alpha * sm
+        };
+    // Certificate: the Frank–Wolfe gap ∇F(f)·f − min ∇F(f) ≥ F(f) − F*, relative to F(f).
+    let certify = |f: &Array2<f64>,
+                   op: &mut Conv,
+                   res: &mut Array2<f64>,
+                   grad: &mut Array2<f64>,
+                   dtd: &mut Array2<f64>|
+     -> (f64, f64) {
+        let fval = gradient(f, op, res, grad, dtd);
+        let gap = 2.0 * ((&*grad * f).sum() - grad.iter().cloned().fold(f64::INFINITY, f64::min));
+        (gap.max(0.0) / fval.max(1e-14 * cc).max(1e-300), fval)
     };
+    let mut history: Vec<f64> = Vec::new();
     while it < max_iter {
         it += 1;
-        gram.apply(&y, &mut ky);
-        Problem::smooth_into(&y, &mut dtd);
-        ndarray::Zip::from(&mut next).and(&y).and(&ky).and(&ktc).and(&dtd).for_each(|x, &yv, &kyv, &b, &d| {
-            *x = yv - 2.0 * step * ((kyv - b) + p.alpha * d);
-        });
+        gradient(&y, &mut op, &mut res, &mut grad, &mut dtd);
+        ndarray::Zip::from(&mut next).and(&y).and(&grad).for_each(|x, &yv, &g| *x = yv - 2.0 * step * g);
         if let Some(sl) = next.as_slice_mut() {
             project_simplex(sl);
         }
@@ -606,13 +657,19 @@ fn solve_fast(p: &Problem, max_iter: usize, tol: f64) -> (Array2<f64>, Status, u
         t = t1;
         std::mem::swap(&mut f, &mut next);
         if it % 10 == 0 {
-            gap_rel = certify(&f, &mut kf, &mut dtd, &mut gram);
+            let (g, fval) = certify(&f, &mut op, &mut res, &mut grad, &mut dtd);
+            gap_rel = g;
             if gap_rel <= tol {
                 return (f, Status::Solved, it);
             }
+            // Stagnation: the objective fell by less than 1e-7 of itself over 100 iterations.
+            history.push(fval);
+            if history.len() > 10 && history[history.len() - 11] - fval <= 1e-7 * fval.abs() {
+                return (f, Status::AlmostSolved, it);
+            }
         }
     }
-    gap_rel = gap_rel.min(certify(&f, &mut kf, &mut dtd, &mut gram));
+    gap_rel = gap_rel.min(certify(&f, &mut op, &mut res, &mut grad, &mut dtd).0);
     let status = if gap_rel <= tol {
         Status::Solved
     } else if gap_rel <= 1e-2 {
@@ -621,6 +678,26 @@ fn solve_fast(p: &Problem, max_iter: usize, tol: f64) -> (Array2<f64>, Status, u
         Status::MaxIterations
     };
     (f, status, it)
+}
+
+/// The objective of eq. 3.12 and the relative residual `‖C − A*f‖/‖C‖` of a given `f`
+/// under the same problem set-up as [`deconvolve`] (support and kernel chosen alike), for
+/// diagnostics and tests.
+///
+/// # Errors
+/// As [`deconvolve`], or when `f` does not have the support's shape.
+pub fn evaluate(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    f: &Array2<f64>,
+    set: &DeconvolveSettings,
+) -> Result<(f64, f64)> {
+    let p = problem(a, c, set)?;
+    let n = p.n();
+    if f.dim() != (n[0], n[1]) {
+        return Err(Error::invalid("f", format!("shape {:?}, expected {:?}", f.dim(), n)));
+    }
+    Ok(p.objective(f))
 }
 
 #[cfg(test)]

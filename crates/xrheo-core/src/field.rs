@@ -56,3 +56,16 @@ impl ImageData {
         Ok(())
     }
 }
+
+/// RMS of `a − b` over component `c` of two `[nx, ny, nz, 3]` fields, counting only cells
+/// where both are finite; returns `(rms, cells)`.
+pub fn rms_difference(a: &ndarray::Array4<f64>, b: &ndarray::Array4<f64>, c: usize) -> (f64, usize) {
+    let (mut s, mut n) = (0.0, 0usize);
+    for (x, y) in a.index_axis(ndarray::Axis(3), c).iter().zip(b.index_axis(ndarray::Axis(3), c).iter()) {
+        if x.is_finite() && y.is_finite() {
+            s += (x - y).powi(2);
+            n += 1;
+        }
+    }
+    (if n > 0 { (s / n as f64).sqrt() } else { f64::NAN }, n)
+}

@@ -32,7 +32,7 @@ pub struct Pdf {
 /// Returns an empty vector for an all-zero distribution.
 pub fn percentiles_1d(p: &[f64], x0: f64, n: usize) -> Vec<f64> {
     let total: f64 = p.iter().sum();
-    if !(total > 0.0) || n == 0 {
+    if total.is_nan() || total <= 0.0 || n == 0 {
         return Vec::new();
     }
     let mut out = Vec::with_capacity(n);
@@ -52,7 +52,7 @@ pub fn percentiles_1d(p: &[f64], x0: f64, n: usize) -> Vec<f64> {
 
 fn moments(p: &[f64], x0: f64) -> (f64, f64) {
     let t: f64 = p.iter().sum();
-    if !(t > 0.0) {
+    if t.is_nan() || t <= 0.0 {
         return (f64::NAN, f64::NAN);
     }
     let m = p.iter().enumerate().map(|(j, v)| (x0 + j as f64) * v).sum::<f64>() / t;

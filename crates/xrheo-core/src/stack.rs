@@ -170,8 +170,55 @@ pub fn temporal_mean(
     Ok(sum)
 }
 
-/// A frame source seen through `L = ln(I / mean_t I)` (eq. 3.7), optionally divided first
-/// by an empty-container flat field (whose log cancels in the ratio, but whose zeros must not).
+/// Which temporal mean a frame is divided by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Normalisation {
+    /// `L = ln(I / mean_t I)`: the thesis' eq. 3.7.
+    #[default]
+    MeanIntensity,
+    /// `L = ln I − mean_t(ln I)`, i.e. division by the geometric mean. Beer–Lambert makes
+    /// ln I linear in depth, so this removes every static part of the depth field exactly;
+    /// the arithmetic mean leaves a static residue `ln⟨I⟩ − ⟨ln I⟩` that correlates at
+    /// zero shift and shows up as a spurious peak at zero displacement.
+    MeanLog,
+    /// `L = ln I` (times a constant that the per-window mean removes): no temporal mean.
+    /// For flat-fielded stacks (divided by an empty-container image I_e, as the thesis
+    /// records it) and synthetic ones with uniform I0; unlike the temporal means it keeps
+    /// slow or static grains' texture out of a spurious zero-displacement peak.
+    Log,
+}
+
+/// Per-pixel temporal mean of `ln I` (streamed like [`temporal_mean`]).
+///
+/// # Errors
+/// As [`temporal_mean`].
+pub fn temporal_mean_log(
+    src: &mut dyn FrameSource,
+    range: std::ops::Range<usize>,
+    progress: &dyn Fn(usize, usize),
+) -> Result<Array2<f64>> {
+    let range = range.start..range.end.min(src.len());
+    if range.is_empty() {
+        return Err(Error::invalid("frames", format!("{}: no frames in the range", src.name())));
+    }
+    let shape = src.shape();
+    let name = src.name();
+    let mut sum = Array2::<f64>::zeros((shape[0], shape[1]));
+    let total = range.len();
+    for (i, k) in range.enumerate() {
+        let f = src.frame(k)?;
+        check_shape(&name, k, &f.view(), shape)?;
+        check_positive(&name, k, &f.view())?;
+        Zip::from(&mut sum).and(&f).for_each(|s, &v| *s += (v as f64).ln());
+        progress(i + 1, total);
+    }
+    sum /= total as f64;
+    Ok(sum)
+}
+
+/// A frame source seen through `L = ln(I / mean_t I)` (eq. 3.7) or its geometric-mean
+/// variant ([`Normalisation`]).
 pub struct Normalised<'a> {
     src: &'a mut dyn FrameSource,
     ln_mean: Array2<f64>,
@@ -183,9 +230,25 @@ impl<'a> Normalised<'a> {
     /// # Errors
     /// As [`temporal_mean`].
     pub fn new(src: &'a mut dyn FrameSource, progress: &dyn Fn(usize, usize)) -> Result<Self> {
+        Self::with(src, Normalisation::MeanIntensity, progress)
+    }
+    /// Streams `src` once for the chosen temporal mean.
+    ///
+    /// # Errors
+    /// As [`temporal_mean`].
+    pub fn with(src: &'a mut dyn FrameSource, kind: Normalisation, progress: &dyn Fn(usize, usize)) -> Result<Self> {
         let n = src.len();
-        let mean = temporal_mean(src, 0..n, progress)?;
-        Ok(Normalised { src, ln_mean: mean.mapv(f64::ln) })
+        let ln_mean = match kind {
+            Normalisation::MeanIntensity => temporal_mean(src, 0..n, progress)?.mapv(f64::ln),
+            Normalisation::MeanLog => temporal_mean_log(src, 0..n, progress)?,
+            Normalisation::Log => {
+                // Still stream the stack once: every frame is checked before any work.
+                temporal_mean(src, 0..n, progress)?;
+                let s = src.shape();
+                Array2::zeros((s[0], s[1]))
+            }
+        };
+        Ok(Normalised { src, ln_mean })
     }
     /// With a precomputed mean (e.g. from a different frame range).
     ///

@@ -1,5 +1,8 @@
 //! One module per subcommand: `Args` (clap) turned into core settings, then core calls.
 
+pub mod deconvolve;
+pub mod demo;
+pub mod matching;
 pub mod project;
 
 /// A usage error detected by the CLI itself (exit code 2).

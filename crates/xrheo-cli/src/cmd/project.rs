@@ -79,7 +79,8 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     Ok(())
 }
 
-struct Summary {
+/// What was rendered.
+pub struct Summary {
     frames: usize,
     views: usize,
 }
@@ -110,7 +111,7 @@ fn write_view(
     Ok(name)
 }
 
-fn render_scene(sf: &config::SceneFile, out: &Path, format: Format, p: &Progress) -> anyhow::Result<Summary> {
+pub fn render_scene(sf: &config::SceneFile, out: &Path, format: Format, p: &Progress) -> anyhow::Result<Summary> {
     let particles = xrheo_core::scene::pack(&sf.scene)?;
     let mut exp = sf.experiment();
     for view in exp.views.iter_mut() {

@@ -8,6 +8,10 @@ pub mod config;
 pub mod dump;
 #[cfg(feature = "hdf5")]
 pub mod hdf5;
+#[cfg(feature = "hdf5")]
+pub mod pdfs;
+#[cfg(feature = "plot")]
+pub mod picture;
 #[cfg(feature = "tiff")]
 pub mod tiff;
 #[cfg(feature = "vtk")]

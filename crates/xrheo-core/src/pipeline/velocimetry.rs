@@ -87,7 +87,7 @@ pub fn deconvolve_view(
     crate::correlate::pair_starts(src.len(), lag, corr.pairs)
         .map_err(|e| crate::Error::invalid("pairs", format!("{}: {e}", src.name())))?;
     let t0 = std::time::Instant::now();
-    let mut norm = Normalised::new(src, &|d, t| progress(Stage::Mean, d, t))?;
+    let mut norm = Normalised::with(src, corr.normalisation, &|d, t| progress(Stage::Mean, d, t))?;
     let t1 = std::time::Instant::now();
     let corrs = correlate_stack(&mut norm, &windows, corr, lag, &|d, t| progress(Stage::Correlate, d, t))?;
     let t2 = std::time::Instant::now();

@@ -1,0 +1,289 @@
+//! `xrheo demo`: the whole method on embedded synthetic scenes with known truth.
+//!
+//! (a) the thesis' chapter-3 antisymmetric flow from exact PDFs, beams at 45° and at 0° to
+//! the antisymmetry lines; (b) a rendered three-view scene (rotation about Z plus a vertical
+//! shear) through project → deconvolve → match, all through the real file formats.
+//! Writes VTK fields, PNG pictures and a report (Markdown + JSON) with each stage's error
+//! against the truth and its time.
+
+use super::{deconvolve, matching, project};
+use crate::progress::Progress;
+use ndarray::{Array2, s};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use xrheo_core::field::rms_difference;
+use xrheo_core::geom::{Direction, Grid, View};
+use xrheo_core::io::config::SceneFile;
+use xrheo_core::io::picture::{Panel, panels_png};
+use xrheo_core::io::vtk::write_vti;
+use xrheo_core::matching::MatchSettings;
+use xrheo_core::particle::Shape;
+use xrheo_core::pipeline::project::field_image;
+use xrheo_core::pipeline::truth::exact_view_pdfs;
+use xrheo_core::project::ProjectionSettings;
+use xrheo_core::rheography::reconstruct;
+use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec, truth_field};
+
+/// Arguments of `xrheo demo`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Output folder.
+    #[arg(long, default_value = "demo")]
+    out: PathBuf,
+    /// Smaller grids and stacks (under 20 s).
+    #[arg(long)]
+    quick: bool,
+}
+
+fn view(name: &str, beam: &str, cols: &str, rows: &str, ps: f64, n: usize, centre: [f64; 3]) -> anyhow::Result<View> {
+    let columns: Direction = cols.parse().map_err(anyhow::Error::msg)?;
+    let rowsd: Direction = rows.parse().map_err(anyhow::Error::msg)?;
+    let half = (n as f64 - 1.0) / 2.0 * ps;
+    let (ca, ra) = (columns.axis().map_or(0, |a| a.index()), rowsd.axis().map_or(1, |a| a.index()));
+    Ok(View {
+        name: name.into(),
+        stack: None,
+        beam: beam.parse().map_err(anyhow::Error::msg)?,
+        columns,
+        rows: rowsd,
+        pixel_size: ps,
+        origin: [centre[ca] - half * columns.sign(), centre[ra] - half * rowsd.sign()],
+        size: [n, n],
+    })
+}
+
+/// A horizontal slice `[x, y]` of component `c` at height index `k`, drawn with y up.
+fn slice(a: &ndarray::Array4<f64>, k: usize, c: usize) -> Array2<f64> {
+    let v = a.slice(s![.., .., k, c]);
+    let (nx, ny) = v.dim();
+    Array2::from_shape_fn((ny, nx), |(r, col)| v[[col, ny - 1 - r]])
+}
+
+/// Runs the demo.
+pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
+    super::ensure_dir(&a.out)?;
+    let t_all = Instant::now();
+    let mut report = serde_json::Map::new();
+    let mut md = String::from(
+        "# xrheo demo report\n\nEvery number below was measured in this run against the scenes' known truth.\n\n",
+    );
+
+    // (a) Chapter 3: antisymmetric flow, exact PDFs, 45° versus 0°.
+    let n = if a.quick { 11 } else { 21 };
+    let u_max = 10.0;
+    let grid = Grid { lower: [-50.0, -50.0, 0.0], upper: [50.0, 50.0, 100.0], cells: [n, n, n] };
+    let c = [0.0, 0.0, 50.0];
+    let (vx, vy) = (view("x", "+X", "+Y", "-Z", 0.0667, 1500, c)?, view("y", "+Y", "-X", "-Z", 0.0667, 1500, c)?);
+    let set = MatchSettings { paths: if a.quick { 1000 } else { 5000 }, ..Default::default() };
+    md.push_str("## (a) Antisymmetric vertical flow (thesis ch. 3, eq. 3.1), exact PDFs\n\n");
+    md.push_str(&format!("Cylinder R = 50 mm, H = 100 mm, U_max = {u_max} mm/s, {n}³ grid, 180 px windows, {} paths (best {}).\n\n| beams vs antisymmetry line | RMS(w)/U_max | non-unique warning | seconds |\n|---|---|---|---|\n", set.paths, set.best));
+    let mut wslices = Vec::new();
+    let mut case_a = Vec::new();
+    for phi0 in [45.0, 0.0] {
+        let t0 = Instant::now();
+        let scene = SceneSpec {
+            seed: 1,
+            frames: 2,
+            dt: 0.1,
+            container: Container::Cylinder { center: [0.0, 0.0], radius: 50.0, height: 100.0 },
+            grains: Grains { count: 5000, shape: Shape::Sphere { r: 2.0 }, mu: 0.05, orientation: Orientation::Random },
+            flows: vec![Flow::Antisymmetric { u_max, radius: 50.0, phi0, center: [0.0, 0.0] }],
+        };
+        let mask = scene.container.mask();
+        let bar = p.bar(n as u64, &format!("{phi0}°: match"));
+        let views = [exact_view_pdfs(&scene, &vx, &grid, 180, 1)?, exact_view_pdfs(&scene, &vy, &grid, 180, 1)?];
+        let rec = reconstruct(&grid, Some(&mask), &views, &set, &|d, _| bar.set_position(d as u64))?;
+        bar.finish_and_clear();
+        let truth = truth_field(&scene, &grid, Some(&mask));
+        let (e, cells) = rms_difference(&rec.velocity, &truth, 2);
+        let warn = rec.non_unique_warnings();
+        let secs = t0.elapsed().as_secs_f64();
+        write_vti(&a.out.join(format!("antisymmetric_{phi0:.0}deg.vti")), &matching::velocity_image(&grid, &rec))?;
+        write_vti(
+            &a.out.join(format!("antisymmetric_{phi0:.0}deg_truth.vti")),
+            &field_image(&grid, vec![("velocity", &truth)]),
+        )?;
+        wslices.push((format!("{phi0:.0}°: truth"), slice(&truth, n / 2, 2)));
+        wslices.push((format!("{phi0:.0}°: matched, RMS/U_max {:.3}", e / u_max), slice(&rec.velocity, n / 2, 2)));
+        md.push_str(&format!(
+            "| {phi0:.0}° | {:.4} | {} | {secs:.1} |\n",
+            e / u_max,
+            if warn.is_empty() { "silent" } else { "fires" }
+        ));
+        p.say(&format!(
+            "(a) antisymmetric flow, beams at {phi0:.0}°: RMS(w)/U_max = {:.4} over {cells} cells; warning {}",
+            e / u_max,
+            if warn.is_empty() { "silent" } else { "fires" }
+        ));
+        case_a.push(serde_json::json!({ "beams_deg": phi0, "rms_w_over_umax": e / u_max, "cells": cells, "non_unique_warnings": warn, "seconds": secs }));
+    }
+    let panels: Vec<Panel> = wslices.iter().map(|(t, v)| Panel { title: t, values: v }).collect();
+    panels_png(
+        &a.out.join("antisymmetric_w_mid_height.png"),
+        "w at mid-height: truth, beams at 45° and at 0° to the antisymmetry lines",
+        &panels,
+        u_max,
+    )?;
+    md.push_str("\n![w slices](antisymmetric_w_mid_height.png)\n\nAt 0° the PDFs of opposite quadrants coincide and the placement is not unique (thesis ch. 3): the error is larger and `path_spread` flags every slice.\n\n");
+    report.insert("antisymmetric".into(), serde_json::Value::Array(case_a));
+
+    // (b) Rendered three-view scene: rotation about Z plus a vertical shear.
+    let dir = a.out.join("three_view");
+    super::ensure_dir(&dir)?;
+    let r = 15.0;
+    let (ps, npx) = (0.15, 210);
+    let frames = if a.quick { 31 } else { 61 };
+    let ng = 7;
+    let (omega, shear) = (0.3, 0.2);
+    let sf = SceneFile {
+        scene: SceneSpec {
+            seed: 2,
+            frames,
+            dt: 0.1,
+            container: Container::Cylinder { center: [0.0, 0.0], radius: r, height: 2.0 * r },
+            grains: Grains {
+                count: if a.quick { 2500 } else { 3500 },
+                shape: Shape::Sphere { r: 0.75 },
+                mu: 0.1,
+                orientation: Orientation::Random,
+            },
+            flows: vec![
+                Flow::Rotation { omega, center: [0.0, 0.0] },
+                Flow::Shear {
+                    rate: shear,
+                    flow: xrheo_core::geom::Axis::Z,
+                    gradient: xrheo_core::geom::Axis::X,
+                    offset: 0.0,
+                },
+            ],
+        },
+        lag: 1,
+        grid: Grid { lower: [-r, -r, 0.0], upper: [r, r, 2.0 * r], cells: [ng, ng, ng] },
+        mask: None,
+        projection: ProjectionSettings { i0: 1.0, supersample: 1 },
+        views: {
+            let c = [0.0, 0.0, r];
+            vec![
+                view("x", "+X", "+Y", "-Z", ps, npx, c)?,
+                view("y", "+Y", "-X", "-Z", ps, npx, c)?,
+                view("z", "-Z", "+X", "+Y", ps, npx, c)?,
+            ]
+        },
+    };
+    sf.validate()?;
+    let t0 = Instant::now();
+    project::render_scene(&sf, &dir, project::Format::Tiff, p)?;
+    let t_project = t0.elapsed().as_secs_f64();
+    let exp_path = dir.join("experiment.toml");
+    let dargs = deconvolve::Args {
+        experiment: exp_path.clone(),
+        out: dir.join("pdfs.h5"),
+        window: Some(60),
+        pairs: Some(20),
+        lag: None,
+        max_shift: Some(24),
+        alpha: None,
+        solver: None,
+        support: None,
+        highpass: None,
+        normalisation: Some("log".into()),
+        views: None,
+        json: false,
+    };
+    let t0 = Instant::now();
+    let (_, dec) = deconvolve::execute(&dargs, p)?;
+    let t_dec = t0.elapsed().as_secs_f64();
+    let margs = matching::Args {
+        experiment: exp_path,
+        pdfs: dir.join("pdfs.h5"),
+        out: dir.join("velocity.vti"),
+        paths: Some(set.paths),
+        best: None,
+        seed: None,
+        json: false,
+    };
+    let t0 = Instant::now();
+    let rec = matching::execute(&margs, p)?;
+    let t_match = t0.elapsed().as_secs_f64();
+    let mask = sf.scene.container.mask();
+    let truth = truth_field(&sf.scene, &sf.grid, Some(&mask));
+    let vmax = sf.scene.max_speed();
+    let errs: Vec<f64> = (0..3).map(|c| rms_difference(&rec.velocity, &truth, c).0 / vmax).collect();
+    let usable: usize = dec.iter().map(|d| d.pdfs.pdfs.iter().filter(|p| p.is_some()).count()).sum();
+    let windows: usize = dec.iter().map(|d| d.pdfs.windows.len()).sum();
+    let pdf_mean_err = {
+        // Per-window mean velocity against the truth averaged along the beam (exact PDF mean).
+        let (mut s, mut k) = (0.0, 0usize);
+        for d in &dec {
+            for (w, pdf) in d.pdfs.windows.iter().zip(&d.pdfs.pdfs) {
+                if let Some(pdf) = pdf {
+                    let m = (vmax * sf.scene.dt / ps).ceil() as usize + 2;
+                    let ex = xrheo_core::scene::exact_pdf(&sf.scene, &d.pdfs.view, w.center, 60.0, m, sf.scene.dt);
+                    let ep = xrheo_core::pdf::Pdf { f: ex, ..pdf.clone() };
+                    let (a1, b1) = (pdf.mean_velocity(), ep.mean_velocity());
+                    s += (0..3).map(|i| (a1[i] - b1[i]).powi(2)).sum::<f64>();
+                    k += 1;
+                }
+            }
+        }
+        (s / k.max(1) as f64).sqrt() / vmax
+    };
+    let panels_data: Vec<(String, Array2<f64>)> = (0..3)
+        .flat_map(|c| {
+            let name = ["u", "v", "w"][c];
+            [
+                (format!("{name} truth"), slice(&truth, ng / 2, c)),
+                (format!("{name} matched"), slice(&rec.velocity, ng / 2, c)),
+            ]
+        })
+        .collect();
+    let panels: Vec<Panel> = panels_data.iter().map(|(t, v)| Panel { title: t, values: v }).collect();
+    panels_png(
+        &dir.join("velocity_mid_height.png"),
+        "Rendered three-view scene, mid-height slice: truth and project → deconvolve → match",
+        &panels,
+        vmax,
+    )?;
+    md.push_str(&format!(
+        "## (b) Rendered three views: rotation ω = {omega} rad/s about Z plus vertical shear dw/dx = {shear} 1/s\n\n\
+         Cylinder R = {r} mm, {} grains of 1.5 mm, {frames} frames of {npx}² px at {ps} mm/px per view, {ng}³ grid, 60 px windows, 20 pairs.\n\n\
+         | stage | result | seconds |\n|---|---|---|\n\
+         | project | 3 stacks of {frames} frames | {t_project:.1} |\n\
+         | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max | {t_dec:.1} |\n\
+         | match | RMS error / v_max: u {:.3}, v {:.3}, w {:.3} | {t_match:.1} |\n\n![velocity slices](three_view/velocity_mid_height.png)\n\n",
+        sf.scene.grains.count, errs[0], errs[1], errs[2]
+    ));
+    p.say(&format!(
+        "(b) rendered three-view scene: RMS/v_max u {:.3} v {:.3} w {:.3}; {usable}/{windows} windows usable",
+        errs[0], errs[1], errs[2]
+    ));
+    let warnings: Vec<String> = dec.iter().flat_map(|d| d.warnings.clone()).chain(rec.non_unique_warnings()).collect();
+    if !warnings.is_empty() {
+        md.push_str("Warnings raised:\n\n");
+        for w in &warnings {
+            md.push_str(&format!("- {w}\n"));
+        }
+        md.push('\n');
+    }
+    report.insert(
+        "three_view".into(),
+        serde_json::json!({ "rms_over_vmax": { "u": errs[0], "v": errs[1], "w": errs[2] }, "pdf_mean_error_over_vmax": pdf_mean_err, "windows": windows, "usable": usable,
+            "seconds": { "project": t_project, "deconvolve": t_dec, "match": t_match }, "warnings": warnings }),
+    );
+    md.push_str("## (c) Fabric\n\nNot part of this build yet (the fabric stage is issue 5).\n");
+    let total = t_all.elapsed().as_secs_f64();
+    report.insert("seconds".into(), total.into());
+    write_text(&a.out.join("report.md"), &md)?;
+    write_text(&a.out.join("report.json"), &serde_json::to_string_pretty(&serde_json::Value::Object(report))?)?;
+    p.say(&format!(
+        "demo finished in {total:.0} s; results in {} (report.md, report.json, *.vti, *.png)",
+        a.out.display()
+    ));
+    println!("{}", a.out.join("report.md").display());
+    Ok(())
+}
+
+fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
+    xrheo_core::io::atomic_write(path, |tmp| std::fs::write(tmp, text).map_err(|e| xrheo_core::Error::io(path, e)))?;
+    Ok(())
+}

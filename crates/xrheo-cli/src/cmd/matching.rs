@@ -1,0 +1,114 @@
+//! `xrheo match`: PDFs of two or three views → the 3-D velocity field (`velocity.vti`).
+
+use crate::progress::Progress;
+use std::path::PathBuf;
+use xrheo_core::io::{self, config};
+use xrheo_core::matching::MatchSettings;
+use xrheo_core::pipeline::project::field_image;
+use xrheo_core::rheography::{Reconstruction, reconstruct};
+
+/// Arguments of `xrheo match`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Experiment file (TOML).
+    #[arg(long)]
+    pub experiment: PathBuf,
+    /// PDFs file written by `xrheo deconvolve`.
+    #[arg(long)]
+    pub pdfs: PathBuf,
+    /// Output field (VTK ImageData).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Random paths per slice.
+    #[arg(long)]
+    pub paths: Option<usize>,
+    /// Lowest-error paths averaged.
+    #[arg(long)]
+    pub best: Option<usize>,
+    /// Seed of the paths.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Working settings from the file and the flags.
+pub fn settings(a: &Args, exp: &config::Experiment) -> anyhow::Result<MatchSettings> {
+    let mut m = exp.matching.unwrap_or_default();
+    if let Some(v) = a.paths {
+        m.paths = v;
+    }
+    if let Some(v) = a.best {
+        m.best = v;
+    }
+    if let Some(v) = a.seed {
+        m.seed = v;
+    }
+    m.validate()?;
+    Ok(m)
+}
+
+/// The `velocity.vti` image of a reconstruction.
+pub fn velocity_image(grid: &xrheo_core::geom::Grid, r: &Reconstruction) -> xrheo_core::field::ImageData {
+    field_image(
+        grid,
+        vec![("velocity", &r.velocity), ("matching_error", &r.matching_error), ("path_spread", &r.path_spread)],
+    )
+}
+
+/// Runs the command.
+pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
+    execute(a, p).map(|_| ())
+}
+
+/// Runs the command and returns the reconstruction.
+pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<Reconstruction> {
+    let exp = config::read_experiment(&a.experiment)?;
+    let set = settings(a, &exp)?;
+    let (pexp, views) = io::pdfs::read_pdfs(&a.pdfs)?;
+    if pexp.grid != exp.grid || pexp.mask != exp.mask {
+        return Err(xrheo_core::Error::file(
+            &a.pdfs,
+            format!(
+                "made for another experiment: its grid {:?} / mask {:?} differ from {}'s",
+                pexp.grid,
+                pexp.mask,
+                a.experiment.display()
+            ),
+        )
+        .into());
+    }
+    let t0 = std::time::Instant::now();
+    let total: usize = exp.grid.cells.iter().sum();
+    let bar = p.bar(total as u64, "slices");
+    let rec = reconstruct(&exp.grid, exp.mask.as_ref(), &views, &set, &|d, t| {
+        bar.set_length(t as u64);
+        bar.set_position(d as u64);
+    })?;
+    bar.finish_and_clear();
+    for n in &rec.notes {
+        p.say(&format!("note: {n}"));
+    }
+    for w in rec.non_unique_warnings() {
+        eprintln!("warning: {w}");
+    }
+    io::vtk::write_vti(&a.out, &velocity_image(&exp.grid, &rec))?;
+    let secs = t0.elapsed().as_secs_f64();
+    p.say(&format!("wrote {} in {secs:.1} s", a.out.display()));
+    if a.json {
+        let per: Vec<_> = (0..3)
+            .filter(|&c| rec.matched[c])
+            .map(|c| {
+                let s: Vec<_> = rec.slices.iter().filter(|s| s.component == c).collect();
+                let name = ["u", "v", "w"][c];
+                serde_json::json!({ "component": name, "total_error": s.iter().map(|x| x.total_error).sum::<f64>(), "slices": s })
+            })
+            .collect();
+        println!(
+            "{}",
+            serde_json::json!({ "command": "match", "settings": set, "seconds": secs, "components": per, "notes": rec.notes, "warnings": rec.non_unique_warnings() })
+        );
+    }
+    Ok(rec)
+}
