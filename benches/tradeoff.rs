@@ -1,1 +1,162 @@
-fn main() {}
+//! `cargo bench --bench tradeoff`: speed against accuracy for each stage's cost knob, on
+//! synthetic scenes with known truth, time and error measured in the same run. Writes
+//! `docs/tradeoff.csv` and one SVG chart per knob (`docs/tradeoff_<knob>.svg`).
+//!
+//! Knobs: projection supersampling; deconvolution solver × α; matching paths; correlation
+//! pairs. Times are medians of repeats on this machine (2 cores); compare ratios within
+//! one run.
+
+use ndarray::Array2;
+use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
+use std::time::Instant;
+use xrheo_core::deconvolve::{DeconvolveSettings, Solver, Support, deconvolve};
+use xrheo_core::geom::{Grid, View};
+use xrheo_core::io::picture::{TradePoint, tradeoff_svg};
+use xrheo_core::matching::MatchSettings;
+use xrheo_core::particle::{Particle, Shape};
+use xrheo_core::pipeline::truth::exact_view_pdfs;
+use xrheo_core::project::{ProjectionSettings, attenuation};
+use xrheo_core::rheography::reconstruct;
+use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec, truth_field};
+
+fn median_time<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut ts = Vec::new();
+    let mut last = None;
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        last = Some(f());
+        ts.push(t0.elapsed().as_secs_f64());
+    }
+    ts.sort_by(f64::total_cmp);
+    (ts[ts.len() / 2], last.unwrap())
+}
+
+fn view(beam: &str, cols: &str, rows: &str, ps: f64, n: usize, origin: [f64; 2]) -> View {
+    View {
+        name: "v".into(),
+        stack: None,
+        beam: beam.parse().unwrap(),
+        columns: cols.parse().unwrap(),
+        rows: rows.parse().unwrap(),
+        pixel_size: ps,
+        origin,
+        size: [n, n],
+    }
+}
+
+/// Relative volume error of 300 spheres (r 3–8 px) at random sub-pixel positions.
+fn projection(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+    let v = view("+X", "+Y", "-Z", 1.0, 400, [0.0, 399.0]);
+    let ps: Vec<Particle> = (0..300)
+        .map(|_| {
+            Particle::sphere(
+                [0.0, rng.random_range(20.0..380.0), rng.random_range(20.0..380.0)],
+                rng.random_range(3.0..8.0),
+                1.0,
+            )
+        })
+        .collect();
+    let exact: f64 = ps.iter().map(|p| p.shape.volume()).sum();
+    [1usize, 2, 4, 8]
+        .into_iter()
+        .map(|k| {
+            let set = ProjectionSettings { i0: 1.0, supersample: k };
+            let (t, a) = median_time(5, || attenuation(&ps, &v, &set).unwrap());
+            let e = ((a.sum() - exact) / exact).abs();
+            rows.push(format!("projection,supersample,{k},{t:.6},{e:.3e}"));
+            TradePoint { seconds: t, error: e, label: format!("k={k}") }
+        })
+        .collect()
+}
+
+/// L1 error of the recovered PDF on an exact C = A * f (41² support, 17² kernel).
+fn deconvolution(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    let (s, k, m) = (28usize, 8usize, 20usize);
+    let n = 2 * s + 1;
+    let a = Array2::from_shape_fn((n, n), |(i, j)| {
+        let (r, c) = (i as f64 - s as f64, j as f64 - s as f64);
+        if r.abs() <= k as f64 && c.abs() <= k as f64 { (-(r * r + c * c) / 18.0).exp() } else { 0.0 }
+    });
+    let f = Array2::from_shape_fn((2 * m + 1, 2 * m + 1), |(i, j)| {
+        (-(((i as f64 - 24.0).powi(2) + (j as f64 - 17.0).powi(2)) / 20.0)).exp()
+    });
+    let f = &f / f.sum();
+    let mut c = Array2::zeros((n, n));
+    for ((i, j), &fv) in f.indexed_iter() {
+        for ((u, v), &av) in a.indexed_iter() {
+            let (x, y) = (u as isize + i as isize - m as isize, v as isize + j as isize - m as isize);
+            if x >= 0 && y >= 0 && (x as usize) < n && (y as usize) < n {
+                c[[x as usize, y as usize]] += fv * av;
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for solver in [Solver::Fast, Solver::Clarabel] {
+        for alpha in [1e-4, 1e-3, 1e-2, 1e-1] {
+            let set =
+                DeconvolveSettings { solver, alpha, support: Support::Fixed(m), kernel: Some(k), ..Default::default() };
+            let (t, d) = median_time(3, || deconvolve(a.view(), c.view(), &set).unwrap());
+            let l1: f64 = (&d.f - &f).iter().map(|x| x.abs()).sum();
+            rows.push(format!("deconvolution,{solver:?} alpha,{alpha},{t:.6},{l1:.4}"));
+            out.push(TradePoint {
+                seconds: t,
+                error: l1,
+                label: format!("{} α={alpha}", if solver == Solver::Fast { "fast" } else { "QP" }),
+            });
+        }
+    }
+    out
+}
+
+/// RMS(w)/U_max of the chapter-3 flow at 45° (exact PDFs, 15³ grid) against paths.
+fn matching(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    let scene = SceneSpec {
+        seed: 1,
+        frames: 2,
+        dt: 0.1,
+        container: Container::Cylinder { center: [0.0, 0.0], radius: 50.0, height: 100.0 },
+        grains: Grains { count: 10, shape: Shape::Sphere { r: 2.0 }, mu: 0.05, orientation: Orientation::Random },
+        flows: vec![Flow::Antisymmetric { u_max: 10.0, radius: 50.0, phi0: 45.0, center: [0.0, 0.0] }],
+    };
+    let grid = Grid { lower: [-50.0, -50.0, 0.0], upper: [50.0, 50.0, 100.0], cells: [15, 15, 15] };
+    let mask = scene.container.mask();
+    let (vx, vy) =
+        (view("+X", "+Y", "-Z", 0.0667, 1500, [-50.0, 100.0]), view("+Y", "-X", "-Z", 0.0667, 1500, [50.0, 100.0]));
+    let views =
+        [exact_view_pdfs(&scene, &vx, &grid, 180, 1).unwrap(), exact_view_pdfs(&scene, &vy, &grid, 180, 1).unwrap()];
+    let truth = truth_field(&scene, &grid, Some(&mask));
+    [100usize, 300, 1000, 3000, 10000]
+        .into_iter()
+        .map(|paths| {
+            let set = MatchSettings { paths, best: 50.min(paths), ..Default::default() };
+            let (t, rec) = median_time(3, || reconstruct(&grid, Some(&mask), &views, &set, &|_, _| {}).unwrap());
+            let (e, _) = xrheo_core::field::rms_difference(&rec.velocity, &truth, 2);
+            rows.push(format!("matching,paths,{paths},{t:.6},{:.4}", e / 10.0));
+            TradePoint { seconds: t, error: e / 10.0, label: format!("{paths}") }
+        })
+        .collect()
+}
+
+fn main() {
+    // `cargo bench` passes --bench; `cargo test --benches` runs it too: keep that quick.
+    if std::env::args().any(|a| a == "--test") {
+        return;
+    }
+    let mut rows = vec!["stage,knob,value,seconds,error".to_string()];
+    let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs");
+    std::fs::create_dir_all(&docs).unwrap();
+    let charts = [
+        ("projection", "Projection: supersampling k×k", "relative sphere-volume error", projection(&mut rows)),
+        ("deconvolution", "Deconvolution: solver and α (41² support)", "L1 error of f", deconvolution(&mut rows)),
+        ("matching", "Matching: random paths (ch. 3 flow at 45°, 15³)", "RMS(w) / U_max", matching(&mut rows)),
+    ];
+    for (name, title, ylabel, pts) in &charts {
+        tradeoff_svg(&docs.join(format!("tradeoff_{name}.svg")), title, ylabel, pts).unwrap();
+        for p in pts {
+            println!("{name:>13} {:>14}: {:>10.4} s  error {:.4e}", p.label, p.seconds, p.error);
+        }
+    }
+    std::fs::write(docs.join("tradeoff.csv"), rows.join("\n") + "\n").unwrap();
+    println!("wrote docs/tradeoff.csv and docs/tradeoff_*.svg");
+}

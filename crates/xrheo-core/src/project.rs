@@ -322,6 +322,14 @@ pub fn attenuation(particles: &[Particle], view: &View, settings: &ProjectionSet
                 let (c0, c1) = (f.cols.0.max(0), f.cols.1.min(nc as isize - 1));
                 for r in r0..=r1 {
                     let mut line = band.row_mut((r - row0) as usize);
+                    if k == 1 {
+                        // One ray per pixel centre: no sub-sample loops.
+                        let dv = (r as f64 - f.rc) * ps;
+                        for c in c0..=c1 {
+                            line[c as usize] += f.mu * f.chord.eval((c as f64 - f.cc) * ps, dv);
+                        }
+                        continue;
+                    }
                     for c in c0..=c1 {
                         let mut sum = 0.0;
                         for &orow in &offsets {
@@ -362,7 +370,9 @@ pub fn attenuation(particles: &[Particle], view: &View, settings: &ProjectionSet
 /// ```
 pub fn radiograph(particles: &[Particle], view: &View, settings: &ProjectionSettings) -> Result<Array2<f32>> {
     let a = attenuation(particles, view, settings)?;
-    Ok(a.mapv(|v| (settings.i0 * (-v).exp()) as f32))
+    let mut out = Array2::<f32>::zeros(a.dim());
+    ndarray::Zip::from(&mut out).and(&a).par_for_each(|o, &v| *o = (settings.i0 * (-v).exp()) as f32);
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -74,3 +74,61 @@ pub fn panels_png(path: &Path, caption: &str, panels: &[Panel], scale: f64) -> R
         std::fs::rename(&tmp_png, tmp).map_err(|e| Error::io(path, e))
     })
 }
+
+/// One labelled point of a speed-versus-accuracy chart.
+#[derive(Debug, Clone)]
+pub struct TradePoint {
+    /// Seconds (median of repeats).
+    pub seconds: f64,
+    /// Error against the truth (in the chart's unit).
+    pub error: f64,
+    /// Label drawn beside the point (the knob's value).
+    pub label: String,
+}
+
+/// Writes an SVG chart of error (y) against time (x, logarithmic), points labelled, the
+/// Pareto-optimal ones (no other point both faster and more accurate) drawn filled.
+///
+/// # Errors
+/// [`Error::File`] when drawing fails.
+pub fn tradeoff_svg(path: &Path, title: &str, error_label: &str, points: &[TradePoint]) -> Result<()> {
+    font();
+    let err = |e: String| Error::file(path, format!("drawing failed: {e}"));
+    let (tmin, tmax) = points.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.seconds), b.max(p.seconds)));
+    let emax = points.iter().map(|p| p.error).fold(0.0f64, f64::max);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (720, 480)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d((tmin * 0.7..tmax * 1.4).log_scale(), 0.0..emax * 1.15 + 1e-12)
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc("seconds (median)")
+            .y_desc(error_label)
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        for p in points {
+            let pareto = !points.iter().any(|q| q.seconds < p.seconds && q.error < p.error);
+            let style = if pareto { BLUE.filled() } else { BLUE.stroke_width(1) };
+            chart
+                .draw_series(std::iter::once(Circle::new((p.seconds, p.error), 5, style)))
+                .map_err(|e| err(e.to_string()))?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    p.label.clone(),
+                    (p.seconds, p.error),
+                    ("sans-serif", 12).into_font(),
+                )))
+                .map_err(|e| err(e.to_string()))?;
+        }
+        root.present().map_err(|e| err(e.to_string()))?;
+    }
+    crate::io::atomic_write(path, |tmp| std::fs::write(tmp, &svg).map_err(|e| Error::io(path, e)))
+}
