@@ -8,16 +8,22 @@
 //!
 //! Setup (scenes, plans, frames) stays outside the timed closures.
 
+mod common;
+
+use common::qp_case;
 use criterion::{Criterion, criterion_group, criterion_main};
-use ndarray::Array2;
 use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 use std::hint::black_box;
 use xrheo_core::correlate::{correlate_pair, regular_windows};
 use xrheo_core::deconvolve::{DeconvolveSettings, Solver, Support, deconvolve};
 use xrheo_core::geom::View;
+use xrheo_core::geom::{Axis, Grid};
 use xrheo_core::matching::{MatchSettings, SliceProblem, match_slice};
 use xrheo_core::particle::{Particle, Shape, quaternion_from_axis_angle};
+use xrheo_core::pipeline::truth::exact_view_pdfs;
 use xrheo_core::project::{ProjectionSettings, radiograph};
+use xrheo_core::rheography::reconstruct;
+use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec};
 
 fn detector(ps: f64) -> View {
     View {
@@ -85,34 +91,10 @@ fn bench_correlation(c: &mut Criterion) {
     g.finish();
 }
 
-/// C = A * f on a 57×57 grid from a 17×17 Gaussian kernel and a blob-like f on 41×41.
-pub fn qp_case() -> (Array2<f64>, Array2<f64>) {
-    let (s, k, m) = (28usize, 8usize, 20usize);
-    let n = 2 * s + 1;
-    let a = Array2::from_shape_fn((n, n), |(i, j)| {
-        let (r, c) = (i as f64 - s as f64, j as f64 - s as f64);
-        if r.abs() <= k as f64 && c.abs() <= k as f64 { (-(r * r + c * c) / 18.0).exp() } else { 0.0 }
-    });
-    let f = Array2::from_shape_fn((2 * m + 1, 2 * m + 1), |(i, j)| {
-        (-(((i as f64 - 24.0).powi(2) + (j as f64 - 17.0).powi(2)) / 20.0)).exp()
-    });
-    let f = &f / f.sum();
-    let mut cc = Array2::zeros((n, n));
-    for ((i, j), &fv) in f.indexed_iter() {
-        for ((u, v), &av) in a.indexed_iter() {
-            let (x, y) = (u as isize + i as isize - m as isize, v as isize + j as isize - m as isize);
-            if x >= 0 && y >= 0 && (x as usize) < n && (y as usize) < n {
-                cc[[x as usize, y as usize]] += fv * av;
-            }
-        }
-    }
-    (a, cc)
-}
-
 fn bench_deconvolution(c: &mut Criterion) {
     let mut g = c.benchmark_group("deconvolve");
     g.sample_size(10);
-    let (a, cc) = qp_case();
+    let (a, cc, _) = qp_case();
     for solver in [Solver::Clarabel, Solver::Fast] {
         let set = DeconvolveSettings { solver, support: Support::Fixed(20), kernel: Some(8), ..Default::default() };
         g.bench_function(format!("41x41 support, 17x17 kernel, {solver:?}"), |b| {
@@ -135,6 +117,30 @@ fn bench_matching(c: &mut Criterion) {
     };
     let set = MatchSettings::default();
     g.bench_function("one 21x21 slice, 5000 paths", |b| b.iter(|| black_box(match_slice(&prob, &set, 0).unwrap())));
+    // Issue 4: the whole 21³ field, three components, cylinder mask, exact PDFs.
+    let scene = SceneSpec {
+        seed: 1,
+        frames: 2,
+        dt: 0.1,
+        container: Container::Cylinder { center: [0.0, 0.0], radius: 50.0, height: 100.0 },
+        grains: Grains { count: 1, shape: Shape::Sphere { r: 2.0 }, mu: 0.05, orientation: Orientation::Random },
+        flows: vec![
+            Flow::Rotation { omega: 0.2, center: [0.0, 0.0] },
+            Flow::Shear { rate: 0.1, flow: Axis::Z, gradient: Axis::X, offset: 0.0 },
+        ],
+    };
+    let grid = Grid { lower: [-50.0, -50.0, 0.0], upper: [50.0, 50.0, 100.0], cells: [21, 21, 21] };
+    let mask = scene.container.mask();
+    let c = [0.0, 0.0, 50.0];
+    let views: Vec<_> = [("x", "+X", "+Y", "-Z"), ("y", "+Y", "-X", "-Z"), ("z", "-Z", "+X", "+Y")]
+        .iter()
+        .map(|(n, b, co, r)| {
+            exact_view_pdfs(&scene, &View::centred(n, b, co, r, 0.0667, 1500, c).unwrap(), &grid, 180, 1).unwrap()
+        })
+        .collect();
+    g.bench_function("21^3 field, 3 components, 5000 paths", |b| {
+        b.iter(|| black_box(reconstruct(&grid, Some(&mask), &views, &set, &|_, _| {}).unwrap()))
+    });
     g.finish();
 }
 

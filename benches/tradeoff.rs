@@ -6,7 +6,9 @@
 //! pairs. Times are medians of repeats on this machine (2 cores); compare ratios within
 //! one run.
 
-use ndarray::Array2;
+mod common;
+
+use common::qp_case;
 use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 use std::time::Instant;
 use xrheo_core::deconvolve::{DeconvolveSettings, Solver, Support, deconvolve};
@@ -72,25 +74,8 @@ fn projection(rows: &mut Vec<String>) -> Vec<TradePoint> {
 
 /// L1 error of the recovered PDF on an exact C = A * f (41² support, 17² kernel).
 fn deconvolution(rows: &mut Vec<String>) -> Vec<TradePoint> {
-    let (s, k, m) = (28usize, 8usize, 20usize);
-    let n = 2 * s + 1;
-    let a = Array2::from_shape_fn((n, n), |(i, j)| {
-        let (r, c) = (i as f64 - s as f64, j as f64 - s as f64);
-        if r.abs() <= k as f64 && c.abs() <= k as f64 { (-(r * r + c * c) / 18.0).exp() } else { 0.0 }
-    });
-    let f = Array2::from_shape_fn((2 * m + 1, 2 * m + 1), |(i, j)| {
-        (-(((i as f64 - 24.0).powi(2) + (j as f64 - 17.0).powi(2)) / 20.0)).exp()
-    });
-    let f = &f / f.sum();
-    let mut c = Array2::zeros((n, n));
-    for ((i, j), &fv) in f.indexed_iter() {
-        for ((u, v), &av) in a.indexed_iter() {
-            let (x, y) = (u as isize + i as isize - m as isize, v as isize + j as isize - m as isize);
-            if x >= 0 && y >= 0 && (x as usize) < n && (y as usize) < n {
-                c[[x as usize, y as usize]] += fv * av;
-            }
-        }
-    }
+    let (k, m) = (8usize, 20usize);
+    let (a, c, f) = qp_case();
     let mut out = Vec::new();
     for solver in [Solver::Fast, Solver::Clarabel] {
         for alpha in [1e-4, 1e-3, 1e-2, 1e-1] {

@@ -1,28 +1,13 @@
 //! Shared scenes and helpers of the end-to-end tests.
 #![allow(dead_code)]
 
-use xrheo_core::geom::{Direction, Grid, View};
+use xrheo_core::geom::{Grid, View};
 use xrheo_core::particle::Shape;
 use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec};
 
-/// An axis-aligned view covering `[-half, half]` on both in-plane axes around the grid
-/// centre `(cx, cy, cz)`; `beam`, `cols`, `rows` as "+X" etc.
+/// An axis-aligned `n × n` view centred on `centre`.
 pub fn view(name: &str, beam: &str, cols: &str, rows: &str, ps: f64, n: usize, centre: [f64; 3]) -> View {
-    let columns: Direction = cols.parse().unwrap();
-    let rowsd: Direction = rows.parse().unwrap();
-    let half = (n as f64 - 1.0) / 2.0 * ps;
-    let ca = columns.axis().unwrap().index();
-    let ra = rowsd.axis().unwrap().index();
-    View {
-        name: name.into(),
-        stack: None,
-        beam: beam.parse().unwrap(),
-        columns,
-        rows: rowsd,
-        pixel_size: ps,
-        origin: [centre[ca] - half * columns.sign(), centre[ra] - half * rowsd.sign()],
-        size: [n, n],
-    }
+    View::centred(name, beam, cols, rows, ps, n, centre).unwrap()
 }
 
 /// The thesis' chapter-3 scene: cylinder R = 50, H = 100, 5000 grains of 4 mm, eq. 3.1.

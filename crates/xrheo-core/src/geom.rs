@@ -189,6 +189,43 @@ pub struct View {
 }
 
 impl View {
+    /// An axis-aligned square detector of `n × n` pixels of `pixel_size`, its image centred
+    /// on the lab point `centre`, directions written like `"+X"`.
+    ///
+    /// # Errors
+    /// [`Error::Config`] for a direction that is not a signed axis, or non-orthogonal axes.
+    pub fn centred(
+        name: &str,
+        beam: &str,
+        columns: &str,
+        rows: &str,
+        pixel_size: f64,
+        n: usize,
+        centre: [f64; 3],
+    ) -> Result<View> {
+        let parse = |d: &str| -> Result<Direction> {
+            d.parse().map_err(|e: String| Error::config(format!("view `{name}`"), e))
+        };
+        let (columns, rows, beam) = (parse(columns)?, parse(rows)?, parse(beam)?);
+        let (ca, ra) = match (columns.axis(), rows.axis()) {
+            (Some(c), Some(r)) => (c.index(), r.index()),
+            _ => return Err(Error::config(format!("view `{name}`"), "expected signed axes")),
+        };
+        let half = (n as f64 - 1.0) / 2.0 * pixel_size;
+        let v = View {
+            name: name.into(),
+            stack: None,
+            beam,
+            columns,
+            rows,
+            pixel_size,
+            origin: [centre[ca] - half * columns.sign(), centre[ra] - half * rows.sign()],
+            size: [n, n],
+        };
+        v.validate()?;
+        Ok(v)
+    }
+
     /// Checks that the axes are orthonormal, the pixel size positive and the size non-zero.
     ///
     /// # Errors

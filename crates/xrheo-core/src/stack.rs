@@ -151,6 +151,27 @@ pub fn temporal_mean(
     range: std::ops::Range<usize>,
     progress: &dyn Fn(usize, usize),
 ) -> Result<Array2<f64>> {
+    running_mean(src, range, progress, |v| v as f64)
+}
+
+/// Per-pixel temporal mean of `ln I` (streamed like [`temporal_mean`]).
+///
+/// # Errors
+/// As [`temporal_mean`].
+pub fn temporal_mean_log(
+    src: &mut dyn FrameSource,
+    range: std::ops::Range<usize>,
+    progress: &dyn Fn(usize, usize),
+) -> Result<Array2<f64>> {
+    running_mean(src, range, progress, |v| (v as f64).ln())
+}
+
+fn running_mean(
+    src: &mut dyn FrameSource,
+    range: std::ops::Range<usize>,
+    progress: &dyn Fn(usize, usize),
+    g: fn(f32) -> f64,
+) -> Result<Array2<f64>> {
     let range = range.start..range.end.min(src.len());
     if range.is_empty() {
         return Err(Error::invalid("frames", format!("{}: no frames in the range", src.name())));
@@ -163,7 +184,7 @@ pub fn temporal_mean(
         let f = src.frame(k)?;
         check_shape(&name, k, &f.view(), shape)?;
         check_positive(&name, k, &f.view())?;
-        Zip::from(&mut sum).and(&f).for_each(|s, &v| *s += v as f64);
+        Zip::from(&mut sum).and(&f).for_each(|s, &v| *s += g(v));
         progress(i + 1, total);
     }
     sum /= total as f64;
@@ -187,34 +208,6 @@ pub enum Normalisation {
     /// records it) and synthetic ones with uniform I0; unlike the temporal means it keeps
     /// slow or static grains' texture out of a spurious zero-displacement peak.
     Log,
-}
-
-/// Per-pixel temporal mean of `ln I` (streamed like [`temporal_mean`]).
-///
-/// # Errors
-/// As [`temporal_mean`].
-pub fn temporal_mean_log(
-    src: &mut dyn FrameSource,
-    range: std::ops::Range<usize>,
-    progress: &dyn Fn(usize, usize),
-) -> Result<Array2<f64>> {
-    let range = range.start..range.end.min(src.len());
-    if range.is_empty() {
-        return Err(Error::invalid("frames", format!("{}: no frames in the range", src.name())));
-    }
-    let shape = src.shape();
-    let name = src.name();
-    let mut sum = Array2::<f64>::zeros((shape[0], shape[1]));
-    let total = range.len();
-    for (i, k) in range.enumerate() {
-        let f = src.frame(k)?;
-        check_shape(&name, k, &f.view(), shape)?;
-        check_positive(&name, k, &f.view())?;
-        Zip::from(&mut sum).and(&f).for_each(|s, &v| *s += (v as f64).ln());
-        progress(i + 1, total);
-    }
-    sum /= total as f64;
-    Ok(sum)
 }
 
 /// A frame source seen through `L = ln(I / mean_t I)` (eq. 3.7) or its geometric-mean

@@ -12,7 +12,7 @@ use ndarray::{Array2, s};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use xrheo_core::field::rms_difference;
-use xrheo_core::geom::{Direction, Grid, View};
+use xrheo_core::geom::{Grid, View};
 use xrheo_core::io::config::SceneFile;
 use xrheo_core::io::picture::{Panel, panels_png};
 use xrheo_core::io::vtk::write_vti;
@@ -36,20 +36,7 @@ pub struct Args {
 }
 
 fn view(name: &str, beam: &str, cols: &str, rows: &str, ps: f64, n: usize, centre: [f64; 3]) -> anyhow::Result<View> {
-    let columns: Direction = cols.parse().map_err(anyhow::Error::msg)?;
-    let rowsd: Direction = rows.parse().map_err(anyhow::Error::msg)?;
-    let half = (n as f64 - 1.0) / 2.0 * ps;
-    let (ca, ra) = (columns.axis().map_or(0, |a| a.index()), rowsd.axis().map_or(1, |a| a.index()));
-    Ok(View {
-        name: name.into(),
-        stack: None,
-        beam: beam.parse().map_err(anyhow::Error::msg)?,
-        columns,
-        rows: rowsd,
-        pixel_size: ps,
-        origin: [centre[ca] - half * columns.sign(), centre[ra] - half * rowsd.sign()],
-        size: [n, n],
-    })
+    Ok(View::centred(name, beam, cols, rows, ps, n, centre)?)
 }
 
 /// A horizontal slice `[x, y]` of component `c` at height index `k`, drawn with y up.
