@@ -23,7 +23,7 @@ use xrheo_core::particle::{Particle, Shape, quaternion_from_axis_angle};
 use xrheo_core::pipeline::truth::exact_view_pdfs;
 use xrheo_core::project::{ProjectionSettings, radiograph};
 use xrheo_core::rheography::reconstruct;
-use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec};
+use xrheo_core::scene::{Flow, SceneSpec};
 
 fn detector(ps: f64) -> View {
     View {
@@ -119,15 +119,11 @@ fn bench_matching(c: &mut Criterion) {
     g.bench_function("one 21x21 slice, 5000 paths", |b| b.iter(|| black_box(match_slice(&prob, &set, 0).unwrap())));
     // Issue 4: the whole 21³ field, three components, cylinder mask, exact PDFs.
     let scene = SceneSpec {
-        seed: 1,
-        frames: 2,
-        dt: 0.1,
-        container: Container::Cylinder { center: [0.0, 0.0], radius: 50.0, height: 100.0 },
-        grains: Grains { count: 1, shape: Shape::Sphere { r: 2.0 }, mu: 0.05, orientation: Orientation::Random },
         flows: vec![
             Flow::Rotation { omega: 0.2, center: [0.0, 0.0] },
             Flow::Shear { rate: 0.1, flow: Axis::Z, gradient: Axis::X, offset: 0.0 },
         ],
+        ..SceneSpec::chapter3(0.0, 0.0)
     };
     let grid = Grid { lower: [-50.0, -50.0, 0.0], upper: [50.0, 50.0, 100.0], cells: [21, 21, 21] };
     let mask = scene.container.mask();

@@ -15,11 +15,11 @@ use xrheo_core::deconvolve::{DeconvolveSettings, Solver, Support, deconvolve};
 use xrheo_core::geom::{Grid, View};
 use xrheo_core::io::picture::{TradePoint, tradeoff_svg};
 use xrheo_core::matching::MatchSettings;
-use xrheo_core::particle::{Particle, Shape};
+use xrheo_core::particle::Particle;
 use xrheo_core::pipeline::truth::exact_view_pdfs;
 use xrheo_core::project::{ProjectionSettings, attenuation};
 use xrheo_core::rheography::reconstruct;
-use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec, truth_field};
+use xrheo_core::scene::{SceneSpec, truth_field};
 
 fn median_time<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
     let mut ts = Vec::new();
@@ -96,14 +96,7 @@ fn deconvolution(rows: &mut Vec<String>) -> Vec<TradePoint> {
 
 /// RMS(w)/U_max of the chapter-3 flow at 45° (exact PDFs, 15³ grid) against paths.
 fn matching(rows: &mut Vec<String>) -> Vec<TradePoint> {
-    let scene = SceneSpec {
-        seed: 1,
-        frames: 2,
-        dt: 0.1,
-        container: Container::Cylinder { center: [0.0, 0.0], radius: 50.0, height: 100.0 },
-        grains: Grains { count: 10, shape: Shape::Sphere { r: 2.0 }, mu: 0.05, orientation: Orientation::Random },
-        flows: vec![Flow::Antisymmetric { u_max: 10.0, radius: 50.0, phi0: 45.0, center: [0.0, 0.0] }],
-    };
+    let scene = SceneSpec::chapter3(45.0, 10.0);
     let grid = Grid { lower: [-50.0, -50.0, 0.0], upper: [50.0, 50.0, 100.0], cells: [15, 15, 15] };
     let mask = scene.container.mask();
     let (vx, vy) =

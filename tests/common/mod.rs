@@ -2,8 +2,7 @@
 #![allow(dead_code)]
 
 use xrheo_core::geom::{Grid, View};
-use xrheo_core::particle::Shape;
-use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec};
+use xrheo_core::scene::SceneSpec;
 
 /// An axis-aligned `n × n` view centred on `centre`.
 pub fn view(name: &str, beam: &str, cols: &str, rows: &str, ps: f64, n: usize, centre: [f64; 3]) -> View {
@@ -12,14 +11,7 @@ pub fn view(name: &str, beam: &str, cols: &str, rows: &str, ps: f64, n: usize, c
 
 /// The thesis' chapter-3 scene: cylinder R = 50, H = 100, 5000 grains of 4 mm, eq. 3.1.
 pub fn antisymmetric(phi0: f64, u_max: f64) -> SceneSpec {
-    SceneSpec {
-        seed: 1,
-        frames: 40,
-        dt: 0.1,
-        container: Container::Cylinder { center: [0.0, 0.0], radius: 50.0, height: 100.0 },
-        grains: Grains { count: 5000, shape: Shape::Sphere { r: 2.0 }, mu: 0.05, orientation: Orientation::Random },
-        flows: vec![Flow::Antisymmetric { u_max, radius: 50.0, phi0, center: [0.0, 0.0] }],
-    }
+    SceneSpec::chapter3(phi0, u_max)
 }
 
 /// The grid of the chapter-3 scene.

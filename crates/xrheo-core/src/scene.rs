@@ -223,6 +223,19 @@ fn default_seed() -> u64 {
 }
 
 impl SceneSpec {
+    /// The thesis' chapter-3 scene (§3.2.1): a cylinder R = 50 mm, H = 100 mm with 5000
+    /// grains of 4 mm moving by eq. 3.1 rotated by `phi0` degrees, `dt` = 0.1 s.
+    pub fn chapter3(phi0: f64, u_max: f64) -> SceneSpec {
+        SceneSpec {
+            seed: 1,
+            frames: 40,
+            dt: 0.1,
+            container: Container::Cylinder { center: [0.0, 0.0], radius: 50.0, height: 100.0 },
+            grains: Grains { count: 5000, shape: Shape::Sphere { r: 2.0 }, mu: 0.05, orientation: Orientation::Random },
+            flows: vec![Flow::Antisymmetric { u_max, radius: 50.0, phi0, center: [0.0, 0.0] }],
+        }
+    }
+
     /// Checks the numbers are in range.
     ///
     /// # Errors
@@ -540,14 +553,7 @@ mod tests {
     use super::*;
 
     fn antisym(phi0: f64) -> SceneSpec {
-        SceneSpec {
-            seed: 3,
-            frames: 4,
-            dt: 0.1,
-            container: Container::Cylinder { center: [0.0, 0.0], radius: 50.0, height: 100.0 },
-            grains: Grains { count: 5000, shape: Shape::Sphere { r: 2.0 }, mu: 0.05, orientation: Orientation::Random },
-            flows: vec![Flow::Antisymmetric { u_max: 10.0, radius: 50.0, phi0, center: [0.0, 0.0] }],
-        }
+        SceneSpec { seed: 3, frames: 4, ..SceneSpec::chapter3(phi0, 10.0) }
     }
 
     #[test]

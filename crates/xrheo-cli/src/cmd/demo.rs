@@ -68,14 +68,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     let mut case_a = Vec::new();
     for phi0 in [45.0, 0.0] {
         let t0 = Instant::now();
-        let scene = SceneSpec {
-            seed: 1,
-            frames: 2,
-            dt: 0.1,
-            container: Container::Cylinder { center: [0.0, 0.0], radius: 50.0, height: 100.0 },
-            grains: Grains { count: 5000, shape: Shape::Sphere { r: 2.0 }, mu: 0.05, orientation: Orientation::Random },
-            flows: vec![Flow::Antisymmetric { u_max, radius: 50.0, phi0, center: [0.0, 0.0] }],
-        };
+        let scene = SceneSpec::chapter3(phi0, u_max);
         let mask = scene.container.mask();
         let bar = p.bar(n as u64, &format!("{phi0}°: match"));
         let views = [exact_view_pdfs(&scene, &vx, &grid, 180, 1)?, exact_view_pdfs(&scene, &vy, &grid, 180, 1)?];
