@@ -14,53 +14,39 @@ use xrheo_core::stack::MemoryStack;
 
 /// Box 20 (X, depth) × 30 × 30 mm, 3 mm grains, pixels of 1/15 mm; v_y grows linearly with
 /// x from 0 at the front to `px_per_lag` pixels per lag at the back.
-fn layered_shear_offset(px_per_lag: f64, frames: usize, offset: f64) -> (SceneSpec, xrheo_core::geom::View, Grid) {
+fn layered_shear(px_per_lag: f64, frames: usize) -> (SceneSpec, xrheo_core::geom::View, Grid) {
     let ps = 1.0 / 15.0;
     let dt = 0.1;
-    let rate = px_per_lag * ps / dt / (10.0 - offset);
+    let rate = px_per_lag * ps / dt / 20.0;
     let scene = SceneSpec {
         seed: 4,
         frames,
         dt,
         container: Container::Box { lower: [-10.0, -20.0, -20.0], upper: [10.0, 20.0, 20.0] },
         grains: Grains { count: 700, shape: Shape::Sphere { r: 1.5 }, mu: 0.1, orientation: Orientation::Random },
-        flows: vec![Flow::Shear { rate, flow: Axis::Y, gradient: Axis::X, offset }],
+        flows: vec![Flow::Shear { rate, flow: Axis::Y, gradient: Axis::X, offset: -10.0 }],
     };
     let v = view("x", "+X", "+Y", "-Z", ps, 600, [0.0, 0.0, 0.0]);
     let grid = Grid { lower: [-10.0, -15.0, -15.0], upper: [10.0, 15.0, 15.0], cells: [1, 3, 3] };
     (scene, v, grid)
 }
 
-fn layered_shear(px: f64, frames: usize) -> (SceneSpec, xrheo_core::geom::View, Grid) {
-    layered_shear_offset(px, frames, -10.0)
-}
-
-fn render(scene: &SceneSpec, v: &xrheo_core::geom::View, noise: f64) -> MemoryStack {
-    use rand::{RngExt, SeedableRng};
+fn render(scene: &SceneSpec, v: &xrheo_core::geom::View) -> MemoryStack {
     let mut ps = pack(scene).unwrap();
-    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(11);
     let mut frames = Vec::new();
     for t in 0..scene.frames {
         if t > 0 {
             advance(scene, &mut ps, scene.dt);
         }
-        let mut img: Array2<f32> = radiograph(&ps, v, &ProjectionSettings { i0: 1.0, supersample: 1 }).unwrap();
-        if noise > 0.0 {
-            img.mapv_inplace(|x| (x * (1.0 + noise as f32 * rng.random_range(-1.7f32..1.7))).max(1e-6));
-        }
+        let img: Array2<f32> = radiograph(&ps, v, &ProjectionSettings { i0: 1.0, supersample: 1 }).unwrap();
         frames.push(img);
     }
     MemoryStack::new(frames, "rendered").unwrap()
 }
 
-fn run(
-    px: f64,
-    noise: f64,
-    hp: Option<f64>,
-    dec: DeconvolveSettings,
-) -> (SceneSpec, xrheo_core::geom::View, ViewDeconvolution) {
+fn run(px: f64, hp: Option<f64>, dec: DeconvolveSettings) -> (SceneSpec, xrheo_core::geom::View, ViewDeconvolution) {
     let (scene, v, grid) = layered_shear(px, 201);
-    let mut st = render(&scene, &v, noise);
+    let mut st = render(&scene, &v);
     let corr = CorrelationSettings {
         window: 180,
         pairs: 20,
@@ -79,8 +65,7 @@ fn run(
 /// 0.05 px (mean) / 0.1 px (std) bar on every window.
 #[test]
 fn layered_shear_mean_and_spread_match_the_exact_pdf() {
-    let (scene, v, r) =
-        run(8.0, 0.0, Some(2.0), DeconvolveSettings { support: Support::Fixed(12), ..Default::default() });
+    let (scene, v, r) = run(8.0, Some(2.0), DeconvolveSettings { support: Support::Fixed(12), ..Default::default() });
     let (mut worst_mean, mut worst_std, mut worst_l1) = (0.0f64, 0.0f64, 0.0f64);
     for (i, w) in r.pdfs.windows.iter().enumerate() {
         let Some(pdf) = &r.pdfs.pdfs[i] else { panic!("window {:?} unusable: {:?}", w.index, r.flags[i]) };

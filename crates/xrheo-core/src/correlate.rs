@@ -179,11 +179,7 @@ pub fn regular_windows(shape: [usize; 2], window: usize, step: usize) -> Vec<Win
 }
 
 /// The next size ≥ n whose prime factors are all ≤ 7 (fast FFT lengths).
-pub fn fast_len_pub(n: usize) -> usize {
-    fast_len(n)
-}
-
-fn fast_len(n: usize) -> usize {
+pub fn fast_len(n: usize) -> usize {
     (n..)
         .find(|&m| {
             let mut k = m;

@@ -513,7 +513,7 @@ impl Conv {
     fn new(pr: &Problem) -> Self {
         let n = pr.n();
         let (kh, kw) = pr.a.dim();
-        let fast = crate::correlate::fast_len_pub;
+        let fast = crate::correlate::fast_len;
         let p = [fast(n[0] + kh - 1), fast(n[1] + kw - 1)];
         let mut planner = FftPlanner::<f64>::new();
         let fwd = [planner.plan_fft_forward(p[0]), planner.plan_fft_forward(p[1])];
