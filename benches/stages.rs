@@ -4,7 +4,9 @@
 //!   2 000 "jasmine rice" ellipsoids (a = 3.6, b = 1.0, c = 0.85 mm);
 //! - correlation: one 1536×1920 pair, 180² windows at 50 % overlap (320 windows; issue 3);
 //! - deconvolution: one 41×41-support problem with a 17×17 kernel, Clarabel and fast;
-//! - matching: one 21×21 slice with 5000 paths (×63 slices for a 21³ field, 3 components).
+//! - matching: one 21×21 slice with 5000 paths (×63 slices for a 21³ field, 3 components);
+//! - fabric: one 1536×1920 radiograph of 2000 rice grains, 64 px patches every 32 px
+//!   (issue 5; PynamiX 0.35: 0.59 s per frame plus 32 s on first use), planning included.
 //!
 //! Setup (scenes, plans, frames) stays outside the timed closures.
 
@@ -16,6 +18,7 @@ use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 use std::hint::black_box;
 use xrheo_core::correlate::{correlate_pair, regular_windows};
 use xrheo_core::deconvolve::{DeconvolveSettings, Solver, Support, deconvolve};
+use xrheo_core::fabric::{FabricSettings, PatchGrid, fabric_image};
 use xrheo_core::geom::View;
 use xrheo_core::geom::{Axis, Grid};
 use xrheo_core::matching::{MatchSettings, SliceProblem, match_slice};
@@ -140,5 +143,17 @@ fn bench_matching(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(stages, bench_projection, bench_correlation, bench_deconvolution, bench_matching);
+fn bench_fabric(c: &mut Criterion) {
+    let mut g = c.benchmark_group("fabric");
+    g.sample_size(20);
+    let img = radiograph(&rice(2000), &detector(0.0667), &ProjectionSettings::default()).unwrap();
+    let set = FabricSettings { patch: 64, overlap: 0.5 };
+    let n = PatchGrid::new([1536, 1920], &set).unwrap().len();
+    g.bench_function(format!("frame 1536x1920, {n} patches of 64 px every 32 px"), |b| {
+        b.iter(|| black_box(fabric_image(&img.view(), &set).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(stages, bench_projection, bench_correlation, bench_deconvolution, bench_matching, bench_fabric);
 criterion_main!(stages);

@@ -28,6 +28,8 @@ enum Command {
     Deconvolve(cmd::deconvolve::Args),
     /// Match the PDFs of orthogonal views into a 3-D velocity field.
     Match(cmd::matching::Args),
+    /// Orientation and order fields of the grains from a radiograph stack.
+    Fabric(cmd::fabric::Args),
     /// Run the whole method on embedded synthetic scenes and report errors against truth.
     Demo(cmd::demo::Args),
 }
@@ -65,6 +67,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Project(a) => cmd::project::run(&a, &p),
         Command::Deconvolve(a) => cmd::deconvolve::run(&a, &p),
         Command::Match(a) => cmd::matching::run(&a, &p),
+        Command::Fabric(a) => cmd::fabric::run(&a, &p),
         Command::Demo(a) => cmd::demo::run(&a, &p),
     }
 }

@@ -10,13 +10,12 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// An operating-system error while reading or writing a file.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file or folder.
         path: PathBuf,
-        /// The underlying error.
-        #[source]
-        source: std::io::Error,
+        /// The underlying error (in the message, not repeated as a source).
+        error: std::io::Error,
     },
     /// A file whose content is not what was expected (format, shape, type, dataset).
     #[error("{}: {msg}", path.display())]
@@ -70,7 +69,7 @@ pub type Result<T> = std::result::Result<T, Error>;
 impl Error {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Error::Io { path: path.into(), source }
+        Error::Io { path: path.into(), error: source }
     }
     /// A bad file.
     pub fn file(path: impl Into<PathBuf>, msg: impl Into<String>) -> Self {
@@ -85,7 +84,13 @@ impl Error {
         Error::Invalid { what: what.into(), msg: msg.into() }
     }
     /// True for errors caused by the input (exit code 2 in the CLI) rather than the system.
+    /// A missing input file or one without read permission counts as input.
     pub fn is_input_error(&self) -> bool {
-        !matches!(self, Error::Io { .. })
+        match self {
+            Error::Io { error, .. } => {
+                matches!(error.kind(), std::io::ErrorKind::NotFound | std::io::ErrorKind::PermissionDenied)
+            }
+            _ => true,
+        }
     }
 }

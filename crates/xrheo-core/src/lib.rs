@@ -25,6 +25,7 @@
 pub mod correlate;
 pub mod deconvolve;
 pub mod error;
+pub mod fabric;
 pub mod field;
 pub mod geom;
 pub mod io;

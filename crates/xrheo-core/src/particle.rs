@@ -34,6 +34,18 @@ impl Shape {
     pub fn ellipsoid(a: f64, b: f64, c: f64) -> Shape {
         Shape::Superquadric { a, b, c, n1: 2.0, n2: 2.0 }
     }
+    /// The thesis' jasmine rice (§5.2): an ellipsoid 7.22 × 2.07 × 1.69 mm (full lengths).
+    pub fn rice() -> Shape {
+        Shape::ellipsoid(7.22 / 2.0, 2.07 / 2.0, 1.69 / 2.0)
+    }
+    /// The thesis' barley-like grain (§5.2): an ellipsoid 6.94 × 3.62 × 2.66 mm.
+    pub fn barley() -> Shape {
+        Shape::ellipsoid(6.94 / 2.0, 3.62 / 2.0, 2.66 / 2.0)
+    }
+    /// The thesis' 3 mm glass beads (§5.2).
+    pub fn glass_bead() -> Shape {
+        Shape::Sphere { r: 1.5 }
+    }
     /// Radius of a sphere that contains the shape about its centre.
     pub fn bounding_radius(&self) -> f64 {
         match *self {

@@ -236,6 +236,22 @@ impl SceneSpec {
         }
     }
 
+    /// A still slab of grains for fabric tests: a box `side × side × 16` mm (thin along Z,
+    /// to be seen along Z) filled to the solid fraction `fill` with `shape`, oriented by
+    /// `orientation`, μ = 0.3 per mm, 2 frames.
+    pub fn slab(shape: Shape, side: f64, fill: f64, orientation: Orientation) -> SceneSpec {
+        let container = Container::Box { lower: [0.0; 3], upper: [side, side, 16.0] };
+        let count = (fill * container.volume() / shape.volume()).round() as usize;
+        SceneSpec {
+            seed: 5,
+            frames: 2,
+            dt: 0.1,
+            container,
+            grains: Grains { count, shape, mu: 0.3, orientation },
+            flows: Vec::new(),
+        }
+    }
+
     /// Checks the numbers are in range.
     ///
     /// # Errors

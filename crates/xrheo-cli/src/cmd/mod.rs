@@ -2,6 +2,7 @@
 
 pub mod deconvolve;
 pub mod demo;
+pub mod fabric;
 pub mod matching;
 pub mod project;
 

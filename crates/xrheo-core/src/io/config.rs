@@ -49,12 +49,15 @@ pub struct Experiment {
     /// Matching settings (flags override).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub matching: Option<crate::matching::MatchSettings>,
+    /// Fabric settings (flags override).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fabric: Option<crate::fabric::FabricSettings>,
 }
 
 impl Experiment {
     /// An experiment with no stage settings tables.
     pub fn new(time: TimeSpec, grid: Grid, mask: Option<Mask>, views: Vec<View>) -> Self {
-        Experiment { time, grid, mask, views, correlation: None, deconvolution: None, matching: None }
+        Experiment { time, grid, mask, views, correlation: None, deconvolution: None, matching: None, fabric: None }
     }
 
     /// Checks timing, grid, mask and views (names unique, axes orthogonal).

@@ -118,6 +118,31 @@ pub fn write_stack(
     Ok(written)
 }
 
+/// Writes per-frame fabric tensors `[frames, rows, columns, 2]` (`T_cc`, `T_cr`, f32) as
+/// dataset `tensor`, with attributes `first_frame`, `patch` and `step`; atomic.
+///
+/// # Errors
+/// [`Error::File`] naming the output.
+pub fn write_fabric_frames(
+    path: &Path,
+    tensor: &ndarray::Array4<f32>,
+    first_frame: usize,
+    patch: usize,
+    step: usize,
+) -> Result<()> {
+    super::atomic_write(path, |tmp| {
+        let f = hdf5::File::create(tmp).map_err(|e| h5err(path, "create", e))?;
+        let ds = f.new_dataset_builder().with_data(tensor).create("tensor").map_err(|e| h5err(path, "tensor", e))?;
+        for (name, v) in [("first_frame", first_frame), ("patch", patch), ("step", step)] {
+            ds.new_attr::<u64>()
+                .create(name)
+                .and_then(|a| a.write_scalar(&(v as u64)))
+                .map_err(|e| h5err(path, name, e))?;
+        }
+        Ok(())
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -134,5 +159,18 @@ mod tests {
         assert_eq!(s.frame(3).unwrap(), frames[3]);
         let e = Hdf5Stack::open(&p, "nope").err().unwrap().to_string();
         assert!(e.contains("no dataset `nope`"), "{e}");
+    }
+
+    #[test]
+    fn fabric_frames_round_trip() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("f.h5");
+        let t =
+            ndarray::Array4::from_shape_fn((3, 2, 4, 2), |(a, b, c, e)| (a * 100 + b * 10 + c) as f32 + e as f32 * 0.5);
+        write_fabric_frames(&p, &t, 7, 48, 24).unwrap();
+        let f = hdf5::File::open(&p).unwrap();
+        let ds = f.dataset("tensor").unwrap();
+        assert_eq!(ds.read::<f32, ndarray::Ix4>().unwrap(), t);
+        assert_eq!(ds.attr("first_frame").unwrap().read_scalar::<u64>().unwrap(), 7);
     }
 }

@@ -61,6 +61,7 @@ pub fn write_pdfs(path: &Path, exp: &Experiment, views: &[ViewDeconvolution]) ->
             correlation: None,
             deconvolution: None,
             matching: None,
+            fabric: None,
             ..exp.clone()
         })
         .map_err(|e| Error::file(path, e.to_string()))?;

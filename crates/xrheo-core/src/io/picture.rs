@@ -132,3 +132,104 @@ pub fn tradeoff_svg(path: &Path, title: &str, error_label: &str, points: &[Trade
     }
     crate::io::atomic_write(path, |tmp| std::fs::write(tmp, &svg).map_err(|e| Error::io(path, e)))
 }
+
+/// A colour on the hue circle for a director angle (degrees, period 180°: hue = 2·angle),
+/// at brightness `value` in [0, 1]; NaN angle = grey.
+fn cyclic(angle: f64, value: f64) -> RGBColor {
+    if !(angle.is_finite() && value.is_finite()) {
+        return RGBColor(128, 128, 128);
+    }
+    let h = (2.0 * angle).rem_euclid(360.0) / 60.0;
+    let v = value.clamp(0.0, 1.0);
+    let x = 1.0 - (h % 2.0 - 1.0).abs();
+    let (r, g, b) = match h as u32 {
+        0 => (1.0, x, 0.0),
+        1 => (x, 1.0, 0.0),
+        2 => (0.0, 1.0, x),
+        3 => (0.0, x, 1.0),
+        4 => (x, 0.0, 1.0),
+        _ => (1.0, 0.0, x),
+    };
+    RGBColor((r * v * 255.0) as u8, (g * v * 255.0) as u8, (b * v * 255.0) as u8)
+}
+
+/// A fabric map: each patch coloured by its director angle on a cyclic colour map, with
+/// brightness = order (full brightness at `order_scale`), a director stick per patch, and
+/// a colour-wheel legend (direction = angle, radius = order). `angle` and `order` are
+/// `[rows, columns]` over the patch grid, row 0 at the top as in the radiograph.
+///
+/// # Errors
+/// [`Error::File`] when drawing or writing fails.
+pub fn fabric_png(
+    path: &Path,
+    caption: &str,
+    angle: &Array2<f64>,
+    order: &Array2<f64>,
+    order_scale: f64,
+) -> Result<()> {
+    font();
+    let (nr, nc) = angle.dim();
+    let map = 640.0;
+    let px = (map / nr.max(nc).max(1) as f64).max(2.0);
+    let (mw, mh) = ((px * nc as f64).ceil() as u32, (px * nr as f64).ceil() as u32);
+    let (w, h) = (mw + 330, mh.max(300) + 90);
+    let scale = if order_scale > 0.0 && order_scale.is_finite() { order_scale } else { 1.0 };
+    crate::io::atomic_write(path, |tmp| {
+        let tmp_png = tmp.with_extension("png");
+        {
+            let root = BitMapBackend::new(&tmp_png, (w, h)).into_drawing_area();
+            let err = |e: String| Error::file(path, format!("drawing failed: {e}"));
+            root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+            root.draw(&Text::new(caption.to_string(), (10, 8), ("sans-serif", 18).into_font()))
+                .map_err(|e| err(e.to_string()))?;
+            let (x0, y0) = (10.0, 50.0);
+            for ((r, c), &a) in angle.indexed_iter() {
+                let o = order[[r, c]];
+                let (x, y) = (x0 + c as f64 * px, y0 + r as f64 * px);
+                let rect = Rectangle::new(
+                    [(x as i32, y as i32), ((x + px).ceil() as i32, (y + px).ceil() as i32)],
+                    cyclic(a, o / scale).filled(),
+                );
+                root.draw(&rect).map_err(|e| err(e.to_string()))?;
+                if a.is_finite() && o.is_finite() && px >= 6.0 {
+                    let len = 0.45 * px * (o / scale).clamp(0.0, 1.0);
+                    let (dx, dy) = (len * a.to_radians().cos(), len * a.to_radians().sin());
+                    let (cx, cy) = (x + px / 2.0, y + px / 2.0);
+                    let stick = PathElement::new(
+                        vec![((cx - dx) as i32, (cy - dy) as i32), ((cx + dx) as i32, (cy + dy) as i32)],
+                        WHITE.stroke_width(1),
+                    );
+                    root.draw(&stick).map_err(|e| err(e.to_string()))?;
+                }
+            }
+            // Legend: direction on screen = director angle (rows down), radius = order.
+            let (lx, ly, rad) = (mw as f64 + 170.0, 150.0, 90.0);
+            for dy in -(rad as i32)..=(rad as i32) {
+                for dx in -(rad as i32)..=(rad as i32) {
+                    let d = (dx as f64).hypot(dy as f64);
+                    if d <= rad {
+                        let a = (dy as f64).atan2(dx as f64).to_degrees();
+                        root.draw_pixel(((lx as i32) + dx, (ly as i32) + dy), &cyclic(a, d / rad))
+                            .map_err(|e| err(e.to_string()))?;
+                    }
+                }
+            }
+            let style = ("sans-serif", 13).into_font();
+            let labels = [
+                ("0°", (lx + rad + 4.0, ly - 7.0)),
+                ("90°", (lx - 12.0, ly + rad + 2.0)),
+                ("director angle atan2(row, column)", (lx - 135.0, ly + rad + 22.0)),
+                ("radius / brightness = order", (lx - 135.0, ly + rad + 40.0)),
+            ];
+            for (t, (x, y)) in labels {
+                root.draw(&Text::new(t.to_string(), (x as i32, y as i32), style.clone()))
+                    .map_err(|e| err(e.to_string()))?;
+            }
+            let legend = format!("full brightness at order {scale:.2}; grey = undetermined patch; sticks = long axis");
+            root.draw(&Text::new(legend, (10, h as i32 - 24), ("sans-serif", 13).into_font()))
+                .map_err(|e| err(e.to_string()))?;
+            root.present().map_err(|e| err(e.to_string()))?;
+        }
+        std::fs::rename(&tmp_png, tmp).map_err(|e| Error::io(path, e))
+    })
+}

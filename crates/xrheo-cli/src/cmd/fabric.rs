@@ -1,0 +1,148 @@
+//! `xrheo fabric`: a radiograph stack → orientation and order field (`fabric.vti`).
+
+use crate::progress::Progress;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use xrheo_core::fabric::{FabricField, FabricSettings, fabric_stack};
+use xrheo_core::geom::View;
+use xrheo_core::io::{self, StackLocation, config};
+use xrheo_core::pipeline::fabric::fabric_image_data;
+
+/// Arguments of `xrheo fabric`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The stack: a multi-page TIFF, a folder of TIFFs, or `file.h5:/dataset`.
+    pub stack: String,
+    /// Output field (VTK ImageData).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Patch width in pixels (default 48, or the experiment's `[fabric]`).
+    #[arg(long)]
+    pub patch: Option<usize>,
+    /// Overlap of neighbouring patches, a fraction in [0, 1) (default 0.5).
+    #[arg(long)]
+    pub overlap: Option<f64>,
+    /// Frames averaged, `a..b` (end exclusive; default all).
+    #[arg(long)]
+    pub frames: Option<String>,
+    /// Also draw the field as a PNG (angle as colour, order as brightness).
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// `experiment.toml:name`: place the field in lab coordinates of that view.
+    #[arg(long)]
+    pub view: Option<String>,
+    /// Also write every frame's order tensor to this HDF5 file.
+    #[arg(long)]
+    pub per_frame: Option<PathBuf>,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `a..b` → the range; `a..` up to `n`.
+fn parse_frames(s: &str, n: usize) -> anyhow::Result<std::ops::Range<usize>> {
+    let bad = || super::UsageError(format!("--frames `{s}`: expected `first..end` frame numbers, e.g. 0..100"));
+    let (a, b) = s.split_once("..").ok_or_else(bad)?;
+    let a = if a.is_empty() { 0 } else { a.trim().parse().map_err(|_| bad())? };
+    let b = if b.is_empty() { n } else { b.trim().parse().map_err(|_| bad())? };
+    Ok(a..b)
+}
+
+/// The view named by `file.toml:name`, and the experiment's `[fabric]` table.
+fn read_view(spec: &str) -> anyhow::Result<(View, Option<FabricSettings>)> {
+    let (file, name) = spec
+        .rsplit_once(':')
+        .ok_or_else(|| super::UsageError(format!("--view `{spec}`: expected `experiment.toml:view-name`")))?;
+    let exp = config::read_experiment(Path::new(file))?;
+    Ok((exp.view(name)?.clone(), exp.fabric))
+}
+
+/// Runs the command.
+pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
+    execute(a, p).map(|_| ())
+}
+
+/// Runs the command and returns the field.
+pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<FabricField> {
+    let (view, file_settings) = match &a.view {
+        Some(v) => {
+            let (v, s) = read_view(v)?;
+            (Some(v), s)
+        }
+        None => (None, None),
+    };
+    let mut set = file_settings.unwrap_or_default();
+    if let Some(w) = a.patch {
+        set.patch = w;
+    }
+    if let Some(o) = a.overlap {
+        set.overlap = o;
+    }
+    set.validate()?;
+    let mut src = io::open_stack(&StackLocation::parse(&a.stack, Path::new(".")))?;
+    let frames = a.frames.as_deref().map(|f| parse_frames(f, src.len())).transpose()?;
+    let n = frames.as_ref().map_or(src.len(), |r| r.len());
+    let bar = p.bar(n as u64, "fabric");
+    let t0 = Instant::now();
+    let field = fabric_stack(src.as_mut(), &set, frames, a.per_frame.is_some(), &|d, _| bar.set_position(d as u64))?;
+    bar.finish_and_clear();
+    let seconds = t0.elapsed().as_secs_f64();
+    let img = fabric_image_data(&field, view.as_ref(), src.shape())?;
+    io::vtk::write_vti(&a.out, &img)?;
+    if let (Some(path), Some(t)) = (&a.per_frame, &field.per_frame) {
+        io::hdf5::write_fabric_frames(path, t, field.frames.start, field.grid.patch, field.grid.step)?;
+    }
+    let s = field.summary();
+    let mut warnings = Vec::new();
+    if s.undetermined > 0 {
+        warnings.push(format!(
+            "{} of {} patches are flat in every frame (no texture): left undetermined (NaN)",
+            s.undetermined, s.patches
+        ));
+    }
+    if 2 * s.below_noise_floor > s.patches - s.undetermined {
+        warnings.push(format!(
+            "{} of {} patches show less order than one frame of white noise ({:.3}): the texture is too fine or \
+             too weak for {} px patches, or the grains are not aligned; average more frames or enlarge --patch",
+            s.below_noise_floor,
+            s.patches - s.undetermined,
+            s.noise_floor,
+            set.patch
+        ));
+    }
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    if let Some(png) = &a.png {
+        let order = field.order();
+        let top = order.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max);
+        let caption = format!(
+            "fabric of {} (frames {}..{}), {} px patches, mean order {:.3}",
+            src.name(),
+            field.frames.start,
+            field.frames.end,
+            set.patch,
+            s.mean_order
+        );
+        io::picture::fabric_png(png, &caption, &field.angle(), &order, top.max(0.1))?;
+    }
+    p.say(&format!(
+        "{}×{} patches over {} frames in {seconds:.2} s: mean order {:.3}; wrote {}",
+        field.grid.rows,
+        field.grid.columns,
+        field.frames.len(),
+        s.mean_order,
+        a.out.display()
+    ));
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "command": "fabric", "stack": src.name(), "fabric": set,
+                "frames": [field.frames.start, field.frames.end],
+                "grid": field.grid, "summary": s, "seconds": seconds, "warnings": warnings,
+            })
+        );
+    }
+    Ok(field)
+}
