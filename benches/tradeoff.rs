@@ -3,10 +3,12 @@
 //! `docs/tradeoff.csv` and one SVG chart per knob (`docs/tradeoff_<knob>.svg`).
 //!
 //! Knobs: projection supersampling; deconvolution solver × α; matching paths; correlation
-//! pairs. Times are medians of repeats on this machine (2 cores); compare ratios within
+//! frame pairs; fabric patch size. Times are medians of repeats on this machine (2 cores); compare ratios within
 //! one run.
 
 mod common;
+#[path = "../tests/common/mod.rs"]
+mod scenes;
 
 use common::qp_case;
 use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
@@ -116,6 +118,63 @@ fn matching(rows: &mut Vec<String>) -> Vec<TradePoint> {
         .collect()
 }
 
+/// RMS director-angle error (degrees) of rice turning 2°/mm against the patch size, T̄ over
+/// 16 independent packings of a 60 mm slab (200² px); time per frame.
+fn fabric(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    use xrheo_core::fabric::{FabricSettings, fabric_stack};
+    use xrheo_core::pipeline::fabric::{angle_errors, director_field, slab_radiographs, slab_view, truth_angles};
+    let o = director_field(10.0, 2.0);
+    let view = slab_view(60.0, 200).unwrap();
+    let mut src = slab_radiographs(xrheo_core::particle::Shape::rice(), 60.0, &o, &view, 16).unwrap();
+    [16usize, 24, 32, 48, 64, 96]
+        .into_iter()
+        .map(|patch| {
+            let set = FabricSettings { patch, overlap: 0.5 };
+            let (t, f) = median_time(5, || fabric_stack(&mut src, &set, None, false, &|_, _| {}).unwrap());
+            let e = angle_errors(&f, &truth_angles(&f, &view, &o));
+            let t = t / 16.0;
+            rows.push(format!("fabric,patch,{patch},{t:.6},{:.4}", e.rms));
+            TradePoint { seconds: t, error: e.rms, label: format!("{patch} px") }
+        })
+        .collect()
+}
+
+/// RMS error (px) of the per-window mean displacement of the rendered layered shear (issue 3,
+/// 8 px per lag at the back) against the exact PDF, against the frame pairs averaged; time
+/// of the correlation stage alone (the knob's cost) for the view's 9 windows, one run each.
+fn correlation(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    use xrheo_core::correlate::CorrelationSettings;
+    use xrheo_core::pipeline::velocimetry::deconvolve_view;
+    let (scene, v, grid) = scenes::layered_shear(8.0, 81);
+    let mut st = scenes::render(&scene, &v);
+    let dec = DeconvolveSettings { support: Support::Fixed(12), ..Default::default() };
+    [1usize, 2, 5, 10, 20, 40]
+        .into_iter()
+        .map(|pairs| {
+            let corr = CorrelationSettings {
+                pairs,
+                highpass: Some(2.0),
+                normalisation: xrheo_core::stack::Normalisation::Log,
+                ..Default::default()
+            };
+            let r = deconvolve_view(&mut st, &v, &grid, scene.dt, 1, &corr, &dec, &|_, _, _| {}).unwrap();
+            let t = r.seconds[1];
+            let (mut sq, mut n) = (0.0, 0);
+            for (w, pdf) in r.pdfs.windows.iter().zip(&r.pdfs.pdfs) {
+                let Some(pdf) = pdf else { continue };
+                let exact = xrheo_core::scene::exact_pdf(&scene, &v, w.center, 180.0, 12, scene.dt);
+                let ep = xrheo_core::pdf::Pdf { f: exact, ..pdf.clone() };
+                let (m, e) = (pdf.moments_px(), ep.moments_px());
+                sq += (m[0].0 - e[0].0).powi(2) + (m[1].0 - e[1].0).powi(2);
+                n += 1;
+            }
+            let err = (sq / n.max(1) as f64).sqrt();
+            rows.push(format!("correlation,pairs,{pairs},{t:.6},{err:.4}"));
+            TradePoint { seconds: t, error: err, label: format!("{pairs} pairs ({n}/9)") }
+        })
+        .collect()
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test --benches` runs it too: keep that quick.
     if std::env::args().any(|a| a == "--test") {
@@ -128,6 +187,18 @@ fn main() {
         ("projection", "Projection: supersampling k×k", "relative sphere-volume error", projection(&mut rows)),
         ("deconvolution", "Deconvolution: solver and α (41² support)", "L1 error of f", deconvolution(&mut rows)),
         ("matching", "Matching: random paths (ch. 3 flow at 45°, 15³)", "RMS(w) / U_max", matching(&mut rows)),
+        (
+            "correlation",
+            "Correlation: frame pairs averaged (layered shear, 9 windows)",
+            "RMS mean-displacement error (px)",
+            correlation(&mut rows),
+        ),
+        (
+            "fabric",
+            "Fabric: patch size (rice, director turning 2°/mm, 16 frames)",
+            "RMS angle error (°)",
+            fabric(&mut rows),
+        ),
     ];
     for (name, title, ylabel, pts) in &charts {
         tradeoff_svg(&docs.join(format!("tradeoff_{name}.svg")), title, ylabel, pts).unwrap();

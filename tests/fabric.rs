@@ -1,5 +1,7 @@
 //! Fabric from rendered radiographs of aligned grains with a known director field
 //! (issue 5): time-averaged T̄ over independent packings of a 60 mm slab, 48 px patches.
+//! One frame's patches hold ~30 grains, so a single frame's director scatters by ~4°;
+//! T̄ over 256 configurations brings every patch within 2°.
 
 use xrheo_core::fabric::{FabricSettings, fabric_stack};
 use xrheo_core::particle::Shape;
@@ -18,9 +20,9 @@ fn measure(shape: Shape, angle: f64, gradient: f64, frames: usize) -> AngleError
 #[test]
 fn rice_director_uniform_and_rotating() {
     for (angle, gradient) in [(30.0, 0.0), (10.0, 2.0)] {
-        let e = measure(Shape::rice(), angle, gradient, 64);
+        let e = measure(Shape::rice(), angle, gradient, 256);
         eprintln!("rice {angle}° + {gradient}°/mm: {e:?}");
-        assert!(e.patches == 36 && e.rms < 2.0, "{e:?}");
+        assert!(e.patches == 36 && e.worst < 2.0 && e.rms < 1.0, "{e:?}");
         assert!(e.bias.abs() < 0.5, "systematic rotation: {e:?}");
     }
 }

@@ -5,44 +5,8 @@ use common::*;
 use ndarray::Array2;
 use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::deconvolve::{DeconvolveSettings, Support};
-use xrheo_core::geom::{Axis, Grid};
-use xrheo_core::particle::Shape;
 use xrheo_core::pipeline::velocimetry::{ViewDeconvolution, deconvolve_view};
-use xrheo_core::project::{ProjectionSettings, radiograph};
-use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec, advance, exact_pdf, pack};
-use xrheo_core::stack::MemoryStack;
-
-/// Box 20 (X, depth) × 30 × 30 mm, 3 mm grains, pixels of 1/15 mm; v_y grows linearly with
-/// x from 0 at the front to `px_per_lag` pixels per lag at the back.
-fn layered_shear(px_per_lag: f64, frames: usize) -> (SceneSpec, xrheo_core::geom::View, Grid) {
-    let ps = 1.0 / 15.0;
-    let dt = 0.1;
-    let rate = px_per_lag * ps / dt / 20.0;
-    let scene = SceneSpec {
-        seed: 4,
-        frames,
-        dt,
-        container: Container::Box { lower: [-10.0, -20.0, -20.0], upper: [10.0, 20.0, 20.0] },
-        grains: Grains { count: 700, shape: Shape::Sphere { r: 1.5 }, mu: 0.1, orientation: Orientation::Random },
-        flows: vec![Flow::Shear { rate, flow: Axis::Y, gradient: Axis::X, offset: -10.0 }],
-    };
-    let v = view("x", "+X", "+Y", "-Z", ps, 600, [0.0, 0.0, 0.0]);
-    let grid = Grid { lower: [-10.0, -15.0, -15.0], upper: [10.0, 15.0, 15.0], cells: [1, 3, 3] };
-    (scene, v, grid)
-}
-
-fn render(scene: &SceneSpec, v: &xrheo_core::geom::View) -> MemoryStack {
-    let mut ps = pack(scene).unwrap();
-    let mut frames = Vec::new();
-    for t in 0..scene.frames {
-        if t > 0 {
-            advance(scene, &mut ps, scene.dt);
-        }
-        let img: Array2<f32> = radiograph(&ps, v, &ProjectionSettings { i0: 1.0, supersample: 1 }).unwrap();
-        frames.push(img);
-    }
-    MemoryStack::new(frames, "rendered").unwrap()
-}
+use xrheo_core::scene::{SceneSpec, exact_pdf};
 
 fn run(px: f64, hp: Option<f64>, dec: DeconvolveSettings) -> (SceneSpec, xrheo_core::geom::View, ViewDeconvolution) {
     let (scene, v, grid) = layered_shear(px, 201);

@@ -1,8 +1,12 @@
 //! Shared scenes and helpers of the end-to-end tests.
 #![allow(dead_code)]
 
-use xrheo_core::geom::{Grid, View};
-use xrheo_core::scene::SceneSpec;
+use ndarray::Array2;
+use xrheo_core::geom::{Axis, Grid, View};
+use xrheo_core::particle::Shape;
+use xrheo_core::project::{ProjectionSettings, radiograph};
+use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec, advance, pack};
+use xrheo_core::stack::MemoryStack;
 
 /// An axis-aligned `n × n` view centred on `centre`.
 pub fn view(name: &str, beam: &str, cols: &str, rows: &str, ps: f64, n: usize, centre: [f64; 3]) -> View {
@@ -29,4 +33,36 @@ pub fn rms(a: impl Iterator<Item = (f64, f64)>) -> (f64, usize) {
         }
     }
     ((s / n.max(1) as f64).sqrt(), n)
+}
+
+/// Box 20 (X, depth) × 30 × 30 mm, 3 mm grains, pixels of 1/15 mm; v_y grows linearly with
+/// x from 0 at the front to `px_per_lag` pixels per lag at the back.
+pub fn layered_shear(px_per_lag: f64, frames: usize) -> (SceneSpec, xrheo_core::geom::View, Grid) {
+    let ps = 1.0 / 15.0;
+    let dt = 0.1;
+    let rate = px_per_lag * ps / dt / 20.0;
+    let scene = SceneSpec {
+        seed: 4,
+        frames,
+        dt,
+        container: Container::Box { lower: [-10.0, -20.0, -20.0], upper: [10.0, 20.0, 20.0] },
+        grains: Grains { count: 700, shape: Shape::Sphere { r: 1.5 }, mu: 0.1, orientation: Orientation::Random },
+        flows: vec![Flow::Shear { rate, flow: Axis::Y, gradient: Axis::X, offset: -10.0 }],
+    };
+    let v = view("x", "+X", "+Y", "-Z", ps, 600, [0.0, 0.0, 0.0]);
+    let grid = Grid { lower: [-10.0, -15.0, -15.0], upper: [10.0, 15.0, 15.0], cells: [1, 3, 3] };
+    (scene, v, grid)
+}
+
+pub fn render(scene: &SceneSpec, v: &xrheo_core::geom::View) -> MemoryStack {
+    let mut ps = pack(scene).unwrap();
+    let mut frames = Vec::new();
+    for t in 0..scene.frames {
+        if t > 0 {
+            advance(scene, &mut ps, scene.dt);
+        }
+        let img: Array2<f32> = radiograph(&ps, v, &ProjectionSettings { i0: 1.0, supersample: 1 }).unwrap();
+        frames.push(img);
+    }
+    MemoryStack::new(frames, "rendered").unwrap()
 }

@@ -2,11 +2,13 @@
 //!
 //! (a) the thesis' chapter-3 antisymmetric flow from exact PDFs, beams at 45° and at 0° to
 //! the antisymmetry lines; (b) a rendered three-view scene (rotation about Z plus a vertical
-//! shear) through project → deconvolve → match, all through the real file formats.
+//! shear) through project → deconvolve → match, all through the real file formats; (c) the
+//! fabric of rendered slabs of aligned rice (a director field turning across the image),
+//! barley and glass beads through `xrheo fabric`.
 //! Writes VTK fields, PNG pictures and a report (Markdown + JSON) with each stage's error
 //! against the truth and its time.
 
-use super::{deconvolve, matching, project};
+use super::{deconvolve, fabric, matching, project};
 use crate::progress::Progress;
 use ndarray::{Array2, s};
 use std::path::{Path, PathBuf};
@@ -250,7 +252,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         serde_json::json!({ "rms_over_vmax": { "u": errs[0], "v": errs[1], "w": errs[2] }, "pdf_mean_error_over_vmax": pdf_mean_err, "windows": windows, "usable": usable,
             "seconds": { "project": t_project, "deconvolve": t_dec, "match": t_match }, "warnings": warnings }),
     );
-    md.push_str("## (c) Fabric\n\nNot part of this build yet (the fabric stage is issue 5).\n");
+    fabric_demo(a, p, &mut md, &mut report)?;
     let total = t_all.elapsed().as_secs_f64();
     report.insert("seconds".into(), total.into());
     write_text(&a.out.join("report.md"), &md)?;
@@ -265,5 +267,81 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
 
 fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
     xrheo_core::io::atomic_write(path, |tmp| std::fs::write(tmp, text).map_err(|e| xrheo_core::Error::io(path, e)))?;
+    Ok(())
+}
+
+/// (c) Fabric: independent packings of 60 mm slabs written as TIFF stacks, measured by
+/// `xrheo fabric` in lab coordinates and compared with the prescribed directors.
+fn fabric_demo(
+    a: &Args,
+    p: &Progress,
+    md: &mut String,
+    report: &mut serde_json::Map<String, serde_json::Value>,
+) -> anyhow::Result<()> {
+    use xrheo_core::io::{config, tiff};
+    use xrheo_core::pipeline::fabric::{angle_errors, director_field, slab_radiographs, slab_view, truth_angles};
+    use xrheo_core::stack::FrameSource;
+    let dir = a.out.join("fabric");
+    super::ensure_dir(&dir)?;
+    let frames = if a.quick { 16 } else { 48 };
+    let view = slab_view(60.0, 200)?;
+    let grid = Grid { lower: [0.0; 3], upper: [60.0, 60.0, 16.0], cells: [4, 4, 1] };
+    let exp = config::Experiment::new(config::TimeSpec { dt: 0.1, lag: 1 }, grid, None, vec![view.clone()]);
+    config::write_toml(&dir.join("experiment.toml"), &exp)?;
+    md.push_str(&format!(
+        "## (c) Fabric: slabs of aligned grains, {frames} independent packings each, 48 px patches\n\n\
+         60 × 60 × 16 mm slabs at solid fraction 0.15 seen along Z (0.3 mm/px). Rice turns from 10° at x = 0 by \
+         2°/mm; barley and beads at a uniform 60°. Errors are over all patches of the time-averaged field T̄.\n\n\
+         | grains | frames | mean order ‖T̄‖ | angle error RMS | worst | bias | seconds |\n|---|---|---|---|---|---|---|\n"
+    ));
+    let mut rows = Vec::new();
+    let cases = [
+        ("rice", Shape::rice(), director_field(10.0, 2.0), frames),
+        ("barley", Shape::barley(), director_field(60.0, 0.0), frames),
+        ("beads", Shape::glass_bead(), director_field(60.0, 0.0), frames),
+        ("beads", Shape::glass_bead(), director_field(60.0, 0.0), 1),
+    ];
+    for (name, shape, orientation, n) in cases {
+        let stack = dir.join(format!("{name}_{n}.tif"));
+        let mut src = slab_radiographs(shape, 60.0, &orientation, &view, n)?;
+        tiff::write_stack(&stack, tiff::TiffFormat::F32, (0..n).map(|k| src.frame(k)))?;
+        let args = fabric::Args {
+            stack: stack.display().to_string(),
+            out: dir.join(format!("{name}_{n}.vti")),
+            patch: None,
+            overlap: None,
+            frames: None,
+            png: Some(dir.join(format!("{name}_{n}.png"))),
+            view: Some(format!("{}:z", dir.join("experiment.toml").display())),
+            per_frame: None,
+            json: false,
+        };
+        let t0 = Instant::now();
+        let field = fabric::execute(&args, p)?;
+        let secs = t0.elapsed().as_secs_f64();
+        let e = angle_errors(&field, &truth_angles(&field, &view, &orientation));
+        let spherical = matches!(shape, Shape::Sphere { .. });
+        let cell = |v: f64| if spherical { "— (no long axis)".to_string() } else { format!("{v:.2}°") };
+        md.push_str(&format!(
+            "| {name} | {n} | {:.3} | {} | {} | {} | {secs:.2} |\n",
+            e.mean_order,
+            cell(e.rms),
+            cell(e.worst),
+            if spherical { "—".into() } else { format!("{:+.2}°", e.bias) }
+        ));
+        p.say(&format!(
+            "(c) fabric of {name} over {n} frames: mean order {:.3}, angle RMS {:.2}°",
+            e.mean_order, e.rms
+        ));
+        rows.push(serde_json::json!({ "grains": name, "frames": n, "errors": e, "seconds": secs }));
+    }
+    let floor = xrheo_core::fabric::noise_floor(48);
+    md.push_str(&format!(
+        "\n![rice fabric](fabric/rice_{frames}.png)\n\nOrder ranks rice > barley > beads. One frame of beads is not \
+         isotropic to the eye of eq. 5.4: its few, smooth blobs fill few wavevectors, so ‖T‖ of a single patch sits \
+         well above the white-noise floor ({floor:.3} for 48 px) and only time averaging brings it down — \
+         compare the last two rows before reading order from single frames.\n\n"
+    ));
+    report.insert("fabric".into(), serde_json::json!({ "cases": rows, "white_noise_floor": floor }));
     Ok(())
 }

@@ -136,7 +136,10 @@ pub fn fabric_image_data(field: &FabricField, view: Option<&View>, image: [usize
     let (ca, ra) = match (v.columns.axis(), v.rows.axis()) {
         (Some(c), Some(r)) => (c.index(), r.index()),
         _ => {
-            return Err(crate::Error::config(format!("view `{}`", v.name), "lab coordinates need an axis-aligned view"));
+            return Err(crate::Error::config(
+                format!("view `{}`", v.name),
+                "lab coordinates need an axis-aligned view",
+            ));
         }
     };
     let ba = 3 - ca - ra;
