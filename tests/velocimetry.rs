@@ -2,7 +2,6 @@
 
 mod common;
 use common::*;
-use ndarray::Array2;
 use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::deconvolve::{DeconvolveSettings, Support};
 use xrheo_core::pipeline::velocimetry::{ViewDeconvolution, deconvolve_view};
