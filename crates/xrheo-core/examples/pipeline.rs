@@ -64,5 +64,9 @@ fn main() -> xrheo_core::Result<()> {
     let truth = truth_field(&scene, &grid, Some(&mask));
     let (e, n) = rms_difference(&rec.velocity, &truth, 2);
     println!("RMS(w) / U_max = {:.3} over {n} cells (beams at 45° to the antisymmetry lines)", e / 10.0);
-    Ok(())
+    if e / 10.0 < 0.25 {
+        Ok(())
+    } else {
+        Err(xrheo_core::Error::invalid("example check", format!("RMS(w)/U_max {:.3}, expected below 0.25", e / 10.0)))
+    }
 }

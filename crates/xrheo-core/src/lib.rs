@@ -17,6 +17,27 @@
 //!            fabric field   ◀──fabric────── radiographs
 //! ```
 //!
+//! Every stage takes and returns plain data (`ndarray` arrays and small serde structs
+//! whose `Default` holds the thesis' values); [`prelude`] gathers one entry point per stage.
+//! Frames stream through the [`stack::FrameSource`] trait, so an embedder can feed its own
+//! camera SDK or format (see `examples/custom_source.rs`).
+//!
+//! ```
+//! use xrheo_core::prelude::*;
+//!
+//! // Stripes varying down the rows: the wavevector is along the rows, so the grains'
+//! // long axis — what fabric reports — lies along the columns (0°).
+//! let img = ndarray::Array2::from_shape_fn((96, 96), |(r, _)| 1.0 + 0.5 * (r as f32 * 0.8).sin());
+//! let field = fabric_image(&img.view(), &FabricSettings::default())?;
+//! assert!(field.angle().iter().all(|&a| a.min(180.0 - a) < 0.5));
+//! assert!(field.order().iter().all(|&o| o > 0.9));
+//! # Ok::<(), xrheo_core::Error>(())
+//! ```
+//!
+//! Conventions: lab axes X, Y, Z; a [`geom::View`] names its beam and the lab directions
+//! along which its columns and rows grow; pixel centres sit at integer (row, column);
+//! displacements and velocities are in lab units (length per lag, length/s).
+//!
 //! File formats live in [`io`] behind the cargo features `tiff`, `hdf5`, `vtk` and `plot`;
 //! with `default-features = false` the crate needs no C library.
 #![deny(missing_docs)]
@@ -33,6 +54,7 @@ pub mod matching;
 pub mod particle;
 pub mod pdf;
 pub mod pipeline;
+pub mod prelude;
 pub mod project;
 pub mod rheography;
 pub mod scene;
