@@ -6,7 +6,10 @@
 //! - deconvolution: one 41×41-support problem with a 17×17 kernel, Clarabel and fast;
 //! - matching: one 21×21 slice with 5000 paths (×63 slices for a 21³ field, 3 components);
 //! - fabric: one 1536×1920 radiograph of 2000 rice grains, 64 px patches every 32 px
-//!   (issue 5; PynamiX 0.35: 0.59 s per frame plus 32 s on first use), planning included.
+//!   (issue 5; PynamiX 0.35: 0.59 s per frame plus 32 s on first use), planning included;
+//! - coarse graining: 100 000 grains of d = 2 mm (solid fraction 0.6, random) onto 62 500
+//!   nodes (50 × 50 × 25) with l = 2d, velocities included (issue 8; a scipy cKDTree Lucy
+//!   coarse graining takes 0.48 s here).
 //!
 //! Setup (scenes, plans, frames) stays outside the timed closures.
 
@@ -16,6 +19,7 @@ use common::qp_case;
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 use std::hint::black_box;
+use xrheo_core::coarse::coarse_grain;
 use xrheo_core::correlate::{correlate_pair, regular_windows};
 use xrheo_core::deconvolve::{DeconvolveSettings, Solver, Support, deconvolve};
 use xrheo_core::fabric::{FabricSettings, PatchGrid, fabric_image};
@@ -155,5 +159,29 @@ fn bench_fabric(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(stages, bench_projection, bench_correlation, bench_deconvolution, bench_matching, bench_fabric);
+fn bench_coarse(c: &mut Criterion) {
+    let mut g = c.benchmark_group("coarse");
+    g.sample_size(20);
+    let side = (100_000.0 * Shape::Sphere { r: 1.0 }.volume() / 0.6f64).cbrt();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
+    let ps: Vec<Particle> = (0..100_000)
+        .map(|_| Particle::sphere(std::array::from_fn(|_| rng.random_range(0.0..side)), 1.0, 1.0))
+        .collect();
+    let vel: Vec<[f64; 3]> = ps.iter().map(|p| [p.pos[1], -p.pos[0], 0.1]).collect();
+    let grid = Grid { lower: [0.0; 3], upper: [side; 3], cells: [50, 50, 25] };
+    g.bench_function("100000 grains onto 62500 nodes, l = 2d", |b| {
+        b.iter(|| black_box(coarse_grain(&grid, Some(4.0), [(&ps[..], Some(&vel[..]))]).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(
+    stages,
+    bench_projection,
+    bench_correlation,
+    bench_deconvolution,
+    bench_matching,
+    bench_fabric,
+    bench_coarse
+);
 criterion_main!(stages);

@@ -30,6 +30,12 @@ enum Command {
     Match(cmd::matching::Args),
     /// Orientation and order fields of the grains from a radiograph stack.
     Fabric(cmd::fabric::Args),
+    /// Lucy-kernel coarse graining of DEM dumps onto the experiment's grid.
+    CoarseGrain(cmd::coarse::Args),
+    /// Cylindrical profiles (v_r, v_θ, v_z against r/R) of a velocity field.
+    Profile(cmd::profile::Args),
+    /// Difference and statistics of two fields on one grid.
+    Compare(cmd::compare::Args),
     /// Run the whole method on embedded synthetic scenes and report errors against truth.
     Demo(cmd::demo::Args),
 }
@@ -68,6 +74,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Deconvolve(a) => cmd::deconvolve::run(&a, &p),
         Command::Match(a) => cmd::matching::run(&a, &p),
         Command::Fabric(a) => cmd::fabric::run(&a, &p),
+        Command::CoarseGrain(a) => cmd::coarse::run(&a, &p),
+        Command::Profile(a) => cmd::profile::run(&a, &p),
+        Command::Compare(a) => cmd::compare::run(&a, &p),
         Command::Demo(a) => cmd::demo::run(&a, &p),
     }
 }

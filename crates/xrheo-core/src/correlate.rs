@@ -336,6 +336,12 @@ pub struct WindowCorrelation {
     pub flat_pairs: usize,
     /// Peak of the averaged cross-correlation: the window's texture/quality measure.
     pub quality: f64,
+    /// Share of the window's texture that does not move over the stack: the spatial
+    /// variance of L averaged over the pairs' first frames, over the mean spatial variance
+    /// of one frame (≈ 1/pairs for texture that renews, → 1 for static structure such as
+    /// walls or the sample's edge, and for grains slower than the stack is long). NaN from
+    /// [`correlate_pair`], where one frame says nothing.
+    pub static_fraction: f64,
 }
 
 /// Accumulates spectra of one window over pairs.
@@ -344,11 +350,19 @@ struct Accumulator {
     cross: Vec<Complex32>,
     pairs: usize,
     flat: usize,
+    /// Σ over pairs of the first frame's spatial variance (per pixel) in the window.
+    variance: f64,
 }
 
 impl Accumulator {
     fn new(len: usize) -> Self {
-        Accumulator { auto: vec![Complex32::default(); len], cross: vec![Complex32::default(); len], pairs: 0, flat: 0 }
+        Accumulator {
+            auto: vec![Complex32::default(); len],
+            cross: vec![Complex32::default(); len],
+            pairs: 0,
+            flat: 0,
+            variance: 0.0,
+        }
     }
 }
 
@@ -401,6 +415,7 @@ fn accumulate(
     }
     sc.spec = [fa, f1, f2];
     acc.pairs += 1;
+    acc.variance += sa / n;
 }
 
 fn finish(plan: &CorrelationPlan, acc: &mut Accumulator, sc: &mut Scratch, highpass: Option<f64>) -> WindowCorrelation {
@@ -412,6 +427,7 @@ fn finish(plan: &CorrelationPlan, acc: &mut Accumulator, sc: &mut Scratch, highp
             pairs: 0,
             flat_pairs: acc.flat,
             quality: 0.0,
+            static_fraction: f64::NAN,
         };
     }
     if let Some(sigma) = highpass {
@@ -433,7 +449,7 @@ fn finish(plan: &CorrelationPlan, acc: &mut Accumulator, sc: &mut Scratch, highp
     auto *= k;
     cross *= k;
     let quality = cross.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    WindowCorrelation { auto, cross, pairs: acc.pairs, flat_pairs: acc.flat, quality }
+    WindowCorrelation { auto, cross, pairs: acc.pairs, flat_pairs: acc.flat, quality, static_fraction: f64::NAN }
 }
 
 fn plan_for(windows: &[Window], s: usize) -> CorrelationPlan {
@@ -499,16 +515,36 @@ pub fn correlate_stack(
     let starts = pair_starts(norm.len(), lag, settings.pairs)?;
     let plan = plan_for(windows, settings.shift());
     let mut accs: Vec<Accumulator> = windows.iter().map(|_| Accumulator::new(plan.spectrum_len())).collect();
+    // Running sum of the first frames of the pairs: what of the texture stays put.
+    let mut still = Array2::<f64>::zeros((norm.shape()[0], norm.shape()[1]));
     for (i, &t) in starts.iter().enumerate() {
         let l1 = norm.frame(t)?;
         let l2 = norm.frame(t + lag)?;
+        still.zip_mut_with(&l1, |s, &v| *s += v as f64);
         accs.par_iter_mut()
             .zip(windows.par_iter())
             .filter(|(_, w)| w.excluded.is_none())
             .for_each_init(|| plan.scratch(), |sc, (acc, win)| accumulate(&plan, l1.view(), l2.view(), win, acc, sc));
         progress(i + 1, starts.len());
     }
-    Ok(accs.par_iter_mut().map_init(|| plan.scratch(), |sc, acc| finish(&plan, acc, sc, settings.highpass)).collect())
+    still /= starts.len().max(1) as f64;
+    Ok(accs
+        .par_iter_mut()
+        .zip(windows.par_iter())
+        .map_init(
+            || plan.scratch(),
+            |sc, (acc, win)| {
+                let mut c = finish(&plan, acc, sc, settings.highpass);
+                if acc.pairs > 0 {
+                    let m = still.slice(s![win.rows.0..win.rows.1, win.cols.0..win.cols.1]);
+                    let mean = m.mean().unwrap_or(0.0);
+                    let v = m.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / m.len().max(1) as f64;
+                    c.static_fraction = v / (acc.variance / acc.pairs as f64);
+                }
+                c
+            },
+        )
+        .collect())
 }
 
 /// Direct O(N·S²) correlation of one window against its search region (the test oracle

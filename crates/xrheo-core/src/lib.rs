@@ -43,6 +43,8 @@
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
+pub mod coarse;
+pub mod compare;
 pub mod correlate;
 pub mod deconvolve;
 pub mod error;
@@ -55,6 +57,7 @@ pub mod particle;
 pub mod pdf;
 pub mod pipeline;
 pub mod prelude;
+pub mod profile;
 pub mod project;
 pub mod rheography;
 pub mod scene;

@@ -11,7 +11,7 @@
 use super::{deconvolve, fabric, matching, project};
 use crate::progress::Progress;
 use ndarray::{Array2, s};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 use xrheo_core::field::rms_difference;
 use xrheo_core::geom::{Grid, View};
@@ -239,6 +239,23 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         "(b) rendered three-view scene: RMS/v_max u {:.3} v {:.3} w {:.3}; {usable}/{windows} windows usable",
         errs[0], errs[1], errs[2]
     ));
+    // The thesis' Fig. 4.14 comparison: v_θ against r/R at mid-height, slope over ω.
+    let pset = xrheo_core::profile::ProfileSettings {
+        omega: Some(omega),
+        ..xrheo_core::profile::ProfileSettings::about_z([0.0, 0.0], r)
+    };
+    let mid = [r];
+    let slope = |f: &ndarray::Array4<f64>| -> anyhow::Result<f64> {
+        let img = field_image(&sf.grid, vec![("velocity", f)]);
+        Ok(xrheo_core::profile::profiles(&img, "velocity", &pset, Some(&mid))?[0].slope_ratio.unwrap_or(f64::NAN))
+    };
+    let (m_truth, m_rec) = (slope(&truth)?, slope(&rec.velocity)?);
+    md.push_str(&format!(
+        "Tangential profile at mid-height (`xrheo profile`): best-fit slope of v_θ over the rigid-body slope, \
+         m/m_RBM = {m_truth:.3} in the truth and **{m_rec:.3}** in the reconstruction: the matched field \
+         under-recovers the rotation. The thesis notes a slight underestimate by rheography; this \
+         one is larger and not yet explained.\n\n"
+    ));
     let warnings: Vec<String> = dec.iter().flat_map(|d| d.warnings.clone()).chain(rec.non_unique_warnings()).collect();
     if !warnings.is_empty() {
         md.push_str("Warnings raised:\n\n");
@@ -249,24 +266,19 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     }
     report.insert(
         "three_view".into(),
-        serde_json::json!({ "rms_over_vmax": { "u": errs[0], "v": errs[1], "w": errs[2] }, "pdf_mean_error_over_vmax": pdf_mean_err, "windows": windows, "usable": usable,
+        serde_json::json!({ "rms_over_vmax": { "u": errs[0], "v": errs[1], "w": errs[2] }, "slope_ratio": { "truth": m_truth, "matched": m_rec }, "pdf_mean_error_over_vmax": pdf_mean_err, "windows": windows, "usable": usable,
             "seconds": { "project": t_project, "deconvolve": t_dec, "match": t_match }, "warnings": warnings }),
     );
     fabric_demo(a, p, &mut md, &mut report)?;
     let total = t_all.elapsed().as_secs_f64();
     report.insert("seconds".into(), total.into());
-    write_text(&a.out.join("report.md"), &md)?;
-    write_text(&a.out.join("report.json"), &serde_json::to_string_pretty(&serde_json::Value::Object(report))?)?;
+    super::write_text(&a.out.join("report.md"), &md)?;
+    super::write_text(&a.out.join("report.json"), &serde_json::to_string_pretty(&serde_json::Value::Object(report))?)?;
     p.say(&format!(
         "demo finished in {total:.0} s; results in {} (report.md, report.json, *.vti, *.png)",
         a.out.display()
     ));
     println!("{}", a.out.join("report.md").display());
-    Ok(())
-}
-
-fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
-    xrheo_core::io::atomic_write(path, |tmp| std::fs::write(tmp, text).map_err(|e| xrheo_core::Error::io(path, e)))?;
     Ok(())
 }
 

@@ -39,15 +39,6 @@ pub struct Args {
     pub json: bool,
 }
 
-/// `a..b` → the range; `a..` up to `n`.
-fn parse_frames(s: &str, n: usize) -> anyhow::Result<std::ops::Range<usize>> {
-    let bad = || super::UsageError(format!("--frames `{s}`: expected `first..end` frame numbers, e.g. 0..100"));
-    let (a, b) = s.split_once("..").ok_or_else(bad)?;
-    let a = if a.is_empty() { 0 } else { a.trim().parse().map_err(|_| bad())? };
-    let b = if b.is_empty() { n } else { b.trim().parse().map_err(|_| bad())? };
-    Ok(a..b)
-}
-
 /// The view named by `file.toml:name`, and the experiment's `[fabric]` table.
 fn read_view(spec: &str) -> anyhow::Result<(View, Option<FabricSettings>)> {
     let (file, name) = spec
@@ -80,7 +71,7 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<FabricField> {
     }
     set.validate()?;
     let mut src = io::open_stack(&StackLocation::parse(&a.stack, Path::new(".")))?;
-    let frames = a.frames.as_deref().map(|f| parse_frames(f, src.len())).transpose()?;
+    let frames = a.frames.as_deref().map(|f| super::parse_range("--frames", f, src.len())).transpose()?;
     let n = frames.as_ref().map_or(src.len(), |r| r.len());
     let bar = p.bar(n as u64, "fabric");
     let t0 = Instant::now();

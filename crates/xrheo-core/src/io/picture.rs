@@ -233,3 +233,85 @@ pub fn fabric_png(
         std::fs::rename(&tmp_png, tmp).map_err(|e| Error::io(path, e))
     })
 }
+
+/// One labelled line of a [`lines_png`] chart.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend entry.
+    pub label: String,
+    /// `(x, y)` points, drawn in order; non-finite points are skipped.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Line charts side by side, one per `(x label, y label, series)`, under a caption
+/// (atomic write). Series share a colour cycle; each panel has its own legend.
+///
+/// # Errors
+/// [`Error::File`] when drawing or writing fails.
+pub fn lines_png(path: &Path, caption: &str, panels: &[(&str, &str, &[Series])]) -> Result<()> {
+    font();
+    let (pw, ph) = (560u32, 440u32);
+    let w = pw * panels.len().max(1) as u32;
+    crate::io::atomic_write(path, |tmp| {
+        let tmp_png = tmp.with_extension("png");
+        {
+            let root = BitMapBackend::new(&tmp_png, (w, ph + 40)).into_drawing_area();
+            let err = |e: String| Error::file(path, format!("drawing failed: {e}"));
+            root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+            root.draw(&Text::new(caption.to_string(), (10, 8), ("sans-serif", 18).into_font()))
+                .map_err(|e| err(e.to_string()))?;
+            let body = root.margin(40, 0, 0, 0);
+            let areas = body.split_evenly((1, panels.len().max(1)));
+            for ((xl, yl, series), area) in panels.iter().zip(areas.iter()) {
+                let pts = series.iter().flat_map(|s| s.points.iter()).filter(|p| p.0.is_finite() && p.1.is_finite());
+                let (mut x0, mut x1, mut y0, mut y1) =
+                    (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+                for &(x, y) in pts {
+                    (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+                }
+                if x0.partial_cmp(&x1) != Some(std::cmp::Ordering::Less) {
+                    (x0, x1) = (x0.min(0.0) - 0.5, x1.max(0.0) + 0.5);
+                }
+                if y0.partial_cmp(&y1) != Some(std::cmp::Ordering::Less) {
+                    (y0, y1) = (y0.min(0.0) - 0.5, y1.max(0.0) + 0.5);
+                }
+                let pad = 0.05 * (y1 - y0);
+                let mut chart = ChartBuilder::on(area)
+                    .margin(12)
+                    .x_label_area_size(40)
+                    .y_label_area_size(60)
+                    .build_cartesian_2d(x0..x1, y0 - pad..y1 + pad)
+                    .map_err(|e| err(e.to_string()))?;
+                chart
+                    .configure_mesh()
+                    .x_desc(*xl)
+                    .y_desc(*yl)
+                    .label_style(("sans-serif", 12))
+                    .draw()
+                    .map_err(|e| err(e.to_string()))?;
+                for (k, s) in series.iter().enumerate() {
+                    let colour = Palette99::pick(k).to_rgba();
+                    let line: Vec<(f64, f64)> =
+                        s.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+                    chart
+                        .draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))
+                        .map_err(|e| err(e.to_string()))?
+                        .label(s.label.clone())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+                    chart
+                        .draw_series(line.iter().map(|&p| Circle::new(p, 3, colour.filled())))
+                        .map_err(|e| err(e.to_string()))?;
+                }
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 12))
+                    .draw()
+                    .map_err(|e| err(e.to_string()))?;
+            }
+            root.present().map_err(|e| err(e.to_string()))?;
+        }
+        std::fs::rename(&tmp_png, tmp).map_err(|e| Error::io(path, e))
+    })
+}

@@ -11,6 +11,10 @@ use crate::stack::{FrameSource, Normalised};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+/// Static fraction above which a window's texture is reported as not moving, when it also
+/// exceeds `3/pairs` (renewing texture averages to about `1/pairs`).
+pub const STATIC_WARNING: f64 = 0.25;
+
 /// Why a window has no usable PDF.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Flag {
@@ -33,6 +37,9 @@ pub struct ViewDeconvolution {
     pub results: Vec<Option<Deconvolution>>,
     /// Per-window correlation quality (peak of C).
     pub quality: Vec<f64>,
+    /// Per-window share of texture that stays put over the stack (see
+    /// [`crate::correlate::WindowCorrelation::static_fraction`]).
+    pub static_fraction: Vec<f64>,
     /// Per-window flags (empty = usable).
     pub flags: Vec<Option<Flag>>,
     /// Per-window probability on the support edge above the warning level.
@@ -162,6 +169,14 @@ pub fn deconvolve_view(
     if k > 0 {
         warnings.push(format!("view {}: {k} windows whose deconvolution did not converge: {w}", view.name));
     }
+    let still = STATIC_WARNING.max(3.0 / corr.pairs.max(1) as f64);
+    let (k, w) = list(&|i| flags[i].is_none() && corrs[i].static_fraction > still);
+    if k > 0 {
+        warnings.push(format!(
+            "view {}: {k} windows hold texture that does not move over the stack (static fraction > {still:.2}): {w}; static structure (walls, the sample's edge, detector defects) correlates at zero shift and biases their PDFs towards 0 — use `mean-intensity` normalisation, which removes it, or keep windows off edges (grains slower than the stack is long also trip this)",
+            view.name
+        ));
+    }
     let (k, w) = list(&|i| edge[i]);
     if k > 0 {
         let m = results.iter().flatten().map(|d| d.support[0].max(d.support[1])).max().unwrap_or(0);
@@ -175,6 +190,7 @@ pub fn deconvolve_view(
         pdfs: ViewPdfs { view: view.clone(), windows, pdfs },
         results,
         quality: corrs.iter().map(|c| c.quality).collect(),
+        static_fraction: corrs.iter().map(|c| c.static_fraction).collect(),
         flags,
         edge,
         warnings,

@@ -1,0 +1,183 @@
+//! Issue 6: where velocimetry fails, xrheo says so instead of returning plausible numbers.
+//!
+//! A synthetic camera films a texture of Beer–Lambert "grains" sliding along the columns by
+//! a known number of pixels per frame, with optional multiplicative noise. Nine 64 px
+//! windows; every regime checks the same promise: a window is either flagged (and warned
+//! about) or its mean displacement is right.
+
+mod common;
+
+use ndarray::{Array2, s};
+use xrheo_core::correlate::CorrelationSettings;
+use xrheo_core::deconvolve::{DeconvolveSettings, Support};
+use xrheo_core::geom::Grid;
+use xrheo_core::pipeline::velocimetry::{Flag, ViewDeconvolution, deconvolve_view};
+use xrheo_core::stack::{FnSource, Normalisation};
+
+struct Film {
+    /// Grain radius (px) and peak attenuation of each grain.
+    radius: f64,
+    contrast: f64,
+    /// Columns moved per frame.
+    shift: usize,
+    /// Relative intensity noise (standard deviation).
+    noise: f64,
+    /// Columns `< flat_left` show an empty field (no grains, no noise).
+    flat_left: usize,
+}
+
+const N: usize = 256;
+const FRAMES: usize = 40;
+
+fn xorshift(mut s: u64) -> impl FnMut() -> f64 {
+    move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn run(film: &Film, support: usize) -> ViewDeconvolution {
+    run_with(film, support, Normalisation::Log)
+}
+
+fn run_with(film: &Film, support: usize, normalisation: Normalisation) -> ViewDeconvolution {
+    let w = N + FRAMES * film.shift;
+    let mut rnd = xorshift(0x9E37_79B9_7F4A_7C15);
+    let mut att = Array2::<f64>::zeros((N, w));
+    let reach = (4.0 * film.radius).ceil() as isize;
+    for _ in 0..(N * w) / ((2.0 * film.radius).powi(2).max(1.0) as usize * 3).max(1) {
+        let (r0, c0) = (rnd() * N as f64, rnd() * w as f64);
+        for r in (r0 as isize - reach).max(0)..(r0 as isize + reach + 1).min(N as isize) {
+            for c in (c0 as isize - reach).max(0)..(c0 as isize + reach + 1).min(w as isize) {
+                let d2 = (r as f64 - r0).powi(2) + (c as f64 - c0).powi(2);
+                att[[r as usize, c as usize]] += film.contrast * (-d2 / (film.radius * film.radius)).exp();
+            }
+        }
+    }
+    let texture = att.mapv(|a| (-a).exp());
+    let (shift, noise, flat) = (film.shift, film.noise, film.flat_left);
+    let mut src = FnSource::new(FRAMES, [N, N], "film", move |k| {
+        let c0 = (FRAMES - k) * shift;
+        let mut rnd = xorshift(1 + k as u64 * 7919);
+        let mut normal = move || {
+            let (u, v) = (rnd().max(1e-300), rnd());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        };
+        let mut f = texture.slice(s![.., c0..c0 + N]).mapv(|v| v as f32);
+        for ((_, c), v) in f.indexed_iter_mut() {
+            *v = if c < flat { 0.5 } else { (*v as f64 * (1.0 + noise * normal())).max(1e-3) as f32 };
+        }
+        Ok(f)
+    });
+    // View "x": columns along +Y, rows along −Z, 1 length unit per pixel, centred on 0.
+    let view = common::view("x", "+X", "+Y", "-Z", 1.0, N, [0.0, 0.0, 0.0]);
+    let grid = Grid { lower: [-1.0, -96.0, -96.0], upper: [1.0, 96.0, 96.0], cells: [1, 3, 3] };
+    let corr = CorrelationSettings { window: 64, pairs: 20, max_shift: Some(16), normalisation, ..Default::default() };
+    let dec = DeconvolveSettings { support: Support::Fixed(support), ..Default::default() };
+    deconvolve_view(&mut src, &view, &grid, 1.0, 1, &corr, &dec, &|_, _, _| {}).unwrap()
+}
+
+/// Mean displacement (columns) of each usable window; None for flagged ones.
+fn means(r: &ViewDeconvolution) -> Vec<Option<f64>> {
+    r.pdfs.pdfs.iter().map(|p| p.as_ref().map(|p| p.moments_px()[1].0)).collect()
+}
+
+fn grains(shift: usize, noise: f64) -> Film {
+    Film { radius: 3.0, contrast: 0.4, shift, noise, flat_left: 0 }
+}
+
+#[test]
+fn clean_texture_is_measured_everywhere() {
+    let r = run(&grains(2, 0.0), 6);
+    let m = means(&r);
+    assert!(m.iter().all(|m| m.is_some_and(|m| (m - 2.0).abs() < 0.15)), "{m:?}");
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+}
+
+#[test]
+fn noise_sweep_never_returns_a_silent_wrong_displacement() {
+    // Noise relative to the intensity; the grains' own contrast is ~1 − e^−0.4 ≈ 0.33.
+    let mut report = Vec::new();
+    for noise in [0.0, 0.05, 0.1, 0.2, 0.4, 0.8] {
+        let r = run(&grains(2, noise), 6);
+        let m = means(&r);
+        let usable: Vec<f64> = m.iter().flatten().copied().collect();
+        let worst = usable.iter().map(|m| (m - 2.0).abs()).fold(0.0, f64::max);
+        let q = r.quality.iter().sum::<f64>() / r.quality.len() as f64;
+        report
+            .push(format!("noise {noise}: quality {q:.3}, {}/9 usable, worst |mean − 2| {worst:.3} px", usable.len()));
+        // The promise: flagged (with a warning naming it) or right.
+        assert!(worst < 0.5, "noise {noise}: a usable window is off by {worst:.3} px ({m:?})");
+        if usable.len() < 9 {
+            assert!(r.warnings.iter().any(|w| w.contains("texture-poor")), "noise {noise}: {:?}", r.warnings);
+        }
+    }
+    eprintln!("{}", report.join("\n"));
+    // Quality falls with noise, and the noisiest film is rejected, not measured.
+    let last = run(&grains(2, 0.8), 6);
+    assert!(last.flags.iter().filter(|f| **f == Some(Flag::LowQuality)).count() >= 5, "{:?}", last.flags);
+}
+
+#[test]
+fn texture_poor_fine_grains_are_excluded_with_a_warning() {
+    let r = run(&Film { radius: 0.4, contrast: 0.02, shift: 2, noise: 0.02, flat_left: 0 }, 6);
+    let low = r.flags.iter().filter(|f| **f == Some(Flag::LowQuality)).count();
+    let m = means(&r);
+    assert!(low >= 5, "flags {:?}, quality {:?}", r.flags, r.quality);
+    assert!(m.iter().flatten().all(|m| (m - 2.0).abs() < 0.5), "{m:?}");
+    assert!(r.warnings.iter().any(|w| w.contains("texture-poor")), "{:?}", r.warnings);
+}
+
+#[test]
+fn motion_beyond_the_support_is_warned_about() {
+    // 9 px per frame against a ±4 px support: mass piles on the edge.
+    let r = run(&grains(9, 0.0), 4);
+    assert!(r.edge.iter().filter(|e| **e).count() >= 7, "{:?}", r.edge);
+    let w = r.warnings.iter().find(|w| w.contains("support edge")).expect("an edge warning");
+    assert!(w.contains("larger --support"), "{w}");
+}
+
+#[test]
+fn an_empty_field_of_view_gives_flagged_windows_and_no_nan() {
+    let r = run(&Film { flat_left: N, ..grains(2, 0.0) }, 6);
+    assert!(r.flags.iter().all(|f| *f == Some(Flag::Flat)), "{:?}", r.flags);
+    assert!(r.pdfs.pdfs.iter().all(|p| p.is_none()));
+    assert!(r.quality.iter().all(|q| q.is_finite()));
+    assert!(r.warnings.iter().any(|w| w.contains("flat")), "{:?}", r.warnings);
+    // Half empty: only the empty windows are flagged; the textured ones are measured.
+    let r = run_with(&Film { flat_left: 100, ..grains(2, 0.0) }, 6, Normalisation::MeanIntensity);
+    let m = means(&r);
+    for (i, w) in r.pdfs.windows.iter().enumerate() {
+        let empty = w.center.1 + 32.0 < 100.0;
+        assert_eq!(r.flags[i] == Some(Flag::Flat), empty, "window {i} at {:?}: {:?}", w.center, r.flags[i]);
+        if !empty && r.flags[i].is_none() {
+            assert!((m[i].unwrap() - 2.0).abs() < 0.3, "window {i}: {:?}", m[i]);
+        }
+    }
+}
+
+#[test]
+fn a_static_edge_under_flat_field_normalisation_is_reported() {
+    // The empty strip's edge at column 100 does not move. With `log` (flat-field)
+    // normalisation it stays in L and pulls the straddling windows towards 0 (measured
+    // here: 0.57–1.15 px for 2 px); `mean-intensity` removes it (above). Those windows
+    // must be named in a warning.
+    let film = Film { flat_left: 100, ..grains(2, 0.0) };
+    let r = run(&film, 6);
+    let m = means(&r);
+    eprintln!("static edge, log: means {m:?}, static fractions {:?}", r.static_fraction);
+    let w = r.warnings.iter().find(|w| w.contains("does not move")).expect("a static-structure warning");
+    for (i, win) in r.pdfs.windows.iter().enumerate() {
+        if let Some(mean) = m[i]
+            && (mean - 2.0).abs() > 0.3
+        {
+            assert!(w.contains(&format!("{:?}", win.index)), "window {:?} off by {mean} but not named: {w}", win.index);
+        }
+    }
+    // Renewing texture alone does not trip it.
+    let clean = run(&grains(2, 0.0), 6);
+    assert!(clean.static_fraction.iter().all(|&f| f < 0.25), "{:?}", clean.static_fraction);
+    assert!(!clean.warnings.iter().any(|w| w.contains("does not move")), "{:?}", clean.warnings);
+}
