@@ -32,8 +32,17 @@ pub fn lucy(r: f64, l: f64) -> f64 {
     if r >= l {
         return 0.0;
     }
-    let s = r / l;
-    105.0 / (16.0 * std::f64::consts::PI * l * l * l) * (1.0 + 3.0 * s) * (1.0 - s).powi(3)
+    lucy_norm(l) * lucy_shape(r / l)
+}
+
+/// `105/(16πl³)`, the normalisation of eq. 4.3.
+fn lucy_norm(l: f64) -> f64 {
+    105.0 / (16.0 * std::f64::consts::PI * l * l * l)
+}
+
+/// `(1 + 3s)(1 − s)³` for `s = r/l < 1`.
+fn lucy_shape(s: f64) -> f64 {
+    (1.0 + 3.0 * s) * (1.0 - s).powi(3)
 }
 
 /// The thesis' default kernel width: `l = 2d` with `d` the mean volume-equivalent
@@ -129,31 +138,45 @@ impl CoarseAccumulator {
         }
         self.elongated |= particles.iter().any(|p| !matches!(p.shape, Shape::Sphere { .. }));
         let cells = CellList::new(particles, self.width);
+        // What each grain contributes, once per frame, in cell order (contiguous reads below).
+        let packed: Vec<Packed> = cells
+            .items
+            .iter()
+            .map(|&i| {
+                let p = &particles[i];
+                let nn = (!matches!(p.shape, Shape::Sphere { .. })).then(|| {
+                    let n = p.long_axis();
+                    [n.x * n.x, n.y * n.y, n.z * n.z, n.x * n.y, n.y * n.z, n.x * n.z]
+                });
+                Packed { pos: p.pos, volume: p.shape.volume(), velocity: vel.map_or([0.0; 3], |v| v[i]), nn }
+            })
+            .collect();
         let (g, l) = (&self.grid, self.width);
+        let (l2, norm) = (l * l, lucy_norm(l));
+        let with_velocity = vel.is_some();
         let [nx, ny, _] = g.cells;
         self.sums.par_chunks_mut(nx * ny).enumerate().for_each(|(k, plane)| {
             for (ij, s) in plane.iter_mut().enumerate() {
                 let x = g.center([ij % nx, ij / nx, k]);
-                cells.for_near(&[x.x, x.y, x.z], |i| {
-                    let p = &particles[i];
-                    let d = ((p.pos[0] - x.x).powi(2) + (p.pos[1] - x.y).powi(2) + (p.pos[2] - x.z).powi(2)).sqrt();
-                    let w = lucy(d, l) * p.shape.volume();
-                    if w == 0.0 {
-                        return;
-                    }
-                    s[0] += w;
-                    if let Some(v) = vel {
-                        for c in 0..3 {
-                            s[1 + c] += w * v[i][c];
+                cells.for_near(&[x.x, x.y, x.z], |run| {
+                    for p in &packed[run] {
+                        let d2 = (p.pos[0] - x.x).powi(2) + (p.pos[1] - x.y).powi(2) + (p.pos[2] - x.z).powi(2);
+                        if d2 >= l2 {
+                            continue;
                         }
-                    }
-                    if !matches!(p.shape, Shape::Sphere { .. }) {
-                        let n = p.long_axis();
-                        let nn = [n.x * n.x, n.y * n.y, n.z * n.z, n.x * n.y, n.y * n.z, n.x * n.z];
-                        for c in 0..6 {
-                            s[4 + c] += w * nn[c];
+                        let w = norm * lucy_shape(d2.sqrt() / l) * p.volume;
+                        s[0] += w;
+                        if with_velocity {
+                            for c in 0..3 {
+                                s[1 + c] += w * p.velocity[c];
+                            }
                         }
-                        s[10] += w;
+                        if let Some(nn) = &p.nn {
+                            for c in 0..6 {
+                                s[4 + c] += w * nn[c];
+                            }
+                            s[10] += w;
+                        }
                     }
                 });
             }
@@ -217,6 +240,14 @@ impl CoarseAccumulator {
     }
 }
 
+/// One grain's contribution: position, volume, velocity and long-axis dyad.
+struct Packed {
+    pos: [f64; 3],
+    volume: f64,
+    velocity: [f64; 3],
+    nn: Option<[f64; 6]>,
+}
+
 /// Particles sorted into cubic cells of side ≥ l (counting sort), for gathering the
 /// particles within l of a point from the 27 cells around it.
 struct CellList {
@@ -265,9 +296,10 @@ impl CellList {
         CellList { side, lo, n, start, items }
     }
 
-    /// Calls `f(i)` for every particle in the 27 cells around `x` (a superset of those
-    /// within l of it).
-    fn for_near(&self, x: &[f64; 3], mut f: impl FnMut(usize)) {
+    /// Calls `f(range)` with the positions in [`CellList::items`] of the particles in the
+    /// 27 cells around `x` (a superset of those within l of it), one contiguous run per row
+    /// of cells.
+    fn for_near(&self, x: &[f64; 3], mut f: impl FnMut(std::ops::Range<usize>)) {
         let c: [i64; 3] = std::array::from_fn(|a| ((x[a] - self.lo[a]) / self.side).floor() as i64);
         for dz in -1..=1 {
             let z = c[2] + dz;
@@ -284,10 +316,7 @@ impl CellList {
                 if x0 > x1 {
                     continue;
                 }
-                let (a, b) = (self.start[row + x0 as usize], self.start[row + x1 as usize + 1]);
-                for &i in &self.items[a..b] {
-                    f(i);
-                }
+                f(self.start[row + x0 as usize]..self.start[row + x1 as usize + 1]);
             }
         }
     }
