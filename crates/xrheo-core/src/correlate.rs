@@ -336,11 +336,11 @@ pub struct WindowCorrelation {
     pub flat_pairs: usize,
     /// Peak of the averaged cross-correlation: the window's texture/quality measure.
     pub quality: f64,
-    /// Share of the window's texture that does not move over the stack: the spatial
-    /// variance of L averaged over the pairs' first frames, over the mean spatial variance
-    /// of one frame (≈ 1/pairs for texture that renews, → 1 for static structure such as
-    /// walls or the sample's edge, and for grains slower than the stack is long). NaN from
-    /// [`correlate_pair`], where one frame says nothing.
+    /// Share of the window's texture that does not move over the stack, as the correlation
+    /// sees it: `Σ_k g²|⟨F⟩|² / Σ_k g²⟨|F|²⟩` over the window spectra F of the pairs' first
+    /// frames, g the high-pass. About 1/pairs for texture that renews; towards 1 for static
+    /// structure (walls, the sample's edge, detector defects) and for grains slower than
+    /// the stack is long. NaN from [`correlate_pair`], where one frame says nothing.
     pub static_fraction: f64,
 }
 
@@ -350,8 +350,9 @@ struct Accumulator {
     cross: Vec<Complex32>,
     pairs: usize,
     flat: usize,
-    /// Σ over pairs of the first frame's spatial variance (per pixel) in the window.
-    variance: f64,
+    /// Σ over pairs of the first frame's window spectrum, and of its power.
+    still: Vec<Complex32>,
+    power: Vec<f32>,
 }
 
 impl Accumulator {
@@ -361,7 +362,8 @@ impl Accumulator {
             cross: vec![Complex32::default(); len],
             pairs: 0,
             flat: 0,
-            variance: 0.0,
+            still: vec![Complex32::default(); len],
+            power: vec![0.0; len],
         }
     }
 }
@@ -413,9 +415,12 @@ fn accumulate(
         *au += xc * y1 * k;
         *cr += xc * y2 * k;
     }
+    for ((st, pw), x) in acc.still.iter_mut().zip(acc.power.iter_mut()).zip(fa.iter()) {
+        *st += x;
+        *pw += x.norm_sqr();
+    }
     sc.spec = [fa, f1, f2];
     acc.pairs += 1;
-    acc.variance += sa / n;
 }
 
 fn finish(plan: &CorrelationPlan, acc: &mut Accumulator, sc: &mut Scratch, highpass: Option<f64>) -> WindowCorrelation {
@@ -430,16 +435,21 @@ fn finish(plan: &CorrelationPlan, acc: &mut Accumulator, sc: &mut Scratch, highp
             static_fraction: f64::NAN,
         };
     }
-    if let Some(sigma) = highpass {
-        let c = -2.0 * (std::f64::consts::PI * sigma).powi(2);
-        for f in 0..plan.pw / 2 + 1 {
-            let kc = f as f64 / plan.pw as f64;
-            for r in 0..plan.ph {
-                let kr = if r <= plan.ph / 2 { r as f64 } else { r as f64 - plan.ph as f64 } / plan.ph as f64;
-                let g = (1.0 - (c * (kr * kr + kc * kc)).exp()) as f32;
-                acc.auto[f * plan.ph + r] *= g;
-                acc.cross[f * plan.ph + r] *= g;
+    let (mut still, mut total) = (0.0f64, 0.0f64);
+    let p = acc.pairs as f64;
+    let c = highpass.map(|sigma| -2.0 * (std::f64::consts::PI * sigma).powi(2));
+    for f in 0..plan.pw / 2 + 1 {
+        let kc = f as f64 / plan.pw as f64;
+        for r in 0..plan.ph {
+            let kr = if r <= plan.ph / 2 { r as f64 } else { r as f64 - plan.ph as f64 } / plan.ph as f64;
+            let g = c.map_or(1.0, |c| 1.0 - (c * (kr * kr + kc * kc)).exp());
+            let i = f * plan.ph + r;
+            if c.is_some() {
+                acc.auto[i] *= g as f32;
+                acc.cross[i] *= g as f32;
             }
+            still += g * g * acc.still[i].norm_sqr() as f64 / (p * p);
+            total += g * g * acc.power[i] as f64 / p;
         }
     }
     let mut auto = plan.shifts_with_scratch(&acc.auto, sc);
@@ -449,7 +459,8 @@ fn finish(plan: &CorrelationPlan, acc: &mut Accumulator, sc: &mut Scratch, highp
     auto *= k;
     cross *= k;
     let quality = cross.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    WindowCorrelation { auto, cross, pairs: acc.pairs, flat_pairs: acc.flat, quality, static_fraction: f64::NAN }
+    let static_fraction = if acc.pairs > 1 && total > 0.0 { still / total } else { f64::NAN };
+    WindowCorrelation { auto, cross, pairs: acc.pairs, flat_pairs: acc.flat, quality, static_fraction }
 }
 
 fn plan_for(windows: &[Window], s: usize) -> CorrelationPlan {
@@ -515,36 +526,16 @@ pub fn correlate_stack(
     let starts = pair_starts(norm.len(), lag, settings.pairs)?;
     let plan = plan_for(windows, settings.shift());
     let mut accs: Vec<Accumulator> = windows.iter().map(|_| Accumulator::new(plan.spectrum_len())).collect();
-    // Running sum of the first frames of the pairs: what of the texture stays put.
-    let mut still = Array2::<f64>::zeros((norm.shape()[0], norm.shape()[1]));
     for (i, &t) in starts.iter().enumerate() {
         let l1 = norm.frame(t)?;
         let l2 = norm.frame(t + lag)?;
-        still.zip_mut_with(&l1, |s, &v| *s += v as f64);
         accs.par_iter_mut()
             .zip(windows.par_iter())
             .filter(|(_, w)| w.excluded.is_none())
             .for_each_init(|| plan.scratch(), |sc, (acc, win)| accumulate(&plan, l1.view(), l2.view(), win, acc, sc));
         progress(i + 1, starts.len());
     }
-    still /= starts.len().max(1) as f64;
-    Ok(accs
-        .par_iter_mut()
-        .zip(windows.par_iter())
-        .map_init(
-            || plan.scratch(),
-            |sc, (acc, win)| {
-                let mut c = finish(&plan, acc, sc, settings.highpass);
-                if acc.pairs > 0 {
-                    let m = still.slice(s![win.rows.0..win.rows.1, win.cols.0..win.cols.1]);
-                    let mean = m.mean().unwrap_or(0.0);
-                    let v = m.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / m.len().max(1) as f64;
-                    c.static_fraction = v / (acc.variance / acc.pairs as f64);
-                }
-                c
-            },
-        )
-        .collect())
+    Ok(accs.par_iter_mut().map_init(|| plan.scratch(), |sc, acc| finish(&plan, acc, sc, settings.highpass)).collect())
 }
 
 /// Direct O(N·S²) correlation of one window against its search region (the test oracle
