@@ -179,7 +179,7 @@ pub fn regular_windows(shape: [usize; 2], window: usize, step: usize) -> Vec<Win
 }
 
 /// The next size ≥ n whose prime factors are all ≤ 7 (fast FFT lengths).
-pub fn fast_len(n: usize) -> usize {
+pub(crate) fn fast_len(n: usize) -> usize {
     (n..)
         .find(|&m| {
             let mut k = m;
@@ -203,7 +203,7 @@ pub fn fast_len(n: usize) -> usize {
 /// equal windows. The padded transform is `(h + 2S) × (w + 2S)` (next 7-smooth sizes), so
 /// the circular correlation equals the linear one on the shifts kept.
 #[derive(Clone)]
-pub struct CorrelationPlan {
+pub(crate) struct CorrelationPlan {
     ph: usize,
     pw: usize,
     s: usize,
@@ -214,7 +214,7 @@ pub struct CorrelationPlan {
 }
 
 /// Per-worker buffers of a [`CorrelationPlan`].
-pub struct Scratch {
+pub(crate) struct Scratch {
     row: Vec<f32>,
     row_out: Vec<Complex32>,
     fft: Vec<Complex32>,
@@ -240,11 +240,11 @@ impl CorrelationPlan {
         }
     }
     /// Length of a spectrum buffer.
-    pub fn spectrum_len(&self) -> usize {
+    pub(crate) fn spectrum_len(&self) -> usize {
         (self.pw / 2 + 1) * self.ph
     }
     /// Fresh per-worker buffers.
-    pub fn scratch(&self) -> Scratch {
+    pub(crate) fn scratch(&self) -> Scratch {
         let n = self
             .r2c
             .get_scratch_len()
@@ -264,7 +264,7 @@ impl CorrelationPlan {
 
     /// Spectrum of `x − mean` placed with its top-left pixel at `at` of the zero-padded
     /// array, stored column-major (`[column frequency][row frequency]`) in `out`.
-    pub fn spectrum_with_scratch(
+    pub(crate) fn spectrum_with_scratch(
         &self,
         x: ArrayView2<f32>,
         mean: f32,
@@ -292,7 +292,7 @@ impl CorrelationPlan {
     /// The correlation for shifts `|m| ≤ S` from a (cross-)power spectrum
     /// `conj(F_window)·F_region`: inverse transforms of the columns, then only the 2S+1
     /// rows needed. Index `[S + m_row, S + m_col]`.
-    pub fn shifts_with_scratch(&self, spec: &[Complex32], sc: &mut Scratch) -> Array2<f64> {
+    pub(crate) fn shifts_with_scratch(&self, spec: &[Complex32], sc: &mut Scratch) -> Array2<f64> {
         let s = self.s;
         let nf = self.pw / 2 + 1;
         let n = 2 * s + 1;
@@ -495,7 +495,7 @@ pub fn correlate_pair(
 ///
 /// # Errors
 /// [`Error::Invalid`] when the stack is too short for distinct pairs.
-pub fn pair_starts(n: usize, lag: usize, pairs: usize) -> Result<Vec<usize>> {
+pub(crate) fn pair_starts(n: usize, lag: usize, pairs: usize) -> Result<Vec<usize>> {
     if n < lag + pairs {
         return Err(Error::invalid(
             "pairs",
@@ -538,9 +538,10 @@ pub fn correlate_stack(
     Ok(accs.par_iter_mut().map_init(|| plan.scratch(), |sc, acc| finish(&plan, acc, sc, settings.highpass)).collect())
 }
 
+#[cfg(test)]
 /// Direct O(N·S²) correlation of one window against its search region (the test oracle
 /// of the FFT path), same definitions as [`CorrelationPlan`].
-pub fn correlate_direct(
+pub(crate) fn correlate_direct(
     l1: ArrayView2<f32>,
     l2: ArrayView2<f32>,
     win: &Window,

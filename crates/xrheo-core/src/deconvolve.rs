@@ -475,7 +475,7 @@ fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
 
 /// Euclidean projection onto the probability simplex (Michelot 1986): repeatedly drop the
 /// entries below the current threshold; exact, usually a handful of O(n) passes.
-pub fn project_simplex(v: &mut [f64]) {
+pub(crate) fn project_simplex(v: &mut [f64]) {
     let mut active: Vec<usize> = (0..v.len()).collect();
     let mut theta;
     loop {

@@ -209,7 +209,7 @@ pub fn director_angle(t: [f64; 2]) -> f64 {
 }
 
 /// One patch size's window, structure tensors and FFT plan, reused over patches and frames.
-pub struct FabricPlan {
+pub(crate) struct FabricPlan {
     w: usize,
     window: Vec<f32>,
     window_sum: f64,
@@ -219,7 +219,7 @@ pub struct FabricPlan {
 }
 
 /// Per-thread buffers of a [`FabricPlan`].
-pub struct FabricScratch {
+pub(crate) struct FabricScratch {
     buf: Vec<Complex32>,
     fft: Vec<Complex32>,
     patch: Vec<f32>,

@@ -113,7 +113,7 @@ impl<F: FnMut(usize) -> Result<Array2<f32>> + Send> FrameSource for FnSource<F> 
 ///
 /// # Errors
 /// [`Error::Frame`] naming source and frame.
-pub fn check_shape(name: &str, k: usize, f: &ArrayView2<f32>, shape: [usize; 2]) -> Result<()> {
+pub(crate) fn check_shape(name: &str, k: usize, f: &ArrayView2<f32>, shape: [usize; 2]) -> Result<()> {
     let (r, c) = f.dim();
     if [r, c] != shape {
         return Err(Error::Frame {
@@ -129,7 +129,7 @@ pub fn check_shape(name: &str, k: usize, f: &ArrayView2<f32>, shape: [usize; 2])
 ///
 /// # Errors
 /// [`Error::Frame`] naming the first bad pixel.
-pub fn check_positive(name: &str, k: usize, f: &ArrayView2<f32>) -> Result<()> {
+pub(crate) fn check_positive(name: &str, k: usize, f: &ArrayView2<f32>) -> Result<()> {
     if let Some(((r, c), v)) = f.indexed_iter().find(|(_, v)| !(v.is_finite() && **v > 0.0)) {
         return Err(Error::Frame {
             source_name: name.into(),

@@ -16,7 +16,7 @@ pub struct Hdf5Stack {
 }
 
 /// Converts an HDF5 error on `path` into the crate's error.
-pub fn h5err(path: &Path, what: &str, e: hdf5::Error) -> Error {
+pub(crate) fn h5err(path: &Path, what: &str, e: hdf5::Error) -> Error {
     Error::file(path, format!("{what}: {e}"))
 }
 
