@@ -2,8 +2,8 @@
 //! synthetic scenes with known truth, time and error measured in the same run. Writes
 //! `docs/tradeoff.csv` and one SVG chart per knob (`docs/tradeoff_<knob>.svg`).
 //!
-//! Knobs: projection supersampling; deconvolution solver × α; matching paths; correlation
-//! frame pairs; fabric patch size. Times are medians of repeats on this machine (2 cores); compare ratios within
+//! Knobs: projection supersampling; correlation frame pairs and window size;
+//! deconvolution solver × α and support; matching paths and best-k; fabric patch size. Times are medians of repeats on this machine (2 cores); compare ratios within
 //! one run.
 
 mod common;
@@ -96,6 +96,26 @@ fn deconvolution(rows: &mut Vec<String>) -> Vec<TradePoint> {
     out
 }
 
+/// The same case against the PDF support half-width M (fast solver, α = 0.01): the truth
+/// reaches ~12 px from the centre, so small supports cut it off (L1 over the 41² truth,
+/// the estimate embedded at its centre).
+fn support(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    let (a, c, f) = qp_case();
+    let m0 = f.nrows() / 2;
+    [6usize, 10, 14, 20]
+        .into_iter()
+        .map(|m| {
+            let set = DeconvolveSettings { support: Support::Fixed(m), kernel: Some(8), ..Default::default() };
+            let (t, d) = median_time(3, || deconvolve(a.view(), c.view(), &set).unwrap());
+            let mut full = ndarray::Array2::<f64>::zeros(f.dim());
+            full.slice_mut(ndarray::s![m0 - m..=m0 + m, m0 - m..=m0 + m]).assign(&d.f);
+            let l1: f64 = (&full - &f).iter().map(|x| x.abs()).sum();
+            rows.push(format!("deconvolution,support,{m},{t:.6},{l1:.4}"));
+            TradePoint { seconds: t, error: l1, label: format!("M = {m}") }
+        })
+        .collect()
+}
+
 /// RMS(w)/U_max of the chapter-3 flow at 45° (exact PDFs, 15³ grid) against paths.
 fn matching(rows: &mut Vec<String>) -> Vec<TradePoint> {
     let scene = SceneSpec::chapter3(45.0, 10.0);
@@ -114,6 +134,28 @@ fn matching(rows: &mut Vec<String>) -> Vec<TradePoint> {
             let (e, _) = xrheo_core::field::rms_difference(&rec.velocity, &truth, 2);
             rows.push(format!("matching,paths,{paths},{t:.6},{:.4}", e / 10.0));
             TradePoint { seconds: t, error: e / 10.0, label: format!("{paths}") }
+        })
+        .collect()
+}
+
+/// The same flow against the number of best paths averaged (3000 paths).
+fn best_k(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    let scene = SceneSpec::chapter3(45.0, 10.0);
+    let grid = Grid { lower: [-50.0, -50.0, 0.0], upper: [50.0, 50.0, 100.0], cells: [15, 15, 15] };
+    let mask = scene.container.mask();
+    let (vx, vy) =
+        (view("+X", "+Y", "-Z", 0.0667, 1500, [-50.0, 100.0]), view("+Y", "-X", "-Z", 0.0667, 1500, [50.0, 100.0]));
+    let views =
+        [exact_view_pdfs(&scene, &vx, &grid, 180, 1).unwrap(), exact_view_pdfs(&scene, &vy, &grid, 180, 1).unwrap()];
+    let truth = truth_field(&scene, &grid, Some(&mask));
+    [1usize, 10, 50, 200, 1000]
+        .into_iter()
+        .map(|best| {
+            let set = MatchSettings { paths: 3000, best, ..Default::default() };
+            let (t, rec) = median_time(3, || reconstruct(&grid, Some(&mask), &views, &set, &|_, _| {}).unwrap());
+            let (e, _) = xrheo_core::field::rms_difference(&rec.velocity, &truth, 2);
+            rows.push(format!("matching,best,{best},{t:.6},{:.4}", e / 10.0));
+            TradePoint { seconds: t, error: e / 10.0, label: format!("best {best}") }
         })
         .collect()
 }
@@ -142,17 +184,20 @@ fn fabric(rows: &mut Vec<String>) -> Vec<TradePoint> {
 /// RMS error (px) of the per-window mean displacement of the rendered layered shear (issue 3,
 /// 8 px per lag at the back) against the exact PDF, against the frame pairs averaged; time
 /// of the correlation stage alone (the knob's cost) for the view's 9 windows, one run each.
-fn correlation(rows: &mut Vec<String>) -> Vec<TradePoint> {
+fn correlation(rows: &mut Vec<String>, knob: &str) -> Vec<TradePoint> {
     use xrheo_core::correlate::CorrelationSettings;
     use xrheo_core::pipeline::velocimetry::deconvolve_view;
     let (scene, v, grid) = scenes::layered_shear(8.0, 81);
     let mut st = scenes::render(&scene, &v);
     let dec = DeconvolveSettings { support: Support::Fixed(12), ..Default::default() };
-    [1usize, 2, 5, 10, 20, 40]
-        .into_iter()
-        .map(|pairs| {
+    let values: &[usize] = if knob == "pairs" { &[1, 2, 5, 10, 20, 40] } else { &[120, 150, 180, 240] };
+    values
+        .iter()
+        .map(|&value| {
+            let (pairs, window) = if knob == "pairs" { (value, 180) } else { (20, value) };
             let corr = CorrelationSettings {
                 pairs,
+                window,
                 highpass: Some(2.0),
                 normalisation: xrheo_core::stack::Normalisation::Log,
                 ..Default::default()
@@ -162,15 +207,15 @@ fn correlation(rows: &mut Vec<String>) -> Vec<TradePoint> {
             let (mut sq, mut n) = (0.0, 0);
             for (w, pdf) in r.pdfs.windows.iter().zip(&r.pdfs.pdfs) {
                 let Some(pdf) = pdf else { continue };
-                let exact = xrheo_core::scene::exact_pdf(&scene, &v, w.center, 180.0, 12, scene.dt);
+                let exact = xrheo_core::scene::exact_pdf(&scene, &v, w.center, window as f64, 12, scene.dt);
                 let ep = xrheo_core::pdf::Pdf { f: exact, ..pdf.clone() };
                 let (m, e) = (pdf.moments_px(), ep.moments_px());
                 sq += (m[0].0 - e[0].0).powi(2) + (m[1].0 - e[1].0).powi(2);
                 n += 1;
             }
             let err = (sq / n.max(1) as f64).sqrt();
-            rows.push(format!("correlation,pairs,{pairs},{t:.6},{err:.4}"));
-            TradePoint { seconds: t, error: err, label: format!("{pairs} pairs ({n}/9)") }
+            rows.push(format!("correlation,{knob},{value},{t:.6},{err:.4}"));
+            TradePoint { seconds: t, error: err, label: format!("{value} {knob} ({n}/9)") }
         })
         .collect()
 }
@@ -191,8 +236,16 @@ fn main() {
             "correlation",
             "Correlation: frame pairs averaged (layered shear, 9 windows)",
             "RMS mean-displacement error (px)",
-            correlation(&mut rows),
+            correlation(&mut rows, "pairs"),
         ),
+        (
+            "window",
+            "Correlation: window size in px (layered shear, 20 pairs)",
+            "RMS mean-displacement error (px)",
+            correlation(&mut rows, "px"),
+        ),
+        ("support", "Deconvolution: PDF support half-width (fast, α = 0.01)", "L1 error of f", support(&mut rows)),
+        ("best", "Matching: best paths averaged (3000 paths, ch. 3 at 45°)", "RMS(w) / U_max", best_k(&mut rows)),
         (
             "fabric",
             "Fabric: patch size (rice, director turning 2°/mm, 16 frames)",

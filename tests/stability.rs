@@ -146,15 +146,19 @@ fn an_empty_field_of_view_gives_flagged_windows_and_no_nan() {
     assert!(r.pdfs.pdfs.iter().all(|p| p.is_none()));
     assert!(r.quality.iter().all(|q| q.is_finite()));
     assert!(r.warnings.iter().any(|w| w.contains("flat")), "{:?}", r.warnings);
-    // Half empty: only the empty windows are flagged; the textured ones are measured.
-    let r = run_with(&Film { flat_left: 100, ..grains(2, 0.0) }, 6, Normalisation::MeanIntensity);
-    let m = means(&r);
-    for (i, w) in r.pdfs.windows.iter().enumerate() {
-        let empty = w.center.1 + 32.0 < 100.0;
-        assert_eq!(r.flags[i] == Some(Flag::Flat), empty, "window {i} at {:?}: {:?}", w.center, r.flags[i]);
-        if !empty && r.flags[i].is_none() {
-            assert!((m[i].unwrap() - 2.0).abs() < 0.3, "window {i}: {:?}", m[i]);
+    // Half and mostly empty (the sample fills the right 60 % or 25 % of the image): only
+    // the empty windows are flagged; the others are measured or flagged, never wrong.
+    for flat_left in [100, 192] {
+        let r = run_with(&Film { flat_left, ..grains(2, 0.0) }, 6, Normalisation::MeanIntensity);
+        let m = means(&r);
+        for (i, w) in r.pdfs.windows.iter().enumerate() {
+            let empty = w.center.1 + 32.0 < flat_left as f64;
+            assert_eq!(r.flags[i] == Some(Flag::Flat), empty, "window {i} at {:?}: {:?}", w.center, r.flags[i]);
+            if !empty && r.flags[i].is_none() {
+                assert!((m[i].unwrap() - 2.0).abs() < 0.3, "flat left {flat_left}, window {i}: {:?}", m[i]);
+            }
         }
+        assert!(r.pdfs.pdfs.iter().flatten().all(|p| p.f.iter().all(|v| v.is_finite())));
     }
 }
 

@@ -87,6 +87,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         )?;
         wslices.push((format!("{phi0:.0}°: truth"), slice(&truth, n / 2, 2)));
         wslices.push((format!("{phi0:.0}°: matched, RMS/U_max {:.3}", e / u_max), slice(&rec.velocity, n / 2, 2)));
+        wslices.push((format!("{phi0:.0}°: matched − truth"), slice(&(&rec.velocity - &truth), n / 2, 2)));
         md.push_str(&format!(
             "| {phi0:.0}° | {:.4} | {} | {secs:.1} |\n",
             e / u_max,
@@ -102,7 +103,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     let panels: Vec<Panel> = wslices.iter().map(|(t, v)| Panel { title: t, values: v }).collect();
     panels_png(
         &a.out.join("antisymmetric_w_mid_height.png"),
-        "w at mid-height: truth, beams at 45° and at 0° to the antisymmetry lines",
+        "w at mid-height: truth, matched and error, beams at 45° and at 0° to the antisymmetry lines",
         &panels,
         u_max,
     )?;
@@ -115,7 +116,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     let r = 15.0;
     let (ps, npx) = (0.15, 210);
     let frames = if a.quick { 31 } else { 61 };
-    let ng = 7;
+    let ng = if a.quick { 6 } else { 7 };
     let (omega, shear) = (0.3, 0.2);
     let sf = SceneFile {
         scene: SceneSpec {
@@ -226,13 +227,23 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         &panels,
         vmax,
     )?;
+    let errors: Vec<(String, Array2<f64>)> = (0..3)
+        .map(|c| (format!("{} matched − truth", ["u", "v", "w"][c]), slice(&(&rec.velocity - &truth), ng / 2, c)))
+        .collect();
+    let panels: Vec<Panel> = errors.iter().map(|(t, v)| Panel { title: t, values: v }).collect();
+    panels_png(
+        &dir.join("velocity_error_mid_height.png"),
+        "Rendered three-view scene, mid-height slice: error of the matched field",
+        &panels,
+        vmax,
+    )?;
     md.push_str(&format!(
         "## (b) Rendered three views: rotation ω = {omega} rad/s about Z plus vertical shear dw/dx = {shear} 1/s\n\n\
          Cylinder R = {r} mm, {} grains of 1.5 mm, {frames} frames of {npx}² px at {ps} mm/px per view, {ng}³ grid, 60 px windows, 20 pairs.\n\n\
          | stage | result | seconds |\n|---|---|---|\n\
          | project | 3 stacks of {frames} frames | {t_project:.1} |\n\
          | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max | {t_dec:.1} |\n\
-         | match | RMS error / v_max: u {:.3}, v {:.3}, w {:.3} | {t_match:.1} |\n\n![velocity slices](three_view/velocity_mid_height.png)\n\n",
+         | match | RMS error / v_max: u {:.3}, v {:.3}, w {:.3} | {t_match:.1} |\n\n![velocity slices](three_view/velocity_mid_height.png)\n\n![velocity errors](three_view/velocity_error_mid_height.png)\n\n",
         sf.scene.grains.count, errs[0], errs[1], errs[2]
     ));
     p.say(&format!(
