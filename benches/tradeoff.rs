@@ -116,8 +116,14 @@ fn support(rows: &mut Vec<String>) -> Vec<TradePoint> {
         .collect()
 }
 
-/// RMS(w)/U_max of the chapter-3 flow at 45° (exact PDFs, 15³ grid) against paths.
-fn matching(rows: &mut Vec<String>) -> Vec<TradePoint> {
+/// RMS(w)/U_max of the chapter-3 flow at 45° (exact PDFs, 15³ grid) for each matching
+/// setting, labelled `label(setting)` and recorded as knob `knob`.
+fn matching_sweep(
+    rows: &mut Vec<String>,
+    knob: &str,
+    sets: &[MatchSettings],
+    value: impl Fn(&MatchSettings) -> usize,
+) -> Vec<TradePoint> {
     let scene = SceneSpec::chapter3(45.0, 10.0);
     let grid = Grid { lower: [-50.0, -50.0, 0.0], upper: [50.0, 50.0, 100.0], cells: [15, 15, 15] };
     let mask = scene.container.mask();
@@ -126,38 +132,33 @@ fn matching(rows: &mut Vec<String>) -> Vec<TradePoint> {
     let views =
         [exact_view_pdfs(&scene, &vx, &grid, 180, 1).unwrap(), exact_view_pdfs(&scene, &vy, &grid, 180, 1).unwrap()];
     let truth = truth_field(&scene, &grid, Some(&mask));
-    [100usize, 300, 1000, 3000, 10000]
-        .into_iter()
-        .map(|paths| {
-            let set = MatchSettings { paths, best: 50.min(paths), ..Default::default() };
-            let (t, rec) = median_time(3, || reconstruct(&grid, Some(&mask), &views, &set, &|_, _| {}).unwrap());
+    sets.iter()
+        .map(|set| {
+            let (t, rec) = median_time(3, || reconstruct(&grid, Some(&mask), &views, set, &|_, _| {}).unwrap());
             let (e, _) = xrheo_core::field::rms_difference(&rec.velocity, &truth, 2);
-            rows.push(format!("matching,paths,{paths},{t:.6},{:.4}", e / 10.0));
-            TradePoint { seconds: t, error: e / 10.0, label: format!("{paths}") }
+            let v = value(set);
+            rows.push(format!("matching,{knob},{v},{t:.6},{:.4}", e / 10.0));
+            TradePoint { seconds: t, error: e / 10.0, label: format!("{knob} {v}") }
         })
         .collect()
 }
 
-/// The same flow against the number of best paths averaged (3000 paths).
+/// Against the number of random paths (best 50).
+fn matching(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    let sets: Vec<MatchSettings> = [100usize, 300, 1000, 3000, 10000]
+        .iter()
+        .map(|&paths| MatchSettings { paths, best: 50.min(paths), ..Default::default() })
+        .collect();
+    matching_sweep(rows, "paths", &sets, |s| s.paths)
+}
+
+/// Against the number of best paths averaged (3000 paths).
 fn best_k(rows: &mut Vec<String>) -> Vec<TradePoint> {
-    let scene = SceneSpec::chapter3(45.0, 10.0);
-    let grid = Grid { lower: [-50.0, -50.0, 0.0], upper: [50.0, 50.0, 100.0], cells: [15, 15, 15] };
-    let mask = scene.container.mask();
-    let (vx, vy) =
-        (view("+X", "+Y", "-Z", 0.0667, 1500, [-50.0, 100.0]), view("+Y", "-X", "-Z", 0.0667, 1500, [50.0, 100.0]));
-    let views =
-        [exact_view_pdfs(&scene, &vx, &grid, 180, 1).unwrap(), exact_view_pdfs(&scene, &vy, &grid, 180, 1).unwrap()];
-    let truth = truth_field(&scene, &grid, Some(&mask));
-    [1usize, 10, 50, 200, 1000]
-        .into_iter()
-        .map(|best| {
-            let set = MatchSettings { paths: 3000, best, ..Default::default() };
-            let (t, rec) = median_time(3, || reconstruct(&grid, Some(&mask), &views, &set, &|_, _| {}).unwrap());
-            let (e, _) = xrheo_core::field::rms_difference(&rec.velocity, &truth, 2);
-            rows.push(format!("matching,best,{best},{t:.6},{:.4}", e / 10.0));
-            TradePoint { seconds: t, error: e / 10.0, label: format!("best {best}") }
-        })
-        .collect()
+    let sets: Vec<MatchSettings> = [1usize, 10, 50, 200, 1000]
+        .iter()
+        .map(|&best| MatchSettings { paths: 3000, best, ..Default::default() })
+        .collect();
+    matching_sweep(rows, "best", &sets, |s| s.best)
 }
 
 /// RMS director-angle error (degrees) of rice turning 2°/mm against the patch size, T̄ over
