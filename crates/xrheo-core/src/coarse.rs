@@ -444,7 +444,18 @@ mod tests {
             }
             assert!((p.slope_ratio.unwrap() - 1.0).abs() < 0.01, "slope ratio {:?}", p.slope_ratio);
         }
-        eprintln!("rigid rotation: worst circumferential-mean error {worst:.4} of ω r");
+        // Single nodes, for the record: their error is ω·|x̄_w − x|, the kernel-weighted
+        // centroid's offset from the node.
+        let mut node: f64 = 0.0;
+        for ((i, j, k, _), _) in v.indexed_iter().filter(|(ix, _)| ix.3 == 0) {
+            let x = g.center([i, j, k]);
+            let r = (x.x - c).hypot(x.y - c);
+            if (0.3 * 13.0..0.9 * 13.0).contains(&r) {
+                let e = (v[[i, j, k, 0]] + omega * (x.y - c)).hypot(v[[i, j, k, 1]] - omega * (x.x - c));
+                node = node.max(e / (omega * r));
+            }
+        }
+        eprintln!("rigid rotation: worst circumferential-mean error {worst:.4} of ω r; worst single node {node:.4}");
         assert!(worst < 0.01, "worst relative error {worst}");
     }
 
