@@ -82,6 +82,26 @@ impl Chord {
             }
         }
     }
+
+    /// The offsets `du` at which a ray at row offset `dv` crosses the grain, exactly, for
+    /// the closed forms (so a row touches only the pixels the grain covers); `None` for
+    /// the general superquadric (its bounding box is used) and `Some(None)` for a row that
+    /// misses.
+    fn row_span(&self, dv: f64) -> Option<Option<(f64, f64)>> {
+        match *self {
+            Chord::Sphere { r2 } => {
+                let s = r2 - dv * dv;
+                Some((s > 0.0).then(|| (-s.sqrt(), s.sqrt())))
+            }
+            Chord::Ellipsoid { a, qcc, qcr, qrr } => {
+                // qcc du² + 2 qcr dv du + (qrr dv² − a) < 0 between the roots.
+                let b = qcr * dv;
+                let disc = b * b - qcc * (qrr * dv * dv - a);
+                Some((disc > 0.0 && qcc > 0.0).then(|| ((-b - disc.sqrt()) / qcc, (-b + disc.sqrt()) / qcc)))
+            }
+            Chord::General { .. } => None,
+        }
+    }
 }
 
 /// One particle prepared for a view: its centre in pixel coordinates, its pixel box and
@@ -280,6 +300,20 @@ fn root(g: &impl Fn(f64) -> (f64, f64), mut lo: f64, mut hi: f64) -> Option<f64>
     Some(0.5 * (lo + hi))
 }
 
+/// `⌊x⌋` for pixel coordinates (|x| ≪ 2⁵²), by an inlined cast: `f64::floor` is a libm
+/// call on the baseline x86-64 target, and this runs once per grain row.
+#[inline]
+fn floor_i(x: f64) -> isize {
+    let i = x as isize;
+    if (i as f64) > x { i - 1 } else { i }
+}
+
+/// `⌈x⌉` for pixel coordinates, as [`floor_i`].
+#[inline]
+fn ceil_i(x: f64) -> isize {
+    -floor_i(-x)
+}
+
 /// Σ μ·chord per pixel: the line integral of attenuation, `−ln(I/I0)` (eq. 3.6).
 ///
 /// # Errors
@@ -323,9 +357,28 @@ pub fn attenuation(particles: &[Particle], view: &View, settings: &ProjectionSet
                 for r in r0..=r1 {
                     let mut line = band.row_mut((r - row0) as usize);
                     if k == 1 {
-                        // One ray per pixel centre: no sub-sample loops.
+                        // One ray per pixel centre: no sub-sample loops, and only the
+                        // columns inside the grain's exact row span.
                         let dv = (r as f64 - f.rc) * ps;
-                        for c in c0..=c1 {
+                        let (a, b) = match f.chord.row_span(dv) {
+                            Some(None) => continue,
+                            Some(Some((lo, hi))) => (ceil_i(f.cc + lo / ps).max(c0), floor_i(f.cc + hi / ps).min(c1)),
+                            None => (c0, c1),
+                        };
+                        if a > b {
+                            continue;
+                        }
+                        if let (Chord::Sphere { r2 }, Some(l)) = (&f.chord, line.as_slice_mut()) {
+                            // The common case, written so that it vectorises: no branch, no
+                            // enum dispatch per pixel.
+                            let (base, du0, w) = (r2 - dv * dv, (a as f64 - f.cc) * ps, 2.0 * f.mu);
+                            for (j, px) in l[a as usize..=b as usize].iter_mut().enumerate() {
+                                let du = du0 + j as f64 * ps;
+                                *px += w * (base - du * du).max(0.0).sqrt();
+                            }
+                            continue;
+                        }
+                        for c in a..=b {
                             line[c as usize] += f.mu * f.chord.eval((c as f64 - f.cc) * ps, dv);
                         }
                         continue;
@@ -371,7 +424,9 @@ pub fn attenuation(particles: &[Particle], view: &View, settings: &ProjectionSet
 pub fn radiograph(particles: &[Particle], view: &View, settings: &ProjectionSettings) -> Result<Array2<f32>> {
     let a = attenuation(particles, view, settings)?;
     let mut out = Array2::<f32>::zeros(a.dim());
-    ndarray::Zip::from(&mut out).and(&a).par_for_each(|o, &v| *o = (settings.i0 * (-v).exp()) as f32);
+    // The output is f32, so the exponential is taken in f32 too (relative error ≤ ~1e-7·v).
+    let i0 = settings.i0 as f32;
+    ndarray::Zip::from(&mut out).and(&a).par_for_each(|o, &v| *o = i0 * (-(v as f32)).exp());
     Ok(out)
 }
 
@@ -408,6 +463,37 @@ mod tests {
             let vol = a.sum() / 0.02;
             let exact = p.shape.volume();
             assert!(((vol - exact) / exact).abs() < 1e-3, "r={r}: {vol} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn row_spans_touch_exactly_the_covered_pixels() {
+        // The k = 1 path visits only each row's exact span; every pixel must still agree
+        // with the chord of its own ray, for spheres and rotated ellipsoids alike.
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(21);
+        let view = View::centred("x", "+X", "+Y", "-Z", 0.37, 64, [0.0; 3]).unwrap();
+        // Centres up to 3 px beyond the image's edges: rows whose span misses the image
+        // while the grain's box still touches it.
+        let ps: Vec<Particle> = (0..400)
+            .map(|i| {
+                let pos = [rng.random_range(-3.0..3.0), rng.random_range(-13.0..13.0), rng.random_range(-13.0..13.0)];
+                if i % 2 == 0 {
+                    Particle::sphere(pos, rng.random_range(0.5..3.0), 1.0)
+                } else {
+                    let q = crate::particle::quaternion_from_axis_angle(
+                        random_unit(&mut rng).into(),
+                        rng.random_range(0.0..std::f64::consts::TAU),
+                    );
+                    Particle { pos, shape: Shape::ellipsoid(3.0, 1.2, 0.7), q, mu: 0.5 }
+                }
+            })
+            .collect();
+        let img = attenuation(&ps, &view, &ProjectionSettings::default()).unwrap();
+        let d = view.beam_unit();
+        for ((r, c), &v) in img.indexed_iter() {
+            let o = view.to_lab(r as f64, c as f64);
+            let want: f64 = ps.iter().map(|p| p.mu * chord(p, o.into(), d.into())).sum();
+            assert!((v - want).abs() < 1e-9, "pixel ({r}, {c}): {v} vs {want}");
         }
     }
 
