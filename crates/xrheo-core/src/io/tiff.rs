@@ -31,7 +31,11 @@ fn tiff_err(path: &Path, e: tiff::TiffError) -> Error {
 
 fn open_decoder(path: &Path) -> Result<Decoder<BufReader<File>>> {
     let f = File::open(path).map_err(|e| Error::io(path, e))?;
-    Decoder::new(BufReader::new(f)).map(|d| d.with_limits(Limits::unlimited())).map_err(|e| tiff_err(path, e))
+    // A small buffer: walking page directories seeks between small reads, and a default
+    // 8 KiB buffer would read 8 KiB per page; pixel strips bypass the buffer anyway.
+    Decoder::new(BufReader::with_capacity(1024, f))
+        .map(|d| d.with_limits(Limits::unlimited()))
+        .map_err(|e| tiff_err(path, e))
 }
 
 /// Decodes the decoder's current page as f32 after checking it is single-channel gray.
@@ -58,7 +62,8 @@ fn decode_page(d: &mut Decoder<BufReader<File>>, path: &Path, page: usize) -> Re
 }
 
 impl TiffStack {
-    /// Opens a multi-page TIFF; walks the page directories (not the pixel data) to count pages.
+    /// Opens a multi-page TIFF; walks the page directories (not the pixel data) once to count
+    /// pages, and keeps that decoder, which then seeks to any page directly.
     ///
     /// # Errors
     /// [`Error::File`] / [`Error::Io`] naming the file.
@@ -70,7 +75,7 @@ impl TiffStack {
             d.next_image().map_err(|e| tiff_err(path, e))?;
             count += 1;
         }
-        let decoder = Box::new(open_decoder(path)?);
+        let decoder = Box::new(d);
         Ok(TiffStack {
             pages: Pages::File { path: path.into(), decoder, count },
             shape: [h as usize, w as usize],
