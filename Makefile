@@ -6,8 +6,11 @@ setup:
 demo: setup
 	cargo run --release -p xrheo-cli -- demo --out demo
 
+# The VTK read-back test needs Python's vtk (scripts/vtk_venv.sh installs it in target/);
+# if that install fails the test says it is skipped and why.
 test: setup
-	cargo test --workspace
+	@py=$$(bash scripts/vtk_venv.sh) || { echo "make test: no VTK reader; vtk_readback is skipped" >&2; py=""; }; \
+	XRHEO_VTK_PYTHON="$$py" cargo test --workspace
 
 bench: setup
 	cargo bench

@@ -70,7 +70,7 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<FabricField> {
         set.overlap = o;
     }
     set.validate()?;
-    let mut src = io::open_stack(&StackLocation::parse(&a.stack, Path::new(".")))?;
+    let mut src = io::open_stack(&StackLocation::parse(&a.stack, Path::new("")))?;
     let frames = a.frames.as_deref().map(|f| super::parse_range("--frames", f, src.len())).transpose()?;
     let n = frames.as_ref().map_or(src.len(), |r| r.len());
     let bar = p.bar(n as u64, "fabric");

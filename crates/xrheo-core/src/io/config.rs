@@ -96,6 +96,33 @@ impl Experiment {
             if self.views[..i].iter().any(|w| w.name == v.name) {
                 return Err(Error::config(format!("views[{i}].name"), format!("duplicate view name `{}`", v.name)));
             }
+            self.check_grid_in_view(i, v)?;
+        }
+        Ok(())
+    }
+
+    /// Every grid cell centre must project inside the view's image: a cell outside it has no
+    /// interrogation window there, so no PDF and no candidates to match. Projection is affine
+    /// and the image a rectangle, so the eight corner cells decide it.
+    fn check_grid_in_view(&self, i: usize, v: &View) -> Result<()> {
+        let n = self.grid.cells;
+        let [nr, nc] = v.size;
+        for corner in 0..8 {
+            let idx = [0, 1, 2].map(|a| if corner >> a & 1 == 1 { n[a].saturating_sub(1) } else { 0 });
+            let p = self.grid.center(idx);
+            let (r, c) = v.to_pixel(&p);
+            let inside = |x: f64, len: usize| (-0.5..=len as f64 - 0.5).contains(&x);
+            if !(inside(r, nr) && inside(c, nc)) {
+                return Err(Error::config(
+                    format!("views[{i}] `{}`", v.name),
+                    format!(
+                        "grid cell {idx:?} (centre ({:.2}, {:.2}, {:.2})) projects to pixel (row {r:.1}, column \
+                         {c:.1}), outside the {nr}×{nc} image: expected the grid inside every view (check [grid], \
+                         origin and size)",
+                        p.x, p.y, p.z
+                    ),
+                ));
+            }
         }
         Ok(())
     }

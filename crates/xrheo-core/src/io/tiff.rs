@@ -24,8 +24,22 @@ enum Pages {
 
 fn tiff_err(path: &Path, e: tiff::TiffError) -> Error {
     match e {
+        tiff::TiffError::IoError(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
+            Error::file(path, "not a readable TIFF: the file ends inside its header or a page directory (truncated?)")
+        }
         tiff::TiffError::IoError(e) => Error::io(path, e),
         other => Error::file(path, format!("not a readable TIFF: {other}")),
+    }
+}
+
+/// As [`tiff_err`] for an error while reading page `page` (truncated strips, bad offsets).
+fn page_err(path: &Path, page: usize, e: tiff::TiffError) -> Error {
+    match e {
+        tiff::TiffError::IoError(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
+            Error::file(path, format!("page {page}: the file ends inside this page (truncated?)"))
+        }
+        tiff::TiffError::IoError(e) => Error::io(path, e),
+        other => Error::file(path, format!("page {page}: not a readable TIFF page: {other}")),
     }
 }
 
@@ -40,7 +54,7 @@ fn open_decoder(path: &Path) -> Result<Decoder<BufReader<File>>> {
 
 /// Decodes the decoder's current page as f32 after checking it is single-channel gray.
 fn decode_page(d: &mut Decoder<BufReader<File>>, path: &Path, page: usize) -> Result<Array2<f32>> {
-    let ct = d.colortype().map_err(|e| tiff_err(path, e))?;
+    let ct = d.colortype().map_err(|e| page_err(path, page, e))?;
     let ctx = |msg: String| Error::file(path, format!("page {page}: {msg}"));
     match ct {
         tiff::ColorType::Gray(8 | 16 | 32 | 64) => {}
@@ -48,8 +62,8 @@ fn decode_page(d: &mut Decoder<BufReader<File>>, path: &Path, page: usize) -> Re
             return Err(ctx(format!("colour type {other:?}: expected 8/16-bit integer or 32-bit float grayscale")));
         }
     }
-    let (w, h) = d.dimensions().map_err(|e| tiff_err(path, e))?;
-    let data: Vec<f32> = match d.read_image().map_err(|e| tiff_err(path, e))? {
+    let (w, h) = d.dimensions().map_err(|e| page_err(path, page, e))?;
+    let data: Vec<f32> = match d.read_image().map_err(|e| page_err(path, page, e))? {
         DecodingResult::U8(v) => v.into_iter().map(f32::from).collect(),
         DecodingResult::U16(v) => v.into_iter().map(f32::from).collect(),
         DecodingResult::F32(v) => v,
@@ -72,7 +86,7 @@ impl TiffStack {
         let (w, h) = d.dimensions().map_err(|e| tiff_err(path, e))?;
         let mut count = 1;
         while d.more_images() {
-            d.next_image().map_err(|e| tiff_err(path, e))?;
+            d.next_image().map_err(|e| page_err(path, count, e))?;
             count += 1;
         }
         let decoder = Box::new(d);
@@ -128,18 +142,19 @@ impl FrameSource for TiffStack {
                 msg: format!("out of range: the stack has {n} frames"),
             });
         }
-        let f = match &mut self.pages {
+        let (f, name) = match &mut self.pages {
             Pages::File { path, decoder, .. } => {
-                decoder.seek_to_image(k).map_err(|e| tiff_err(path, e))?;
-                decode_page(decoder, path, k)?
+                decoder.seek_to_image(k).map_err(|e| page_err(path, k, e))?;
+                (decode_page(decoder, path, k)?, self.name.clone())
             }
             Pages::Folder { files } => {
+                // Name the file, not just the folder: it is the file that has to be fixed.
                 let p = &files[k];
                 let mut d = open_decoder(p)?;
-                decode_page(&mut d, p, 0)?
+                (decode_page(&mut d, p, 0)?, p.display().to_string())
             }
         };
-        crate::stack::check_shape(&self.name, k, &f.view(), self.shape)?;
+        crate::stack::check_shape(&name, k, &f.view(), self.shape)?;
         Ok(f)
     }
     fn name(&self) -> String {
