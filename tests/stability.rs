@@ -182,6 +182,6 @@ fn a_static_edge_under_flat_field_normalisation_is_reported() {
     }
     // Renewing texture alone does not trip it.
     let clean = run(&grains(2, 0.0), 6);
-    assert!(clean.static_fraction.iter().all(|&f| f < 0.25), "{:?}", clean.static_fraction);
+    assert!(clean.static_fraction.iter().all(|f| f.is_some_and(|f| f < 0.25)), "{:?}", clean.static_fraction);
     assert!(!clean.warnings.iter().any(|w| w.contains("does not move")), "{:?}", clean.warnings);
 }

@@ -340,8 +340,9 @@ pub struct WindowCorrelation {
     /// sees it: `Σ_k g²|⟨F⟩|² / Σ_k g²⟨|F|²⟩` over the window spectra F of the pairs' first
     /// frames, g the high-pass. About 1/pairs for texture that renews; towards 1 for static
     /// structure (walls, the sample's edge, detector defects) and for grains slower than
-    /// the stack is long. NaN from [`correlate_pair`], where one frame says nothing.
-    pub static_fraction: f64,
+    /// the stack is long. `None` where it is undetermined rather than a NaN: from
+    /// [`correlate_pair`] (one frame says nothing) and for windows with no textured pair.
+    pub static_fraction: Option<f64>,
 }
 
 /// Accumulates spectra of one window over pairs.
@@ -432,7 +433,7 @@ fn finish(plan: &CorrelationPlan, acc: &mut Accumulator, sc: &mut Scratch, highp
             pairs: 0,
             flat_pairs: acc.flat,
             quality: 0.0,
-            static_fraction: f64::NAN,
+            static_fraction: None,
         };
     }
     let (mut still, mut total) = (0.0f64, 0.0f64);
@@ -459,7 +460,7 @@ fn finish(plan: &CorrelationPlan, acc: &mut Accumulator, sc: &mut Scratch, highp
     auto *= k;
     cross *= k;
     let quality = cross.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let static_fraction = if acc.pairs > 1 && total > 0.0 { still / total } else { f64::NAN };
+    let static_fraction = (acc.pairs > 1 && total > 0.0).then(|| still / total);
     WindowCorrelation { auto, cross, pairs: acc.pairs, flat_pairs: acc.flat, quality, static_fraction }
 }
 

@@ -126,6 +126,7 @@ fn run_path(prob: &SliceProblem, a0: &Flat, b0: &Flat, seed: u64, mut out: Optio
     let mut b = b0.data.clone();
     let mut la = a0.len.clone();
     let mut lb = b0.len.clone();
+    let mut scratch = vec![0.0; b0.len.iter().copied().max().unwrap_or(0)];
     let mut total = 0.0;
     for &ci in &order {
         let (p, q) = prob.cells[ci];
@@ -137,19 +138,10 @@ fn run_path(prob: &SliceProblem, a0: &Flat, b0: &Flat, seed: u64, mut out: Optio
             continue;
         }
         let (wa, wb) = (&a[sa..sa + na], &b[sb..sb + nb]);
-        let (mut i, mut j, mut best, mut bi, mut bj) = (0, 0, f64::INFINITY, 0, 0);
-        while i < na && j < nb {
-            let d = wa[i] - wb[j];
-            if d.abs() < best {
-                best = d.abs();
-                bi = i;
-                bj = j;
-            }
-            if d < 0.0 { i += 1 } else { j += 1 }
-        }
+        let (best, bi, bj) = closest_pair(wa, wb, &mut scratch);
         let v = 0.5 * (wa[bi] + wb[bj]);
-        a.copy_within(sa + bi + 1..sa + na, sa + bi);
-        b.copy_within(sb + bj + 1..sb + nb, sb + bj);
+        remove(&mut a[sa..sa + na], bi, a0.len[q]);
+        remove(&mut b[sb..sb + nb], bj, b0.len[p]);
         la[q] -= 1;
         lb[p] -= 1;
         total += best;
@@ -159,6 +151,73 @@ fn run_path(prob: &SliceProblem, a0: &Flat, b0: &Flat, seed: u64, mut out: Optio
     }
     total
 }
+
+/// The pair `(i, j)` with the smallest `|a_i − b_j|` (both lists ascending when the merge is
+/// taken; see [`remove`]).
+///
+/// The linear merge is O(na + nb), but it is one dependency chain (load, compare, step:
+/// ~10 cycles a step); all na·nb pairs vectorise into independent lanes at under a cycle
+/// a pair. So small windows take all pairs and large ones the merge: O(N) per cell, O(N³)
+/// per path, as for the merge alone. The choice depends only on the list lengths, so
+/// results stay deterministic; ties go to the first pair found (smallest j, then i, for all
+/// pairs).
+fn closest_pair(a: &[f64], b: &[f64], scratch: &mut [f64]) -> (f64, usize, usize) {
+    if a.len() * b.len() > PAIRS_PER_MERGE_STEP * (a.len() + b.len()) {
+        return closest_by_merge(a, b);
+    }
+    // m_j = min_i |a_i − b_j|: element-wise over j, so every lane is independent (no
+    // reduction inside the loop), then one pass for the smallest m_j.
+    let m = &mut scratch[..b.len()];
+    m.fill(f64::INFINITY);
+    for &x in a {
+        for (mj, &y) in m.iter_mut().zip(b) {
+            let v = (x - y).abs();
+            *mj = if v < *mj { v } else { *mj };
+        }
+    }
+    let (mut best, mut bj) = (f64::INFINITY, 0);
+    for (j, &v) in m.iter().enumerate() {
+        if v < best {
+            best = v;
+            bj = j;
+        }
+    }
+    let y = b[bj];
+    let bi = a.iter().position(|&x| (x - y).abs() == best).unwrap_or(0);
+    (best, bi, bj)
+}
+
+/// Removes candidate `i` of a window that started with `len` candidates. Only a window
+/// that started with more than [`PAIRS_PER_MERGE_STEP`] can ever take the merge of
+/// [`closest_pair`] (both lists must be longer than that), so only such a window is kept
+/// sorted by shifting; the others let the last candidate take the freed place.
+fn remove(w: &mut [f64], i: usize, len: usize) {
+    if len > PAIRS_PER_MERGE_STEP {
+        w.copy_within(i + 1.., i);
+    } else {
+        w[i] = w[w.len() - 1];
+    }
+}
+
+/// Pairs that cost about one merge step: all pairs won at every size measured (21 and 41
+/// candidates per window, 26 % and 10 % faster), so the merge only takes over beyond ~48.
+const PAIRS_PER_MERGE_STEP: usize = 24;
+
+/// The linear merge of two ascending lists (eq. 3.15's closest pair in O(na + nb)).
+fn closest_by_merge(a: &[f64], b: &[f64]) -> (f64, usize, usize) {
+    let (mut i, mut j, mut best, mut bi, mut bj) = (0, 0, f64::INFINITY, 0, 0);
+    while i < a.len() && j < b.len() {
+        let d = a[i] - b[j];
+        if d.abs() < best {
+            best = d.abs();
+            bi = i;
+            bj = j;
+        }
+        if d < 0.0 { i += 1 } else { j += 1 }
+    }
+    (best, bi, bj)
+}
+
 
 /// Matches one slice; `slice_id` decorrelates the paths of different slices.
 ///
@@ -336,6 +395,25 @@ mod tests {
             }
         }
         assert!(hits >= 12, "greedy reached the optimum in {hits}/20");
+    }
+
+    #[test]
+    fn all_pairs_and_merge_find_the_same_closest_distance() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        for _ in 0..500 {
+            let list = |rng: &mut Xoshiro256PlusPlus| {
+                let n = rng.random_range(1..60);
+                let mut v: Vec<f64> = (0..n).map(|_| (rng.random_range(-20..20) as f64) / 4.0).collect();
+                v.sort_by(f64::total_cmp);
+                v
+            };
+            let (a, b) = (list(&mut rng), list(&mut rng));
+            let truth = a.iter().flat_map(|x| b.iter().map(move |y| (x - y).abs())).fold(f64::INFINITY, f64::min);
+            let (d, i, j) = closest_pair(&a, &b, &mut [0.0; 64]);
+            let (dm, im, jm) = closest_by_merge(&a, &b);
+            assert_eq!((d, dm), (truth, truth));
+            assert_eq!(((a[i] - b[j]).abs(), (a[im] - b[jm]).abs()), (truth, truth));
+        }
     }
 
     #[test]

@@ -108,8 +108,11 @@ pub fn parse_dump(text: &str, path: &Path, mu: f64) -> Result<Vec<DumpFrame>> {
         let block = [col("blockiness1"), col("blockiness2")];
         let quat = [col("quat1"), col("quat2"), col("quat3"), col("quat4")];
         i += 1;
-        let mut particles = Vec::with_capacity(n);
-        let mut velocities = vel.map(|_| Vec::with_capacity(n));
+        // Reserve no more than the lines that are left: NUMBER OF ATOMS is input, and a
+        // corrupt one must become the line-numbered error below, not a huge allocation.
+        let cap = n.min(lines.len().saturating_sub(i));
+        let mut particles = Vec::with_capacity(cap);
+        let mut velocities = vel.map(|_| Vec::with_capacity(cap));
         for _ in 0..n {
             let Some(line) = lines.get(i) else {
                 return Err(err(

@@ -28,6 +28,10 @@ fn tiff_err(path: &Path, e: tiff::TiffError) -> Error {
             Error::file(path, "not a readable TIFF: the file ends inside its header or a page directory (truncated?)")
         }
         tiff::TiffError::IoError(e) => Error::io(path, e),
+        tiff::TiffError::LimitsExceeded => Error::file(
+            path,
+            format!("not a readable TIFF: a page or directory is larger than {} MiB (corrupt?)", MAX_FRAME_BYTES >> 20),
+        ),
         other => Error::file(path, format!("not a readable TIFF: {other}")),
     }
 }
@@ -39,6 +43,10 @@ fn page_err(path: &Path, page: usize, e: tiff::TiffError) -> Error {
             Error::file(path, format!("page {page}: the file ends inside this page (truncated?)"))
         }
         tiff::TiffError::IoError(e) => Error::io(path, e),
+        tiff::TiffError::LimitsExceeded => Error::file(
+            path,
+            format!("page {page}: larger than {} MiB of samples (corrupt size fields?)", MAX_FRAME_BYTES >> 20),
+        ),
         other => Error::file(path, format!("page {page}: not a readable TIFF page: {other}")),
     }
 }
@@ -47,9 +55,21 @@ fn open_decoder(path: &Path) -> Result<Decoder<BufReader<File>>> {
     let f = File::open(path).map_err(|e| Error::io(path, e))?;
     // A small buffer: walking page directories seeks between small reads, and a default
     // 8 KiB buffer would read 8 KiB per page; pixel strips bypass the buffer anyway.
-    Decoder::new(BufReader::with_capacity(1024, f))
-        .map(|d| d.with_limits(Limits::unlimited()))
-        .map_err(|e| tiff_err(path, e))
+    Decoder::new(BufReader::with_capacity(1024, f)).map(|d| d.with_limits(limits())).map_err(|e| tiff_err(path, e))
+}
+
+/// Largest decoded frame, in bytes of samples: 512 MiB is a 16k × 16k u16 frame, far above
+/// any radiography detector (thesis: 1920 × 1536). A size field beyond it is corrupt, and
+/// must not become a multi-gigabyte allocation (fuzzing found one with unlimited limits).
+pub const MAX_FRAME_BYTES: usize = 512 << 20;
+
+fn limits() -> Limits {
+    let mut l = Limits::default();
+    l.decoding_buffer_size = MAX_FRAME_BYTES;
+    l.intermediate_buffer_size = MAX_FRAME_BYTES;
+    // Page directories hold strip/tile tables: 1 MiB is 131 072 strips or tiles per page.
+    l.ifd_value_size = 1 << 20;
+    l
 }
 
 /// Decodes the decoder's current page as f32 after checking it is single-channel gray.

@@ -39,7 +39,7 @@ pub struct ViewDeconvolution {
     pub quality: Vec<f64>,
     /// Per-window share of texture that stays put over the stack (see
     /// [`crate::correlate::WindowCorrelation::static_fraction`]).
-    pub static_fraction: Vec<f64>,
+    pub static_fraction: Vec<Option<f64>>,
     /// Per-window flags (empty = usable).
     pub flags: Vec<Option<Flag>>,
     /// Per-window probability on the support edge above the warning level.
@@ -170,7 +170,7 @@ pub fn deconvolve_view(
         warnings.push(format!("view {}: {k} windows whose deconvolution did not converge: {w}", view.name));
     }
     let still = STATIC_WARNING.max(3.0 / corr.pairs.max(1) as f64);
-    let (k, w) = list(&|i| flags[i].is_none() && corrs[i].static_fraction > still);
+    let (k, w) = list(&|i| flags[i].is_none() && corrs[i].static_fraction.is_some_and(|f| f > still));
     if k > 0 {
         warnings.push(format!(
             "view {}: {k} windows hold texture that does not move over the stack (static fraction > {still:.2}): {w}; static structure (walls, the sample's edge, detector defects) correlates at zero shift and biases their PDFs towards 0 — use `mean-intensity` normalisation, which removes it, or keep windows off edges (grains slower than the stack is long also trip this)",
