@@ -322,7 +322,8 @@ fn unusable_tiffs_name_the_file_page_and_expectation() {
     let m = rejects(p, &["fabric", "stub.tif", "--out", "o.vti"], &["stub.tif", "TIFF", "truncated"]);
     eprintln!("stub: {m}");
     // A page that claims 60000 × 60000 pixels (7.2 GB): refused before any allocation.
-    let huge = handmade_tiff(&[gray_tags(60_000, 60_000, 16), vec![(278, SHORT, 60_000)]].concat(), &[vec![1; 64]], false);
+    let huge =
+        handmade_tiff(&[gray_tags(60_000, 60_000, 16), vec![(278, SHORT, 60_000)]].concat(), &[vec![1; 64]], false);
     std::fs::write(p.join("huge.tif"), huge).unwrap();
     let m = rejects(p, &["fabric", "huge.tif", "--out", "o.vti"], &["huge.tif", "page 0", "larger than 512 MiB"]);
     eprintln!("huge: {m}");
@@ -463,7 +464,11 @@ fn bad_dumps_name_file_and_line() {
         ("short.dump", good.replace("2 1 5 0 20 0 1 0 1", "2 1 5 0"), vec!["short.dump:11", "4 values, expected 9"]),
         ("few.dump", good.replace("ATOMS\n2\n", "ATOMS\n3\n"), vec!["few.dump", "NUMBER OF ATOMS is 3"]),
         ("many.dump", good.replace("ATOMS\n2\n", "ATOMS\n1\n"), vec!["many.dump:11", "more atom lines follow"]),
-        ("huge.dump", good.replace("ATOMS\n2\n", "ATOMS\n900000000000000000\n"), vec!["huge.dump", "NUMBER OF ATOMS is 9"]),
+        (
+            "huge.dump",
+            good.replace("ATOMS\n2\n", "ATOMS\n900000000000000000\n"),
+            vec!["huge.dump", "NUMBER OF ATOMS is 9"],
+        ),
         ("nan.dump", good.replace("5 0 20", "5 nan 20"), vec!["nan.dump:11", "column `y`", "not a finite number"]),
         ("head.dump", good.replace("ITEM: TIMESTEP\n0\n", "ITEM: TIMESTEP\nzero\n"), vec!["head.dump:2", "timestep"]),
     ];

@@ -218,7 +218,6 @@ fn closest_by_merge(a: &[f64], b: &[f64]) -> (f64, usize, usize) {
     (best, bi, bj)
 }
 
-
 /// Matches one slice; `slice_id` decorrelates the paths of different slices.
 ///
 /// # Errors

@@ -319,6 +319,56 @@ fn ceil_i(x: f64) -> isize {
 /// # Errors
 /// [`Error::Config`] for an invalid view, [`Error::Invalid`] for a bad particle or setting.
 pub fn attenuation(particles: &[Particle], view: &View, settings: &ProjectionSettings) -> Result<Array2<f64>> {
+    project::<f64>(particles, view, settings, |_| {})
+}
+
+/// The pixel type of the band loop: f64 for [`attenuation`] (chords exact to rounding), f32
+/// for [`radiograph`], whose output is f32: half the memory traffic and twice the vector
+/// width in the sphere rows. In f32, `r² − dv² − du²` loses ~1e-7·r² to rounding, a chord
+/// error of ~1e-7·r²/chord: 1e-5 px for a 14 px grain, one pixel in from its edge.
+trait Pixel: Copy + Send + Sync + std::ops::AddAssign {
+    const ZERO: Self;
+    fn of(v: f64) -> Self;
+    /// Adds `w·√max(0, base − du²)` with `du = du0 + j·ps` to `l[j]`: one row of a sphere,
+    /// branch-free so that it vectorises.
+    fn sphere_row(l: &mut [Self], base: f64, du0: f64, ps: f64, w: f64);
+}
+
+impl Pixel for f64 {
+    const ZERO: f64 = 0.0;
+    fn of(v: f64) -> f64 {
+        v
+    }
+    fn sphere_row(l: &mut [f64], base: f64, du0: f64, ps: f64, w: f64) {
+        for (j, px) in l.iter_mut().enumerate() {
+            let du = du0 + j as f64 * ps;
+            *px += w * (base - du * du).max(0.0).sqrt();
+        }
+    }
+}
+
+impl Pixel for f32 {
+    const ZERO: f32 = 0.0;
+    fn of(v: f64) -> f32 {
+        v as f32
+    }
+    fn sphere_row(l: &mut [f32], base: f64, du0: f64, ps: f64, w: f64) {
+        let (base, du0, ps, w) = (base as f32, du0 as f32, ps as f32, w as f32);
+        for (j, px) in l.iter_mut().enumerate() {
+            let du = du0 + j as f32 * ps;
+            *px += w * (base - du * du).max(0.0).sqrt();
+        }
+    }
+}
+
+/// The band loop behind [`attenuation`] and [`radiograph`]: Σ μ·chord in bands of rows
+/// (rayon), then `finish` on each band while it is still in cache.
+fn project<P: Pixel>(
+    particles: &[Particle],
+    view: &View,
+    settings: &ProjectionSettings,
+    finish: impl Fn(&mut ndarray::ArrayViewMut2<P>) + Sync,
+) -> Result<Array2<P>> {
     view.validate()?;
     settings.validate()?;
     for (i, p) in particles.iter().enumerate() {
@@ -328,9 +378,10 @@ pub fn attenuation(particles: &[Particle], view: &View, settings: &ProjectionSet
         }
     }
     let [nr, nc] = view.size;
-    let feet: Vec<Footprint> = particles.iter().map(|p| footprint(p, view)).collect();
-    const BAND: usize = 16;
+    // Rows per parallel band; 32 ran faster than 16 and 64 in the `project` bench.
+    const BAND: usize = 32;
     let nbands = nr.div_ceil(BAND);
+    let feet: Vec<Footprint> = particles.iter().map(|p| footprint(p, view)).collect();
     let mut bins: Vec<Vec<u32>> = vec![Vec::new(); nbands];
     for (i, f) in feet.iter().enumerate() {
         let (r0, r1) = (f.rows.0.max(0), f.rows.1.min(nr as isize - 1));
@@ -345,7 +396,8 @@ pub fn attenuation(particles: &[Particle], view: &View, settings: &ProjectionSet
     let offsets: Vec<f64> = (0..k).map(|s| (s as f64 + 0.5) / k as f64 - 0.5).collect();
     let weight = 1.0 / (k * k) as f64;
     let ps = view.pixel_size;
-    let mut img = Array2::<f64>::zeros((nr, nc));
+    let inv_ps = 1.0 / ps;
+    let mut img = Array2::<P>::from_elem((nr, nc), P::ZERO);
     img.axis_chunks_iter_mut(Axis(0), BAND).into_par_iter().zip(bins.par_iter()).enumerate().for_each(
         |(b, (mut band, bin))| {
             let row0 = (b * BAND) as isize;
@@ -354,6 +406,26 @@ pub fn attenuation(particles: &[Particle], view: &View, settings: &ProjectionSet
                 let f = &feet[i as usize];
                 let (r0, r1) = (f.rows.0.max(row0), f.rows.1.min(row0 + nrow - 1));
                 let (c0, c1) = (f.cols.0.max(0), f.cols.1.min(nc as isize - 1));
+                if let (1, Chord::Sphere { r2 }, Some(px)) = (k, &f.chord, band.as_slice_mut()) {
+                    // The common case in its own loop: per row only the half-width and two
+                    // roundings (the band is one contiguous slice, no views, no dispatch).
+                    let w = 2.0 * f.mu;
+                    for r in r0..=r1 {
+                        let dv = (r as f64 - f.rc) * ps;
+                        let h2 = r2 - dv * dv;
+                        if h2 <= 0.0 {
+                            continue;
+                        }
+                        let half = h2.sqrt() * inv_ps;
+                        let (a, b) = (ceil_i(f.cc - half).max(c0), floor_i(f.cc + half).min(c1));
+                        if a <= b {
+                            let start = (r - row0) as usize * nc;
+                            let row = &mut px[start + a as usize..=start + b as usize];
+                            P::sphere_row(row, h2, (a as f64 - f.cc) * ps, ps, w);
+                        }
+                    }
+                    continue;
+                }
                 for r in r0..=r1 {
                     let mut line = band.row_mut((r - row0) as usize);
                     if k == 1 {
@@ -368,18 +440,8 @@ pub fn attenuation(particles: &[Particle], view: &View, settings: &ProjectionSet
                         if a > b {
                             continue;
                         }
-                        if let (Chord::Sphere { r2 }, Some(l)) = (&f.chord, line.as_slice_mut()) {
-                            // The common case, written so that it vectorises: no branch, no
-                            // enum dispatch per pixel.
-                            let (base, du0, w) = (r2 - dv * dv, (a as f64 - f.cc) * ps, 2.0 * f.mu);
-                            for (j, px) in l[a as usize..=b as usize].iter_mut().enumerate() {
-                                let du = du0 + j as f64 * ps;
-                                *px += w * (base - du * du).max(0.0).sqrt();
-                            }
-                            continue;
-                        }
                         for c in a..=b {
-                            line[c as usize] += f.mu * f.chord.eval((c as f64 - f.cc) * ps, dv);
+                            line[c as usize] += P::of(f.mu * f.chord.eval((c as f64 - f.cc) * ps, dv));
                         }
                         continue;
                     }
@@ -391,10 +453,11 @@ pub fn attenuation(particles: &[Particle], view: &View, settings: &ProjectionSet
                                 sum += f.chord.eval((c as f64 + ocol - f.cc) * ps, dv);
                             }
                         }
-                        line[c as usize] += f.mu * sum * weight;
+                        line[c as usize] += P::of(f.mu * sum * weight);
                     }
                 }
             }
+            finish(&mut band);
         },
     );
     Ok(img)
@@ -422,12 +485,33 @@ pub fn attenuation(particles: &[Particle], view: &View, settings: &ProjectionSet
 /// approx::assert_abs_diff_eq!(img[[10, 10]] as f64, (-1.0f64).exp(), epsilon = 1e-6);
 /// ```
 pub fn radiograph(particles: &[Particle], view: &View, settings: &ProjectionSettings) -> Result<Array2<f32>> {
-    let a = attenuation(particles, view, settings)?;
-    let mut out = Array2::<f32>::zeros(a.dim());
-    // The output is f32, so the exponential is taken in f32 too (relative error ≤ ~1e-7·v).
+    // The output is f32, so the sums and the exponential are taken in f32 too (relative
+    // error ~1e-7 of the attenuation), each band while it is in cache.
     let i0 = settings.i0 as f32;
-    ndarray::Zip::from(&mut out).and(&a).par_for_each(|o, &v| *o = i0 * (-(v as f32)).exp());
-    Ok(out)
+    project::<f32>(particles, view, settings, |band| band.mapv_inplace(|v| i0 * exp_neg(v)))
+}
+
+/// `e^(−v)` for `v ≥ 0` in f32, branch-free so that a band vectorises (libm's `expf` is a
+/// call per pixel). `e^(−v) = 2^n·e^r` with `n = round(−v/ln 2)` (by the 1.5·2²³ trick, no
+/// SSE4.1 rounding needed), `r` from a two-part ln 2 (Cody–Waite), and `e^r` by its degree-6
+/// Taylor polynomial on |r| ≤ ln 2 / 2 (truncation ≤ 1.2e-7). From v = 87 (e^−87 = 1.6e-38,
+/// the f32 normal range's end) it returns 0.
+/// Tested against f64 `exp` to 3e-7 relative.
+fn exp_neg(v: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    const ROUND: f32 = 12_582_912.0;
+    let x = (-v).max(-87.0);
+    let t = x * LOG2E + ROUND;
+    let n = t - ROUND;
+    // n as an integer from t's low mantissa bits (t = 1.5·2²³ + n): integer lanes, where
+    // `n as i32` would be a saturating scalar conversion.
+    let ni = (t.to_bits() as i32).wrapping_sub(0x4B40_0000);
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    let p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    let scale = f32::from_bits((ni.wrapping_add(127) as u32) << 23);
+    if v < 87.0 { p * scale } else { 0.0 }
 }
 
 #[cfg(test)]
@@ -495,6 +579,25 @@ mod tests {
             let want: f64 = ps.iter().map(|p| p.mu * chord(p, o.into(), d.into())).sum();
             assert!((v - want).abs() < 1e-9, "pixel ({r}, {c}): {v} vs {want}");
         }
+    }
+
+    #[test]
+    fn branch_free_exponential_matches_f64_exp() {
+        let mut worst = 0.0f64;
+        for k in 0..2_000_000 {
+            let v = k as f32 * 4.4e-5;
+            let want = (-(v as f64)).exp();
+            let got = exp_neg(v) as f64;
+            if v < 87.0 {
+                worst = worst.max((got - want).abs() / want);
+            } else {
+                assert!(got == 0.0 && want < 1.7e-38, "v {v}: {got} vs {want}");
+            }
+        }
+        assert!(worst < 3e-7, "worst relative error {worst:e}");
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert_eq!(exp_neg(90.0), 0.0);
+        assert_eq!(exp_neg(f32::INFINITY), 0.0);
     }
 
     #[test]
