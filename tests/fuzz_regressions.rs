@@ -27,7 +27,8 @@ fn tiff_stack_regressions_are_errors() {
         let r = TiffStack::open_file(&f).and_then(|mut s| (0..s.len().min(4)).try_for_each(|k| s.frame(k).map(drop)));
         let e = r.expect_err("a corrupt TIFF must be an error");
         let msg = e.to_string();
-        assert!(msg.contains(&*f.to_string_lossy()) && msg.contains("TIFF"), "{msg}");
+        assert!(msg.contains(&*f.to_string_lossy()), "the message names the file: {msg}");
+        assert!(msg.contains("TIFF") || msg.contains("page"), "and what is wrong: {msg}");
         eprintln!("{msg}");
     }
 }

@@ -1,0 +1,38 @@
+//! `xrheo demo --quick` end to end: the README's main command must finish, say where its
+//! results are, and report per-stage errors that stay within what the issues ask (and what
+//! was measured when the bounds were set: see the README's Results).
+
+use std::process::Command;
+
+#[test]
+fn quick_demo_reports_errors_within_the_goals() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("demo");
+    let o =
+        Command::new(env!("CARGO_BIN_EXE_xrheo")).args(["demo", "--quick", "-q", "--out"]).arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("report.md"), "prints where the report is");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    // (a) Thesis ch. 3 from exact PDFs: issue 4's bar at 45°, the 0° case clearly worse and warned.
+    let a = j["antisymmetric"].as_array().unwrap();
+    let at = |deg: f64| a.iter().find(|c| c["beams_deg"].as_f64() == Some(deg)).unwrap();
+    let (e45, e0) = (at(45.0)["rms_w_over_umax"].as_f64().unwrap(), at(0.0)["rms_w_over_umax"].as_f64().unwrap());
+    assert!(e45 < 0.10, "45°: RMS(w)/U_max {e45}");
+    assert!(e0 > 3.0 * e45, "0° ({e0}) must be clearly worse than 45° ({e45})");
+    assert!(at(45.0)["non_unique_warnings"].as_array().unwrap().is_empty());
+    assert!(!at(0.0)["non_unique_warnings"].as_array().unwrap().is_empty());
+    // (b) Rendered three views through every file format (measured: 0.038; 0.113, 0.117, 0.088).
+    let b = &j["three_view"];
+    assert_eq!(b["usable"], b["windows"], "every window usable");
+    assert!(b["pdf_mean_error_over_vmax"].as_f64().unwrap() < 0.06, "{}", b["pdf_mean_error_over_vmax"]);
+    for c in ["u", "v", "w"] {
+        let e = b["rms_over_vmax"][c].as_f64().unwrap();
+        assert!(e < 0.15, "{c}: RMS/v_max {e}");
+    }
+    assert!(b["slope_ratio"]["matched"].as_f64().unwrap() > 0.6, "{}", b["slope_ratio"]);
+    // (c) Fabric: order ranks rice > barley > beads, beads below the white-noise floor on average.
+    let cases = j["fabric"]["cases"].as_array().unwrap();
+    let order = |g: &str| cases.iter().find(|c| c["grains"] == g).unwrap()["errors"]["mean_order"].as_f64().unwrap();
+    assert!(order("rice") > order("barley") && order("barley") > order("beads"));
+}
