@@ -314,7 +314,7 @@ fn fabric_demo(
     use xrheo_core::stack::FrameSource;
     let dir = a.out.join("fabric");
     super::ensure_dir(&dir)?;
-    let frames = if a.quick { 16 } else { 48 };
+    let frames = if a.quick { 16 } else { 256 };
     let view = slab_view(60.0, 200)?;
     let grid = Grid { lower: [0.0; 3], upper: [60.0, 60.0, 16.0], cells: [4, 4, 1] };
     let exp = config::Experiment::new(config::TimeSpec { dt: 0.1, lag: 1 }, grid, None, vec![view.clone()]);
