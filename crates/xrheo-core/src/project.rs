@@ -347,6 +347,9 @@ impl Pixel for f64 {
     }
 }
 
+/// Pixels per chunk of a sphere row (two SSE registers of f32).
+const LANES: isize = 8;
+
 impl Pixel for f32 {
     const ZERO: f32 = 0.0;
     fn of(v: f64) -> f32 {
@@ -354,8 +357,18 @@ impl Pixel for f32 {
     }
     fn sphere_row(l: &mut [f32], base: f64, du0: f64, ps: f64, w: f64) {
         let (base, du0, ps, w) = (base as f32, du0 as f32, ps as f32, w as f32);
-        for (j, px) in l.iter_mut().enumerate() {
-            let du = du0 + j as f32 * ps;
+        let whole = l.len() / LANES as usize * LANES as usize;
+        let mut chunks = l.chunks_exact_mut(LANES as usize);
+        for (k, ch) in (&mut chunks).enumerate() {
+            let d0 = du0 + (k * LANES as usize) as f32 * ps;
+            for (t, px) in ch.iter_mut().enumerate() {
+                let du = d0 + t as f32 * ps;
+                *px += w * (base - du * du).max(0.0).sqrt();
+            }
+        }
+        let d0 = du0 + whole as f32 * ps;
+        for (t, px) in chunks.into_remainder().iter_mut().enumerate() {
+            let du = d0 + t as f32 * ps;
             *px += w * (base - du * du).max(0.0).sqrt();
         }
     }
@@ -381,7 +394,7 @@ fn project<P: Pixel>(
     // Rows per parallel band; 32 ran faster than 16 and 64 in the `project` bench.
     const BAND: usize = 32;
     let nbands = nr.div_ceil(BAND);
-    let feet: Vec<Footprint> = particles.iter().map(|p| footprint(p, view)).collect();
+    let feet: Vec<Footprint> = particles.par_iter().map(|p| footprint(p, view)).collect();
     let mut bins: Vec<Vec<u32>> = vec![Vec::new(); nbands];
     for (i, f) in feet.iter().enumerate() {
         let (r0, r1) = (f.rows.0.max(0), f.rows.1.min(nr as isize - 1));
@@ -419,6 +432,9 @@ fn project<P: Pixel>(
                         let half = h2.sqrt() * inv_ps;
                         let (a, b) = (ceil_i(f.cc - half).max(c0), floor_i(f.cc + half).min(c1));
                         if a <= b {
+                            // Round the span up to whole chunks of `LANES` (within the image):
+                            // the extra pixels add exactly 0, and the row has no scalar tail.
+                            let b = (a + ((b - a + LANES) / LANES) * LANES - 1).min(c1);
                             let start = (r - row0) as usize * nc;
                             let row = &mut px[start + a as usize..=start + b as usize];
                             P::sphere_row(row, h2, (a as f64 - f.cc) * ps, ps, w);
