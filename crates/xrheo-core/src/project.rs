@@ -556,6 +556,7 @@ mod tests {
     fn sphere_volume_from_radiograph_within_0_1_percent() {
         let v = view("+X", "+Y", "-Z", 64, 1.0);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut worst = 0.0f64;
         for _ in 0..5 {
             let r = rng.random_range(5.0..12.0);
             let p = Particle::sphere([0.0, rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5)], r, 0.02);
@@ -563,7 +564,9 @@ mod tests {
             let vol = a.sum() / 0.02;
             let exact = p.shape.volume();
             assert!(((vol - exact) / exact).abs() < 1e-3, "r={r}: {vol} vs {exact}");
+            worst = worst.max(((vol - exact) / exact).abs());
         }
+        eprintln!("sphere volume from the radiograph (k = 4): worst relative error {worst:.2e}");
     }
 
     #[test]
@@ -638,7 +641,7 @@ mod tests {
     #[test]
     fn superquadric_n2_matches_ellipsoid_chord() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
-        let mut compared = 0;
+        let (mut compared, mut worst) = (0, 0.0f64);
         for _ in 0..2000 {
             let axis = random_unit(&mut rng);
             let q = quaternion_from_axis_angle([axis.x, axis.y, axis.z], rng.random_range(0.0..6.3));
@@ -653,11 +656,13 @@ mod tests {
             if exact > 0.05 {
                 compared += 1;
                 assert!(((solved - exact) / exact).abs() < 1e-6, "{solved} vs {exact}");
+                worst = worst.max(((solved - exact) / exact).abs());
             } else {
                 assert!(solved < 0.2, "{solved} vs {exact}");
             }
         }
         assert!(compared > 300);
+        eprintln!("superquadric n = 2 against the ellipsoid chord: {compared} rays, worst relative {worst:.2e}");
     }
 
     #[test]
@@ -670,6 +675,7 @@ mod tests {
         };
         let c = chord(&p, [-5.0, 0.3, 0.2], [1.0, 0.0, 0.0]);
         assert!((c - 4.0).abs() / 4.0 < 0.01, "{c}");
+        eprintln!("n1 = n2 = 10: chord {c:.5} against the box's 4");
         let p8 = Particle { shape: Shape::Superquadric { a: 2.0, b: 1.0, c: 1.0, n1: 4.0, n2: 4.0 }, ..p };
         let c8 = chord(&p8, [-5.0, 0.3, 0.2], [1.0, 0.0, 0.0]);
         assert!(c8 < c && c8 > 3.5, "{c8}");
