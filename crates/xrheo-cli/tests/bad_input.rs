@@ -353,8 +353,12 @@ fn tiff_folders_empty_or_of_mixed_sizes_are_rejected() {
 fn bad_hdf5_datasets_name_file_and_dataset() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
+    // HDF5 opens files without O_CLOEXEC and holds an flock on them: an `xrheo` child that
+    // another test thread spawns while this file is open inherits the descriptor and keeps
+    // the lock for its whole run, so the reader below would fail with "unable to lock file"
+    // (seen once in CI). Build the file under another name and read a plain copy of it.
     {
-        let f = hdf5::File::create(p.join("s.h5")).unwrap();
+        let f = hdf5::File::create(p.join("build.h5")).unwrap();
         f.new_dataset_builder().with_data(&ndarray::Array2::<u16>::from_elem((64, 64), 9)).create("flat").unwrap();
         f.new_dataset_builder()
             .with_data(&ndarray::Array3::<bool>::from_elem((2, 64, 64), true))
@@ -362,6 +366,7 @@ fn bad_hdf5_datasets_name_file_and_dataset() {
             .unwrap();
         f.close().unwrap();
     }
+    std::fs::copy(p.join("build.h5"), p.join("s.h5")).unwrap();
     let m = rejects(p, &["fabric", "s.h5:/missing", "--out", "o.vti"], &["s.h5", "no dataset `/missing`"]);
     eprintln!("missing dataset: {m}");
     let m = rejects(p, &["fabric", "s.h5:/flat", "--out", "o.vti"], &["s.h5", "`/flat`", "rank 2", "expected 3-D"]);
