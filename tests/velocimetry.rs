@@ -3,9 +3,10 @@
 mod common;
 use common::*;
 use xrheo_core::correlate::CorrelationSettings;
+use xrheo_core::correlate::pair_starts;
 use xrheo_core::deconvolve::{DeconvolveSettings, Support};
 use xrheo_core::pipeline::velocimetry::{ViewDeconvolution, deconvolve_view};
-use xrheo_core::scene::{SceneSpec, exact_pdf};
+use xrheo_core::scene::{SceneSpec, exact_pdf, grain_pdf};
 
 fn run(px: f64, hp: Option<f64>, dec: DeconvolveSettings) -> (SceneSpec, xrheo_core::geom::View, ViewDeconvolution) {
     let (scene, v, grid) = layered_shear(px, 201);
@@ -22,32 +23,44 @@ fn run(px: f64, hp: Option<f64>, dec: DeconvolveSettings) -> (SceneSpec, xrheo_c
     (scene, v, r)
 }
 
-/// Issue 3's rendered case. Measured here (fast solver, σ = 2 px high-pass, flat-field
-/// normalisation, 20 pairs): see the closing note of the session for the numbers; the
-/// assertions guard the accuracy reached so far, which is short of the issue's
-/// 0.05 px (mean) / 0.1 px (std) bar on every window.
+/// Issue 3's rendered case (fast solver, σ = 2 px high-pass, flat-field normalisation,
+/// 20 pairs), against two truths: the continuum PDF of the prescribed flow (thesis Fig.
+/// 3.8b) and the PDF of the grains each window actually holds in the 20 pairs
+/// ([`grain_pdf`]). Their difference is sampling — ~64 grains of 45 px per window column do
+/// not fill the depth uniformly — and no deconvolution can remove it; the deconvolution's
+/// own error is the distance to the grain truth. Measured (2026-12-13): worst |mean error|
+/// 0.185 px against the continuum and 0.110 px against the grains (RMS over the 9 windows
+/// 0.103 / 0.056 px; std 0.30 / 0.40 px),
+/// short of the issue's 0.05 px / 0.1 px bar against either. The assertions guard that.
 #[test]
 fn layered_shear_mean_and_spread_match_the_exact_pdf() {
     let (scene, v, r) = run(8.0, Some(2.0), DeconvolveSettings { support: Support::Fixed(12), ..Default::default() });
-    let (mut worst_mean, mut worst_std, mut worst_l1) = (0.0f64, 0.0f64, 0.0f64);
+    let starts = pair_starts(scene.frames, 1, 20).unwrap();
+    let moments = |pdf: &xrheo_core::pdf::Pdf, f: &ndarray::Array2<f64>| {
+        xrheo_core::pdf::Pdf { f: f.clone(), ..pdf.clone() }.moments_px()[1]
+    };
+    let mut worst = [[0.0f64; 3]; 2];
     for (i, w) in r.pdfs.windows.iter().enumerate() {
         let Some(pdf) = &r.pdfs.pdfs[i] else { panic!("window {:?} unusable: {:?}", w.index, r.flags[i]) };
         let [(mr, _), (mc, sc)] = pdf.moments_px();
-        let exact = exact_pdf(&scene, &v, w.center, 180.0, 12, scene.dt);
-        let ep = xrheo_core::pdf::Pdf { f: exact.clone(), ..pdf.clone() };
-        let [(_, _), (emc, esc)] = ep.moments_px();
-        let l1: f64 = (&pdf.f - &exact).iter().map(|x| x.abs()).sum();
-        eprintln!(
-            "window {:?}: mean {mc:.3} px (exact {emc:.3}) std {sc:.3} (exact {esc:.3}) rows mean {mr:.3} L1 {l1:.3} status {:?}",
-            w.index,
-            r.results[i].as_ref().map(|d| &d.status)
-        );
-        worst_mean = worst_mean.max((mc - emc).abs());
-        worst_std = worst_std.max((sc - esc).abs());
-        worst_l1 = worst_l1.max(l1);
+        let cont = exact_pdf(&scene, &v, w.center, 180.0, 12, scene.dt);
+        let grains = grain_pdf(&scene, &v, w.center, 180.0, 12, scene.dt, &starts).unwrap();
+        let mut line = format!("window {:?}: mean {mc:.3} px, std {sc:.3} px", w.index);
+        for (k, (name, truth)) in [("continuum", &cont), ("grains", &grains)].into_iter().enumerate() {
+            let (tm, ts) = moments(pdf, truth);
+            let l1: f64 = (&pdf.f - truth).iter().map(|x| x.abs()).sum();
+            line += &format!("; {name} {tm:.3}/{ts:.3} (error {:+.3}/{:+.3}, L1 {l1:.3})", mc - tm, sc - ts);
+            worst[k] = [worst[k][0].max((mc - tm).abs()), worst[k][1].max((sc - ts).abs()), worst[k][2].max(l1)];
+        }
+        eprintln!("{line}");
         assert!(mr.abs() < 0.1, "no motion along rows, got {mr}");
     }
-    eprintln!("worst |mean error| {worst_mean:.3} px, |std error| {worst_std:.3} px, L1 {worst_l1:.3}");
-    // Regression guard at the accuracy measured on 2026-12-12 (0.185 px, 0.302 px, 0.550).
-    assert!(worst_mean < 0.25 && worst_std < 0.4 && worst_l1 < 0.7, "{worst_mean} {worst_std} {worst_l1}");
+    for (name, [m, s, l1]) in ["continuum", "grains"].into_iter().zip(worst) {
+        eprintln!("against the {name}: worst |mean error| {m:.3} px, |std error| {s:.3} px, L1 {l1:.3}");
+    }
+    // Regression guards at the accuracy measured on 2026-12-13 (continuum 0.185, 0.302,
+    // 0.550; grains 0.110, 0.396, 0.549).
+    let [[cm, cs, cl], [gm, gs, gl]] = worst;
+    assert!(cm < 0.25 && cs < 0.4 && cl < 0.7, "continuum: {cm} {cs} {cl}");
+    assert!(gm < 0.15 && gs < 0.55 && gl < 0.8, "grains: {gm} {gs} {gl}");
 }

@@ -496,7 +496,7 @@ pub fn correlate_pair(
 ///
 /// # Errors
 /// [`Error::Invalid`] when the stack is too short for distinct pairs.
-pub(crate) fn pair_starts(n: usize, lag: usize, pairs: usize) -> Result<Vec<usize>> {
+pub fn pair_starts(n: usize, lag: usize, pairs: usize) -> Result<Vec<usize>> {
     if n < lag + pairs {
         return Err(Error::invalid(
             "pairs",

@@ -119,14 +119,37 @@ fn splitmix(mut x: u64) -> u64 {
 }
 
 /// One path; writes `(value, ε)` per cell (in `cells` order) into `out` when given.
-fn run_path(prob: &SliceProblem, a0: &Flat, b0: &Flat, seed: u64, mut out: Option<&mut [(f64, f64)]>) -> f64 {
+///
+/// On x86-64 CPUs with AVX2 the same code runs compiled for AVX2 (4 f64 lanes instead of
+/// SSE2's 2 in [`closest_pair`]). Only exact operations (subtract, abs, compare) decide the
+/// pairs and the sums run in the same order, so both builds give bit-identical results.
+fn run_path(prob: &SliceProblem, a0: &Flat, b0: &Flat, seed: u64, out: Option<&mut [(f64, f64)]>) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { run_path_avx2(prob, a0, b0, seed, out) };
+    }
+    path_body(prob, a0, b0, seed, out)
+}
+
+/// [`path_body`] compiled for AVX2.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_path_avx2(prob: &SliceProblem, a0: &Flat, b0: &Flat, seed: u64, out: Option<&mut [(f64, f64)]>) -> f64 {
+    path_body(prob, a0, b0, seed, out)
+}
+
+#[inline(always)]
+fn path_body(prob: &SliceProblem, a0: &Flat, b0: &Flat, seed: u64, mut out: Option<&mut [(f64, f64)]>) -> f64 {
     let mut order: Vec<usize> = (0..prob.cells.len()).collect();
     order.shuffle(&mut Xoshiro256PlusPlus::seed_from_u64(seed));
     let mut a = a0.data.clone();
     let mut b = b0.data.clone();
     let mut la = a0.len.clone();
     let mut lb = b0.len.clone();
-    let mut scratch = vec![0.0; b0.len.iter().copied().max().unwrap_or(0)];
     let mut total = 0.0;
     for &ci in &order {
         let (p, q) = prob.cells[ci];
@@ -138,7 +161,7 @@ fn run_path(prob: &SliceProblem, a0: &Flat, b0: &Flat, seed: u64, mut out: Optio
             continue;
         }
         let (wa, wb) = (&a[sa..sa + na], &b[sb..sb + nb]);
-        let (best, bi, bj) = closest_pair(wa, wb, &mut scratch);
+        let (best, bi, bj) = closest_pair(wa, wb);
         let v = 0.5 * (wa[bi] + wb[bj]);
         remove(&mut a[sa..sa + na], bi, a0.len[q]);
         remove(&mut b[sb..sb + nb], bj, b0.len[p]);
@@ -161,25 +184,31 @@ fn run_path(prob: &SliceProblem, a0: &Flat, b0: &Flat, seed: u64, mut out: Optio
 /// per path, as for the merge alone. The choice depends only on the list lengths, so
 /// results stay deterministic; ties go to the first pair found (smallest j, then i, for all
 /// pairs).
-fn closest_pair(a: &[f64], b: &[f64], scratch: &mut [f64]) -> (f64, usize, usize) {
+#[inline(always)]
+fn closest_pair(a: &[f64], b: &[f64]) -> (f64, usize, usize) {
     if a.len() * b.len() > PAIRS_PER_MERGE_STEP * (a.len() + b.len()) {
         return closest_by_merge(a, b);
     }
-    // m_j = min_i |a_i − b_j|: element-wise over j, so every lane is independent (no
-    // reduction inside the loop), then one pass for the smallest m_j.
-    let m = &mut scratch[..b.len()];
-    m.fill(f64::INFINITY);
-    for &x in a {
-        for (mj, &y) in m.iter_mut().zip(b) {
-            let v = (x - y).abs();
-            *mj = if v < *mj { v } else { *mj };
-        }
-    }
+    // m_j = min_i |a_i − b_j| over a block of LANES b's held in registers (padding +∞ never
+    // wins): every lane is independent and nothing goes back to memory inside the loop over
+    // a; then the block's smallest m_j, ties to the smallest j.
+    const LANES: usize = 16;
     let (mut best, mut bj) = (f64::INFINITY, 0);
-    for (j, &v) in m.iter().enumerate() {
-        if v < best {
-            best = v;
-            bj = j;
+    for (c, chunk) in b.chunks(LANES).enumerate() {
+        let mut y = [f64::INFINITY; LANES];
+        y[..chunk.len()].copy_from_slice(chunk);
+        let mut m = [f64::INFINITY; LANES];
+        for &x in a {
+            for (ml, &yl) in m.iter_mut().zip(&y) {
+                let v = (x - yl).abs();
+                *ml = if v < *ml { v } else { *ml };
+            }
+        }
+        for (l, &v) in m[..chunk.len()].iter().enumerate() {
+            if v < best {
+                best = v;
+                bj = c * LANES + l;
+            }
         }
     }
     let y = b[bj];
@@ -397,6 +426,27 @@ mod tests {
     }
 
     #[test]
+    fn dispatched_and_baseline_paths_agree_bit_for_bit() {
+        // `run_path` takes the AVX2 build where the CPU has it; `path_body` called here is
+        // the baseline build. Window sizes up to 60 exercise all pairs and the merge.
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        for n in [3usize, 17, 21, 60] {
+            let v = Array2::from_shape_fn((n, n), |_| (rng.random_range(-400..400) as f64) / 64.0);
+            let prob = problem_from_field(&v);
+            let (fa, fb) = (Flat::new(&prob.a), Flat::new(&prob.b));
+            for seed in 0..5 {
+                let (mut o1, mut o2) = (vec![(0.0, 0.0); n * n], vec![(0.0, 0.0); n * n]);
+                let t1 = run_path(&prob, &fa, &fb, seed, Some(&mut o1));
+                let t2 = path_body(&prob, &fa, &fb, seed, Some(&mut o2));
+                assert_eq!(t1.to_bits(), t2.to_bits(), "n {n} seed {seed}");
+                assert!(
+                    o1.iter().zip(&o2).all(|(x, y)| x.0.to_bits() == y.0.to_bits() && x.1.to_bits() == y.1.to_bits())
+                );
+            }
+        }
+    }
+
+    #[test]
     fn all_pairs_and_merge_find_the_same_closest_distance() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
         for _ in 0..500 {
@@ -408,7 +458,7 @@ mod tests {
             };
             let (a, b) = (list(&mut rng), list(&mut rng));
             let truth = a.iter().flat_map(|x| b.iter().map(move |y| (x - y).abs())).fold(f64::INFINITY, f64::min);
-            let (d, i, j) = closest_pair(&a, &b, &mut [0.0; 64]);
+            let (d, i, j) = closest_pair(&a, &b);
             let (dm, im, jm) = closest_by_merge(&a, &b);
             assert_eq!((d, dm), (truth, truth));
             assert_eq!(((a[i] - b[j]).abs(), (a[im] - b[jm]).abs()), (truth, truth));

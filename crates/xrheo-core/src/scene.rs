@@ -544,16 +544,7 @@ pub fn exact_pdf(
                     continue;
                 }
                 let d = spec.velocity(&p) * lag_time / ps;
-                let (dr, dc) = (d.dot(&ru) + m as f64, d.dot(&cu) + m as f64);
-                let (r0, c0) = (dr.floor(), dc.floor());
-                let (fr, fc) = (dr - r0, dc - c0);
-                for (ir, wr) in [(r0 as isize, 1.0 - fr), (r0 as isize + 1, fr)] {
-                    for (ic, wc) in [(c0 as isize, 1.0 - fc), (c0 as isize + 1, fc)] {
-                        if ir >= 0 && ic >= 0 && (ir as usize) < n && (ic as usize) < n {
-                            f[[ir as usize, ic as usize]] += wr * wc;
-                        }
-                    }
-                }
+                spread(&mut f, d.dot(&ru), d.dot(&cu), 1.0);
             }
         }
     }
@@ -562,6 +553,92 @@ pub fn exact_pdf(
         f /= s;
     }
     f
+}
+
+/// Adds `weight` at displacement (`dr`, `dc`) pixels to `f` (indexed from −m), split
+/// bilinearly between the four nearest support points; what falls outside is dropped.
+fn spread(f: &mut Array2<f64>, dr: f64, dc: f64, weight: f64) {
+    let (n, m) = (f.nrows(), (f.nrows() / 2) as f64);
+    let (dr, dc) = (dr + m, dc + m);
+    let (r0, c0) = (dr.floor(), dc.floor());
+    let (fr, fc) = (dr - r0, dc - c0);
+    for (ir, wr) in [(r0 as isize, 1.0 - fr), (r0 as isize + 1, fr)] {
+        for (ic, wc) in [(c0 as isize, 1.0 - fc), (c0 as isize + 1, fc)] {
+            if ir >= 0 && ic >= 0 && (ir as usize) < n && (ic as usize) < n {
+                f[[ir as usize, ic as usize]] += weight * wr * wc;
+            }
+        }
+    }
+}
+
+/// The displacement PDF of the *grains* one window holds in the frame pairs a correlation
+/// uses: the truth the deconvolution can reach, where [`exact_pdf`] is the continuum truth
+/// of the thesis (Fig. 3.8b) that a finite packing only samples.
+///
+/// The scene is replayed to each frame `t` of `starts` (the pairs' first frames). Under
+/// `C = A * f` each grain enters f with the weight of its own term in the window's
+/// auto-correlation at zero shift, `∫_W p_i(x)² dx` with `p_i` its projected chord (the
+/// cross terms between grains are what the model leaves out); a grain's chord is taken as
+/// that of the sphere of equal volume, sampled on a 24 × 24 grid over its projected disc,
+/// and its displacement is its velocity times `lag_time`. Each pair's distribution is
+/// normalised before the pairs are averaged, as the correlations are. Displacements
+/// outside the `(2m+1)²` support are dropped; the result sums to 1, or is all zero when no
+/// grain touches the window.
+///
+/// # Errors
+/// As [`pack`].
+pub fn grain_pdf(
+    spec: &SceneSpec,
+    view: &View,
+    center: (f64, f64),
+    window: f64,
+    m: usize,
+    lag_time: f64,
+    starts: &[usize],
+) -> Result<Array2<f64>> {
+    let n = 2 * m + 1;
+    let mut out = Array2::<f64>::zeros((n, n));
+    let (cu, ru) = view.in_plane();
+    let ps = view.pixel_size;
+    let mut particles = pack(spec)?;
+    let last = starts.iter().copied().max().unwrap_or(0);
+    let g = 24;
+    for t in 0..=last {
+        if t > 0 {
+            advance(spec, &mut particles, spec.dt);
+        }
+        if !starts.contains(&t) {
+            continue;
+        }
+        let mut f = Array2::<f64>::zeros((n, n));
+        for p in &particles {
+            let r = (0.75 * p.shape.volume() / std::f64::consts::PI).cbrt() / ps;
+            let x = Vector3::from(p.pos);
+            let (pr, pc) = view.to_pixel(&x);
+            let mut weight = 0.0;
+            for a in 0..g {
+                for b in 0..g {
+                    let (u, v) =
+                        (r * (2.0 * (a as f64 + 0.5) / g as f64 - 1.0), r * (2.0 * (b as f64 + 0.5) / g as f64 - 1.0));
+                    let inside = (pr + u - center.0).abs() < 0.5 * window && (pc + v - center.1).abs() < 0.5 * window;
+                    weight += if inside { 4.0 * (r * r - u * u - v * v).max(0.0) } else { 0.0 };
+                }
+            }
+            if weight > 0.0 {
+                let d = spec.velocity(&x) * lag_time / ps;
+                spread(&mut f, d.dot(&ru), d.dot(&cu), weight);
+            }
+        }
+        let s = f.sum();
+        if s > 0.0 {
+            out.scaled_add(1.0 / (s * starts.len() as f64), &f);
+        }
+    }
+    let s = out.sum();
+    if s > 0.0 {
+        out /= s;
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -630,5 +707,35 @@ mod tests {
         .unwrap();
         let f = exact_pdf(&s, &view, (50.0, 50.0), 20.0, 3, 0.1);
         assert!((f[[3, 3]] - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn grain_pdf_weighs_the_grains_in_the_window() {
+        // 300 grains in a 20 mm box, sheared along Y with X: 0 → 4 px per lag through the depth.
+        let s = SceneSpec {
+            seed: 3,
+            frames: 3,
+            dt: 0.1,
+            container: Container::Box { lower: [-10.0; 3], upper: [10.0; 3] },
+            grains: Grains { count: 300, shape: Shape::Sphere { r: 1.0 }, mu: 0.1, orientation: Orientation::Random },
+            flows: vec![Flow::Shear { rate: 0.2, flow: Axis::Y, gradient: Axis::X, offset: -10.0 }],
+        };
+        let view: View = toml::from_str(
+            "name='x'\nbeam='+X'\ncolumns='+Y'\nrows='-Z'\npixel_size=0.1\norigin=[-10.0,10.0]\nsize=[200,200]",
+        )
+        .unwrap();
+        let f = grain_pdf(&s, &view, (100.0, 100.0), 200.0, 6, 0.1, &[0, 2]).unwrap();
+        assert!((f.sum() - 1.0).abs() < 1e-12);
+        assert!(f.row(6).sum() > 1.0 - 1e-12, "no motion along rows");
+        // Grains sample the depth: their mean is near the continuum's 2 px, not equal to it.
+        let mean: f64 = f.indexed_iter().map(|((_, j), v)| (j as f64 - 6.0) * v).sum();
+        let cont: f64 = exact_pdf(&s, &view, (100.0, 100.0), 200.0, 6, 0.1)
+            .indexed_iter()
+            .map(|((_, j), v)| (j as f64 - 6.0) * v)
+            .sum();
+        assert!((cont - 2.0).abs() < 0.02 && (mean - 2.0).abs() < 0.3 && mean != cont, "{mean} vs {cont}");
+        // A window beyond the packing holds no grain.
+        let far = View { size: [400, 400], ..view };
+        assert_eq!(grain_pdf(&s, &far, (350.0, 350.0), 40.0, 6, 0.1, &[0]).unwrap().sum(), 0.0);
     }
 }
