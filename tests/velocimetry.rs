@@ -6,7 +6,7 @@ use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::correlate::pair_starts;
 use xrheo_core::deconvolve::{DeconvolveSettings, Support};
 use xrheo_core::pipeline::velocimetry::{ViewDeconvolution, deconvolve_view};
-use xrheo_core::scene::{SceneSpec, exact_pdf, grain_pdf};
+use xrheo_core::scene::{SceneSpec, exact_pdf, grain_pdfs};
 
 fn run(px: f64, hp: Option<f64>, dec: DeconvolveSettings) -> (SceneSpec, xrheo_core::geom::View, ViewDeconvolution) {
     let (scene, v, grid) = layered_shear(px, 201);
@@ -26,7 +26,7 @@ fn run(px: f64, hp: Option<f64>, dec: DeconvolveSettings) -> (SceneSpec, xrheo_c
 /// Issue 3's rendered case (fast solver, σ = 2 px high-pass, flat-field normalisation,
 /// 20 pairs), against two truths: the continuum PDF of the prescribed flow (thesis Fig.
 /// 3.8b) and the PDF of the grains each window actually holds in the 20 pairs
-/// ([`grain_pdf`]). Their difference is sampling — ~64 grains of 45 px per window column do
+/// ([`grain_pdfs`]). Their difference is sampling — ~64 grains of 45 px per window column do
 /// not fill the depth uniformly — and no deconvolution can remove it; the deconvolution's
 /// own error is the distance to the grain truth. Measured (2026-12-13): worst |mean error|
 /// 0.185 px against the continuum and 0.110 px against the grains (RMS over the 9 windows
@@ -39,14 +39,16 @@ fn layered_shear_mean_and_spread_match_the_exact_pdf() {
     let moments = |pdf: &xrheo_core::pdf::Pdf, f: &ndarray::Array2<f64>| {
         xrheo_core::pdf::Pdf { f: f.clone(), ..pdf.clone() }.moments_px()[1]
     };
+    let centers: Vec<_> = r.pdfs.windows.iter().map(|w| w.center).collect();
+    let grain_truth = grain_pdfs(&scene, &v, &centers, 180.0, 12, scene.dt, &starts).unwrap();
     let mut worst = [[0.0f64; 3]; 2];
     for (i, w) in r.pdfs.windows.iter().enumerate() {
         let Some(pdf) = &r.pdfs.pdfs[i] else { panic!("window {:?} unusable: {:?}", w.index, r.flags[i]) };
         let [(mr, _), (mc, sc)] = pdf.moments_px();
         let cont = exact_pdf(&scene, &v, w.center, 180.0, 12, scene.dt);
-        let grains = grain_pdf(&scene, &v, w.center, 180.0, 12, scene.dt, &starts).unwrap();
+        let grains = &grain_truth[i];
         let mut line = format!("window {:?}: mean {mc:.3} px, std {sc:.3} px", w.index);
-        for (k, (name, truth)) in [("continuum", &cont), ("grains", &grains)].into_iter().enumerate() {
+        for (k, (name, truth)) in [("continuum", &cont), ("grains", grains)].into_iter().enumerate() {
             let (tm, ts) = moments(pdf, truth);
             let l1: f64 = (&pdf.f - truth).iter().map(|x| x.abs()).sum();
             line += &format!("; {name} {tm:.3}/{ts:.3} (error {:+.3}/{:+.3}, L1 {l1:.3})", mc - tm, sc - ts);

@@ -107,6 +107,26 @@ fn coarse_grain_profile_and_compare_recover_a_rigid_rotation() {
     let j: serde_json::Value = serde_json::from_str(&j).unwrap();
     let mean: Vec<f64> = j["comparison"]["mean"].as_array().unwrap().iter().map(|m| m.as_f64().unwrap()).collect();
     assert!((mean[0] - 0.25).abs() < 1e-9 && (mean[1] + 0.5).abs() < 1e-9 && (mean[2] - 1.0).abs() < 1e-9, "{mean:?}");
+    // A two-view result holds w only: compared per component, with a warning saying so.
+    let v = shifted.arrays.iter_mut().find(|a| a.name == "velocity").unwrap();
+    for (i, x) in v.values.iter_mut().enumerate() {
+        if i % 3 != 2 {
+            *x = f64::NAN;
+        }
+    }
+    xrheo_core::io::vtk::write_vti(&d.path().join("w_only.vti"), &shifted).unwrap();
+    let o = xrheo(d.path(), &["compare", "w_only.vti", "cg.vti", "--out", "diff_w.vti", "--json"]);
+    let j: serde_json::Value = serde_json::from_str(&ok(&o)).unwrap();
+    let per = j["comparison"]["per_component"].as_array().unwrap();
+    assert_eq!(per.iter().map(|q| q["cells"].as_u64().unwrap()).collect::<Vec<_>>()[..2], [0, 0]);
+    assert_eq!(per[2]["cells"], j["comparison"]["points"].as_u64().unwrap() - nan_w(&cg));
+    assert!((per[2]["mean"].as_f64().unwrap() - 1.0).abs() < 1e-9 && per[2]["rms"].as_f64().unwrap() > 0.99);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("compared per component only"), "{:?}", o);
+}
+
+/// Points whose w is NaN in a velocity field.
+fn nan_w(f: &xrheo_core::field::ImageData) -> u64 {
+    f.array("velocity").unwrap().values.iter().skip(2).step_by(3).filter(|v| v.is_nan()).count() as u64
 }
 
 #[test]

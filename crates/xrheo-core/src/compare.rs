@@ -18,6 +18,21 @@ pub struct SliceStats {
     pub mean_abs: f64,
 }
 
+/// How one component of two fields differs, over the points where that component is
+/// finite in both: a two-view match determines only the component its views share, so its
+/// other components are NaN and the magnitude statistics have no point to use.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ComponentStats {
+    /// Points where this component is finite in both fields.
+    pub cells: usize,
+    /// RMS of `a − b`.
+    pub rms: f64,
+    /// Mean of `a − b`.
+    pub mean: f64,
+    /// Pearson correlation of a and b.
+    pub correlation: f64,
+}
+
 /// How two fields differ.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Comparison {
@@ -39,10 +54,55 @@ pub struct Comparison {
     pub correlation: f64,
     /// Per z-slice statistics.
     pub slices: Vec<SliceStats>,
+    /// Per component, each over the points where it is finite in both fields.
+    pub per_component: Vec<ComponentStats>,
 }
 
-/// Compares array `name` of `a` and `b`; returns the statistics and the difference field
-/// (`difference` = a − b and `abs_difference` = |a − b|, NaN where either is undetermined).
+/// Running sums of a Pearson correlation and an RMS.
+#[derive(Default, Clone, Copy)]
+struct Sums {
+    n: f64,
+    x: f64,
+    y: f64,
+    xx: f64,
+    yy: f64,
+    xy: f64,
+    /// Σ(x − y)², summed directly (no cancellation when a ≈ b).
+    dd: f64,
+}
+
+impl Sums {
+    fn add(&mut self, x: f64, y: f64) {
+        self.n += 1.0;
+        self.x += x;
+        self.y += y;
+        self.xx += x * x;
+        self.yy += y * y;
+        self.xy += x * y;
+        self.dd += (x - y) * (x - y);
+    }
+    /// Pearson correlation; NaN when either side has no variance or nothing was added.
+    fn correlation(&self) -> f64 {
+        let m = self.n.max(1.0);
+        let cov = self.xy / m - self.x * self.y / (m * m);
+        let (vx, vy) = (self.xx / m - (self.x / m).powi(2), self.yy / m - (self.y / m).powi(2));
+        if vx > 0.0 && vy > 0.0 { cov / (vx * vy).sqrt() } else { f64::NAN }
+    }
+    fn component(&self) -> ComponentStats {
+        let nan_if_empty = |v: f64| if self.n > 0.0 { v } else { f64::NAN };
+        let m = self.n.max(1.0);
+        ComponentStats {
+            cells: self.n as usize,
+            rms: nan_if_empty((self.dd / m).sqrt()),
+            mean: nan_if_empty((self.x - self.y) / m),
+            correlation: self.correlation(),
+        }
+    }
+}
+
+/// Compares array `name` of `a` and `b`; returns the statistics and the difference field:
+/// `difference` = a − b per component, NaN where that component is undetermined in either,
+/// and `abs_difference` = |a − b|, NaN where any component is.
 ///
 /// # Errors
 /// [`Error::Invalid`] when the grids differ (dimensions, origin or spacing beyond a part
@@ -85,28 +145,29 @@ pub fn compare(a: &ImageData, b: &ImageData, name: &str) -> Result<(Comparison, 
     let mut abs = vec![f64::NAN; nx * ny * nz];
     let (mut cells, mut sq, mut sabs) = (0usize, 0.0, 0.0);
     let mut mean = vec![0.0; c];
-    let (mut sx, mut sy, mut sxx, mut syy, mut sxy, mut m) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0f64);
+    let mut all = Sums::default();
+    let mut each = vec![Sums::default(); c];
     let mut slices = Vec::with_capacity(nz);
     for k in 0..nz {
         let (mut kc, mut ksq, mut kabs) = (0usize, 0.0, 0.0);
         for p in k * nx * ny..(k + 1) * nx * ny {
             let (x, y) = (&da.values[p * c..(p + 1) * c], &db.values[p * c..(p + 1) * c]);
+            for q in 0..c {
+                if x[q].is_finite() && y[q].is_finite() {
+                    diff[p * c + q] = x[q] - y[q];
+                    each[q].add(x[q], y[q]);
+                }
+            }
             if !x.iter().chain(y).all(|v| v.is_finite()) {
                 continue;
             }
             let mut n2 = 0.0;
             for q in 0..c {
                 let d = x[q] - y[q];
-                diff[p * c + q] = d;
                 n2 += d * d;
                 kabs += d.abs();
                 mean[q] += d;
-                sx += x[q];
-                sy += y[q];
-                sxx += x[q] * x[q];
-                syy += y[q] * y[q];
-                sxy += x[q] * y[q];
-                m += 1.0;
+                all.add(x[q], y[q]);
             }
             abs[p] = n2.sqrt();
             kc += 1;
@@ -124,9 +185,6 @@ pub fn compare(a: &ImageData, b: &ImageData, name: &str) -> Result<(Comparison, 
         });
     }
     let nan_if_empty = |v: f64| if cells > 0 { v } else { f64::NAN };
-    let m = m.max(1.0);
-    let cov = sxy / m - sx * sy / (m * m);
-    let (vx, vy) = (sxx / m - (sx / m).powi(2), syy / m - (sy / m).powi(2));
     let stats = Comparison {
         array: name.into(),
         components: c,
@@ -135,8 +193,9 @@ pub fn compare(a: &ImageData, b: &ImageData, name: &str) -> Result<(Comparison, 
         rms: nan_if_empty((sq / cells.max(1) as f64).sqrt()),
         mean_abs: nan_if_empty(sabs / (cells * c).max(1) as f64),
         mean: mean.iter().map(|s| nan_if_empty(s / cells.max(1) as f64)).collect(),
-        correlation: if vx > 0.0 && vy > 0.0 { cov / (vx * vy).sqrt() } else { f64::NAN },
+        correlation: all.correlation(),
         slices,
+        per_component: each.iter().map(Sums::component).collect(),
     };
     let img = ImageData {
         origin: a.origin,
@@ -192,5 +251,28 @@ mod tests {
         b.spacing[2] = 2.0;
         assert!(compare(&a, &b, "velocity").unwrap_err().to_string().contains("grids differ"));
         assert!(compare(&a, &a, "speed").unwrap_err().to_string().contains("no array `speed`"));
+    }
+
+    #[test]
+    fn a_two_view_field_is_compared_per_component() {
+        // Only w determined (as two views give): no magnitude, but w's statistics.
+        let mut a = field([0.0, 0.0, 0.5]);
+        for p in 0..24 {
+            a.arrays[0].values[3 * p] = f64::NAN;
+            a.arrays[0].values[3 * p + 1] = f64::NAN;
+        }
+        a.arrays[0].values[3 * 5 + 2] = f64::NAN;
+        let (s, d) = compare(&a, &field([0.0; 3]), "velocity").unwrap();
+        assert!(s.cells == 0 && s.rms.is_nan());
+        assert_eq!(s.per_component.iter().map(|q| q.cells).collect::<Vec<_>>(), vec![0, 0, 23]);
+        let w = &s.per_component[2];
+        assert!((w.rms - 0.5).abs() < 1e-12 && (w.mean - 0.5).abs() < 1e-12 && (w.correlation - 1.0).abs() < 1e-12);
+        assert!(s.per_component[0].rms.is_nan() && s.per_component[0].correlation.is_nan());
+        assert_eq!(d.arrays[0].values[3 * 7 + 2], 0.5);
+        assert!(
+            d.arrays[0].values[3 * 7].is_nan()
+                && d.arrays[0].values[3 * 5 + 2].is_nan()
+                && d.arrays[1].values[7].is_nan()
+        );
     }
 }

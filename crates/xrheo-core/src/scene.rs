@@ -571,38 +571,48 @@ fn spread(f: &mut Array2<f64>, dr: f64, dc: f64, weight: f64) {
     }
 }
 
-/// The displacement PDF of the *grains* one window holds in the frame pairs a correlation
+/// The displacement PDFs of the *grains* that windows hold in the frame pairs a correlation
 /// uses: the truth the deconvolution can reach, where [`exact_pdf`] is the continuum truth
 /// of the thesis (Fig. 3.8b) that a finite packing only samples.
 ///
-/// The scene is replayed to each frame `t` of `starts` (the pairs' first frames). Under
-/// `C = A * f` each grain enters f with the weight of its own term in the window's
-/// auto-correlation at zero shift, `∫_W p_i(x)² dx` with `p_i` its projected chord (the
-/// cross terms between grains are what the model leaves out); a grain's chord is taken as
-/// that of the sphere of equal volume, sampled on a 24 × 24 grid over its projected disc,
-/// and its displacement is its velocity times `lag_time`. Each pair's distribution is
-/// normalised before the pairs are averaged, as the correlations are. Displacements
-/// outside the `(2m+1)²` support are dropped; the result sums to 1, or is all zero when no
-/// grain touches the window.
+/// The scene is replayed once to each frame `t` of `starts` (the pairs' first frames, as
+/// [`crate::correlate::pair_starts`] gives them). Under `C = A * f` each grain enters a
+/// window's f with the weight of its own term in the window's auto-correlation at zero
+/// shift, `∫_W p_i(x)² dx` with `p_i` its projected chord (the cross terms between grains are
+/// what the model leaves out). A grain's chord is that of the sphere of equal volume,
+/// sampled on a 24 × 24 grid over its projected disc; its displacement is its velocity times
+/// `lag_time`. Each pair's distribution is normalised before the pairs are averaged, as the
+/// correlations are. Displacements outside the `(2m+1)²` support are dropped; each result
+/// sums to 1, or is all zero when no grain touches its window (`window` pixels square
+/// around each of `centers`).
 ///
 /// # Errors
 /// As [`pack`].
-pub fn grain_pdf(
+pub fn grain_pdfs(
     spec: &SceneSpec,
     view: &View,
-    center: (f64, f64),
+    centers: &[(f64, f64)],
     window: f64,
     m: usize,
     lag_time: f64,
     starts: &[usize],
-) -> Result<Array2<f64>> {
+) -> Result<Vec<Array2<f64>>> {
+    const G: usize = 24;
     let n = 2 * m + 1;
-    let mut out = Array2::<f64>::zeros((n, n));
+    let mut out = vec![Array2::<f64>::zeros((n, n)); centers.len()];
     let (cu, ru) = view.in_plane();
     let ps = view.pixel_size;
     let mut particles = pack(spec)?;
     let last = starts.iter().copied().max().unwrap_or(0);
-    let g = 24;
+    // Offsets (in radii) and chord² (in radii²) of the disc samples.
+    let samples: Vec<(f64, f64, f64)> = (0..G * G)
+        .map(|k| {
+            let (u, v) = (2.0 * ((k / G) as f64 + 0.5) / G as f64 - 1.0, 2.0 * ((k % G) as f64 + 0.5) / G as f64 - 1.0);
+            (u, v, 4.0 * (1.0 - u * u - v * v).max(0.0))
+        })
+        .filter(|s| s.2 > 0.0)
+        .collect();
+    let h = 0.5 * window;
     for t in 0..=last {
         if t > 0 {
             advance(spec, &mut particles, spec.dt);
@@ -610,33 +620,40 @@ pub fn grain_pdf(
         if !starts.contains(&t) {
             continue;
         }
-        let mut f = Array2::<f64>::zeros((n, n));
+        let mut fs = vec![Array2::<f64>::zeros((n, n)); centers.len()];
         for p in &particles {
             let r = (0.75 * p.shape.volume() / std::f64::consts::PI).cbrt() / ps;
             let x = Vector3::from(p.pos);
             let (pr, pc) = view.to_pixel(&x);
-            let mut weight = 0.0;
-            for a in 0..g {
-                for b in 0..g {
-                    let (u, v) =
-                        (r * (2.0 * (a as f64 + 0.5) / g as f64 - 1.0), r * (2.0 * (b as f64 + 0.5) / g as f64 - 1.0));
-                    let inside = (pr + u - center.0).abs() < 0.5 * window && (pc + v - center.1).abs() < 0.5 * window;
-                    weight += if inside { 4.0 * (r * r - u * u - v * v).max(0.0) } else { 0.0 };
+            let d = spec.velocity(&x) * lag_time / ps;
+            for (f, &(wr, wc)) in fs.iter_mut().zip(centers) {
+                let (dr, dc) = ((pr - wr).abs(), (pc - wc).abs());
+                if dr >= h + r || dc >= h + r {
+                    continue;
+                }
+                let all_in = dr + r < h && dc + r < h;
+                let weight: f64 = samples
+                    .iter()
+                    .filter(|(u, v, _)| all_in || ((pr + r * u - wr).abs() < h && (pc + r * v - wc).abs() < h))
+                    .map(|s| s.2 * r * r)
+                    .sum();
+                if weight > 0.0 {
+                    spread(f, d.dot(&ru), d.dot(&cu), weight);
                 }
             }
-            if weight > 0.0 {
-                let d = spec.velocity(&x) * lag_time / ps;
-                spread(&mut f, d.dot(&ru), d.dot(&cu), weight);
+        }
+        for (o, f) in out.iter_mut().zip(&fs) {
+            let s = f.sum();
+            if s > 0.0 {
+                o.scaled_add(1.0 / (s * starts.len() as f64), f);
             }
         }
-        let s = f.sum();
-        if s > 0.0 {
-            out.scaled_add(1.0 / (s * starts.len() as f64), &f);
-        }
     }
-    let s = out.sum();
-    if s > 0.0 {
-        out /= s;
+    for o in &mut out {
+        let s = o.sum();
+        if s > 0.0 {
+            *o /= s;
+        }
     }
     Ok(out)
 }
@@ -724,7 +741,7 @@ mod tests {
             "name='x'\nbeam='+X'\ncolumns='+Y'\nrows='-Z'\npixel_size=0.1\norigin=[-10.0,10.0]\nsize=[200,200]",
         )
         .unwrap();
-        let f = grain_pdf(&s, &view, (100.0, 100.0), 200.0, 6, 0.1, &[0, 2]).unwrap();
+        let f = grain_pdfs(&s, &view, &[(100.0, 100.0)], 200.0, 6, 0.1, &[0, 2]).unwrap().remove(0);
         assert!((f.sum() - 1.0).abs() < 1e-12);
         assert!(f.row(6).sum() > 1.0 - 1e-12, "no motion along rows");
         // Grains sample the depth: their mean is near the continuum's 2 px, not equal to it.
@@ -734,8 +751,11 @@ mod tests {
             .map(|((_, j), v)| (j as f64 - 6.0) * v)
             .sum();
         assert!((cont - 2.0).abs() < 0.02 && (mean - 2.0).abs() < 0.3 && mean != cont, "{mean} vs {cont}");
-        // A window beyond the packing holds no grain.
+        // A window beyond the packing holds no grain; one window among others is unchanged.
         let far = View { size: [400, 400], ..view };
-        assert_eq!(grain_pdf(&s, &far, (350.0, 350.0), 40.0, 6, 0.1, &[0]).unwrap().sum(), 0.0);
+        let fs = grain_pdfs(&s, &far, &[(350.0, 350.0), (100.0, 100.0)], 40.0, 6, 0.1, &[0]).unwrap();
+        assert_eq!(fs[0].sum(), 0.0);
+        let one = grain_pdfs(&s, &far, &[(100.0, 100.0)], 40.0, 6, 0.1, &[0]).unwrap();
+        assert_eq!(fs[1], one[0]);
     }
 }

@@ -29,20 +29,36 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     let (s, diff) = compare(&fa, &fb, &a.array)
         .map_err(|e| anyhow::Error::new(e).context(format!("comparing {} with {}", a.a.display(), a.b.display())))?;
     vtk::write_vti(&a.out, &diff)?;
-    if s.cells == 0 {
+    let any = s.per_component.iter().any(|q| q.cells > 0);
+    if !any {
         eprintln!("warning: no point has finite values in both fields: nothing was compared");
+    } else if s.cells == 0 {
+        eprintln!(
+            "warning: no point has all {} components finite in both fields (a two-view match determines one): compared per component only",
+            s.components
+        );
     }
-    p.say(&format!(
-        "{}: {} of {} points compared; RMS |a − b| {:.4}, mean |a − b| {:.4}, mean a − b {:?}, correlation {:.4}; wrote {}",
-        a.array,
-        s.cells,
-        s.points,
-        s.rms,
-        s.mean_abs,
-        s.mean.iter().map(|m| (m * 1e4).round() / 1e4).collect::<Vec<_>>(),
-        s.correlation,
-        a.out.display()
-    ));
+    if s.cells > 0 {
+        p.say(&format!(
+            "{}: {} of {} points compared; RMS |a − b| {:.4}, mean |a − b| {:.4}, mean a − b {:?}, correlation {:.4}",
+            a.array,
+            s.cells,
+            s.points,
+            s.rms,
+            s.mean_abs,
+            s.mean.iter().map(|m| (m * 1e4).round() / 1e4).collect::<Vec<_>>(),
+            s.correlation,
+        ));
+    }
+    if s.components > 1 {
+        for (q, c) in s.per_component.iter().enumerate().filter(|(_, c)| c.cells > 0) {
+            p.say(&format!(
+                "  component {q}: {} points; RMS a − b {:.4}, mean a − b {:.4}, correlation {:.4}",
+                c.cells, c.rms, c.mean, c.correlation
+            ));
+        }
+    }
+    p.say(&format!("wrote {}", a.out.display()));
     if a.json {
         println!("{}", serde_json::json!({ "command": "compare", "a": a.a, "b": a.b, "comparison": s }));
     }

@@ -197,22 +197,33 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     let errs: Vec<f64> = (0..3).map(|c| rms_difference(&rec.velocity, &truth, c).0 / vmax).collect();
     let usable: usize = dec.iter().map(|d| d.pdfs.pdfs.iter().filter(|p| p.is_some()).count()).sum();
     let windows: usize = dec.iter().map(|d| d.pdfs.windows.len()).sum();
-    let pdf_mean_err = {
-        // Per-window mean velocity against the truth averaged along the beam (exact PDF mean).
-        let (mut s, mut k) = (0.0, 0usize);
+    // Per-window mean velocity against two truths: the flow averaged along the beam (the
+    // exact PDF of the thesis) and the grains each window holds in the pairs used (what the
+    // correlations can see); the difference between the two is the packing's sampling.
+    let (pdf_mean_err, pdf_grain_err) = {
+        let m = (vmax * sf.scene.dt / ps).ceil() as usize + 2;
+        let (mut s, mut g, mut k) = (0.0, 0.0, 0usize);
         for d in &dec {
-            for (w, pdf) in d.pdfs.windows.iter().zip(&d.pdfs.pdfs) {
+            let lag = d.pdfs.pdfs.iter().flatten().map(|q| q.lag).next().unwrap_or(1);
+            let lag_time = lag as f64 * sf.scene.dt;
+            let starts = xrheo_core::correlate::pair_starts(sf.scene.frames, lag, dargs.pairs.unwrap_or(20))?;
+            let centers: Vec<_> = d.pdfs.windows.iter().map(|w| w.center).collect();
+            let grains = xrheo_core::scene::grain_pdfs(&sf.scene, &d.pdfs.view, &centers, 60.0, m, lag_time, &starts)?;
+            for ((w, pdf), gf) in d.pdfs.windows.iter().zip(&d.pdfs.pdfs).zip(grains) {
                 if let Some(pdf) = pdf {
-                    let m = (vmax * sf.scene.dt / ps).ceil() as usize + 2;
-                    let ex = xrheo_core::scene::exact_pdf(&sf.scene, &d.pdfs.view, w.center, 60.0, m, sf.scene.dt);
-                    let ep = xrheo_core::pdf::Pdf { f: ex, ..pdf.clone() };
-                    let (a1, b1) = (pdf.mean_velocity(), ep.mean_velocity());
-                    s += (0..3).map(|i| (a1[i] - b1[i]).powi(2)).sum::<f64>();
+                    let ex = xrheo_core::scene::exact_pdf(&sf.scene, &d.pdfs.view, w.center, 60.0, m, lag_time);
+                    let a1 = pdf.mean_velocity();
+                    let sq = |f: Array2<f64>| {
+                        let b1 = xrheo_core::pdf::Pdf { f, ..pdf.clone() }.mean_velocity();
+                        (0..3).map(|i| (a1[i] - b1[i]).powi(2)).sum::<f64>()
+                    };
+                    s += sq(ex);
+                    g += sq(gf);
                     k += 1;
                 }
             }
         }
-        (s / k.max(1) as f64).sqrt() / vmax
+        ((s / k.max(1) as f64).sqrt() / vmax, (g / k.max(1) as f64).sqrt() / vmax)
     };
     let panels_data: Vec<(String, Array2<f64>)> = (0..3)
         .flat_map(|c| {
@@ -245,7 +256,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
          Cylinder R = {r} mm, {} grains of 1.5 mm, {frames} frames of {npx}² px at {ps} mm/px per view, {ng}³ grid, 60 px windows, 20 pairs.\n\n\
          | stage | result | seconds |\n|---|---|---|\n\
          | project | 3 stacks of {frames} frames | {t_project:.1} |\n\
-         | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max | {t_dec:.1} |\n\
+         | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max; vs the grains' PDF (the window's own grains in the 20 pairs): {pdf_grain_err:.3} | {t_dec:.1} |\n\
          | match | RMS error / v_max: u {:.3}, v {:.3}, w {:.3} | {t_match:.1} |\n\n![velocity slices](three_view/velocity_mid_height.png)\n\n![velocity errors](three_view/velocity_error_mid_height.png)\n\n",
         sf.scene.grains.count, errs[0], errs[1], errs[2]
     ));
@@ -285,7 +296,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     }
     report.insert(
         "three_view".into(),
-        serde_json::json!({ "rms_over_vmax": { "u": errs[0], "v": errs[1], "w": errs[2] }, "slope_ratio": { "truth": m_truth, "matched": m_rec }, "pdf_mean_error_over_vmax": pdf_mean_err, "windows": windows, "usable": usable,
+        serde_json::json!({ "rms_over_vmax": { "u": errs[0], "v": errs[1], "w": errs[2] }, "slope_ratio": { "truth": m_truth, "matched": m_rec }, "pdf_mean_error_over_vmax": pdf_mean_err, "pdf_grain_error_over_vmax": pdf_grain_err, "windows": windows, "usable": usable,
             "seconds": { "project": t_project, "deconvolve": t_dec, "match": t_match }, "warnings": warnings }),
     );
     fabric_demo(a, p, &mut md, &mut report)?;
