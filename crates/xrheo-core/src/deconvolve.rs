@@ -26,6 +26,7 @@
 
 use crate::error::{Error, Result};
 use ndarray::{Array2, ArrayView2, s};
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
 use serde::{Deserialize, Serialize};
@@ -494,15 +495,27 @@ pub(crate) fn project_simplex(v: &mut [f64]) {
 
 /// `K` and `Kᵀ` by FFT: the full convolution of f with A on a P-grid large enough that
 /// nothing wraps (`P ≥ n + 2k`), cropped to the fitted region at `off`.
+///
+/// Real-to-complex transforms along rows (P₁/2 + 1 columns of the spectrum, not P₁), and
+/// both directions pruned to the rows that hold data: the forward transform of `f` runs
+/// only its n₀ rows (the others are zero), the inverse only the rows read back (the fitted
+/// region for `K f`, the support for `Kᵀ r`). Per gradient that is about a third of the
+/// work of full complex 2-D transforms.
 struct Conv {
     p: [usize; 2],
-    n: [usize; 2],
+    /// Columns of the half spectrum, `P₁/2 + 1`.
+    h: usize,
     off: [usize; 2],
-    len: [usize; 2],
+    /// Â on the half spectrum, rows × `h`.
     ahat: Vec<Complex64>,
-    fwd: [Arc<dyn Fft<f64>>; 2],
-    inv: [Arc<dyn Fft<f64>>; 2],
-    buf: Vec<Complex64>,
+    r2c: Arc<dyn RealToComplex<f64>>,
+    c2r: Arc<dyn ComplexToReal<f64>>,
+    col_fwd: Arc<dyn Fft<f64>>,
+    col_inv: Arc<dyn Fft<f64>>,
+    spec: Vec<Complex64>,
+    row: Vec<f64>,
+    row_c: Vec<Complex64>,
+    /// The half spectrum transposed: one column after another.
     col: Vec<Complex64>,
     scratch: Vec<Complex64>,
     /// `max |Â|²` = ‖K‖² bound (the fitted region is a restriction of the full convolution).
@@ -514,91 +527,106 @@ impl Conv {
         let n = pr.n();
         let (kh, kw) = pr.a.dim();
         let fast = crate::correlate::fast_len;
-        let p = [fast(n[0] + kh - 1), fast(n[1] + kw - 1)];
-        let mut planner = FftPlanner::<f64>::new();
-        let fwd = [planner.plan_fft_forward(p[0]), planner.plan_fft_forward(p[1])];
-        let inv = [planner.plan_fft_inverse(p[0]), planner.plan_fft_inverse(p[1])];
-        let sl = fwd.iter().chain(inv.iter()).map(|f| f.get_inplace_scratch_len()).max().unwrap_or(0);
-        let (ch, cw) = pr.c.dim();
+        // Rows of even length: the real transform is cheapest there.
+        let p = [fast(n[0] + kh - 1), 2 * fast((n[1] + kw).div_ceil(2))];
+        let h = p[1] / 2 + 1;
+        let mut rp = RealFftPlanner::<f64>::new();
+        let mut cp = FftPlanner::<f64>::new();
+        let (r2c, c2r) = (rp.plan_fft_forward(p[1]), rp.plan_fft_inverse(p[1]));
+        let (col_fwd, col_inv) = (cp.plan_fft_forward(p[0]), cp.plan_fft_inverse(p[0]));
+        let sl = [
+            r2c.get_scratch_len(),
+            c2r.get_scratch_len(),
+            col_fwd.get_inplace_scratch_len(),
+            col_inv.get_inplace_scratch_len(),
+        ]
+        .into_iter()
+        .max()
+        .unwrap_or(0);
         let mut g = Conv {
             p,
-            n,
+            h,
             off: pr.off,
-            len: [ch, cw],
-            ahat: vec![Complex64::default(); p[0] * p[1]],
-            fwd,
-            inv,
-            buf: vec![Complex64::default(); p[0] * p[1]],
-            col: vec![Complex64::default(); p[0]],
+            ahat: Vec::new(),
+            r2c,
+            c2r,
+            col_fwd,
+            col_inv,
+            spec: vec![Complex64::default(); p[0] * h],
+            row: vec![0.0; p[1]],
+            row_c: vec![Complex64::default(); h],
+            col: vec![Complex64::default(); p[0] * h],
             scratch: vec![Complex64::default(); sl],
             lmax: 0.0,
         };
-        let mut a = vec![Complex64::default(); p[0] * p[1]];
-        for ((u0, u1), &v) in pr.a.indexed_iter() {
-            a[u0 * p[1] + u1].re = v;
-        }
-        g.fft2(&mut a, true);
-        g.lmax = a.iter().map(|z| z.norm_sqr()).fold(0.0, f64::max);
-        g.ahat = a;
+        g.forward(pr.a.view(), [0, 0]);
+        g.ahat = g.spec.clone();
+        g.lmax = g.ahat.iter().map(|z| z.norm_sqr()).fold(0.0, f64::max);
         g
     }
-    fn fft2(&mut self, x: &mut [Complex64], forward: bool) {
-        let [p0, p1] = self.p;
-        let (a, b) = if forward { (&self.fwd[0], &self.fwd[1]) } else { (&self.inv[0], &self.inv[1]) };
-        for row in x.chunks_mut(p1) {
-            b.process_with_scratch(row, &mut self.scratch);
-        }
-        for j in 0..p1 {
-            for i in 0..p0 {
-                self.col[i] = x[i * p1 + j];
+    /// Spectrum of `x` placed at `at` on the zero P-grid, into `spec`.
+    fn forward(&mut self, x: ArrayView2<f64>, at: [usize; 2]) {
+        let h = self.h;
+        self.spec.fill(Complex64::default());
+        for i in 0..x.nrows() {
+            self.row.fill(0.0);
+            for (j, &v) in x.row(i).iter().enumerate() {
+                self.row[at[1] + j] = v;
             }
-            a.process_with_scratch(&mut self.col, &mut self.scratch);
-            for i in 0..p0 {
-                x[i * p1 + j] = self.col[i];
+            let r = at[0] + i;
+            // Only a length mismatch can fail, and the buffers are sized by the plan.
+            let _ = self.r2c.process_with_scratch(&mut self.row, &mut self.spec[r * h..(r + 1) * h], &mut self.scratch);
+        }
+        self.columns(true);
+    }
+    /// The 1-D transforms along every column of the half spectrum: transposed into `col`
+    /// so that one call transforms them all, then back.
+    fn columns(&mut self, forward: bool) {
+        let (h, p0) = (self.h, self.p[0]);
+        let plan = if forward { &self.col_fwd } else { &self.col_inv };
+        for (i, row) in self.spec.chunks_exact(h).enumerate() {
+            for (j, &z) in row.iter().enumerate() {
+                self.col[j * p0 + i] = z;
+            }
+        }
+        plan.process_with_scratch(&mut self.col, &mut self.scratch);
+        for (i, row) in self.spec.chunks_exact_mut(h).enumerate() {
+            for (j, z) in row.iter_mut().enumerate() {
+                *z = self.col[j * p0 + i];
+            }
+        }
+    }
+    /// Multiplies `spec` by Â (or its conjugate), transforms back, and writes the real part
+    /// of rows `at.0 ..`, columns `at.1 ..` (scaled) into `out`.
+    fn back(&mut self, conj: bool, at: [usize; 2], out: &mut Array2<f64>) {
+        let h = self.h;
+        for (z, a) in self.spec.iter_mut().zip(self.ahat.iter()) {
+            *z *= if conj { a.conj() } else { *a };
+        }
+        self.columns(false);
+        let scale = 1.0 / (self.p[0] * self.p[1]) as f64;
+        let (rows, cols) = out.dim();
+        for i in 0..rows {
+            let r = at[0] + i;
+            self.row_c.copy_from_slice(&self.spec[r * h..(r + 1) * h]);
+            // The spectrum of a real row is Hermitian: DC and Nyquist are real up to rounding.
+            self.row_c[0].im = 0.0;
+            self.row_c[h - 1].im = 0.0;
+            let _ = self.c2r.process_with_scratch(&mut self.row_c, &mut self.row, &mut self.scratch);
+            for j in 0..cols {
+                out[[i, j]] = self.row[at[1] + j] * scale;
             }
         }
     }
     /// `out = K f` (fitted region).
     fn apply(&mut self, f: &Array2<f64>, out: &mut Array2<f64>) {
-        let [p0, p1] = self.p;
-        let mut buf = std::mem::take(&mut self.buf);
-        buf.iter_mut().for_each(|z| *z = Complex64::default());
-        for ((i, j), &v) in f.indexed_iter() {
-            buf[i * p1 + j].re = v;
-        }
-        self.fft2(&mut buf, true);
-        for (z, a) in buf.iter_mut().zip(self.ahat.iter()) {
-            *z *= a;
-        }
-        self.fft2(&mut buf, false);
-        let scale = 1.0 / (p0 * p1) as f64;
-        for u in 0..self.len[0] {
-            for v in 0..self.len[1] {
-                out[[u, v]] = buf[(u + self.off[0]) * p1 + v + self.off[1]].re * scale;
-            }
-        }
-        self.buf = buf;
+        self.forward(f.view(), [0, 0]);
+        self.back(false, self.off, out);
     }
     /// `out = Kᵀ r`: the correlation of r (placed at `off`) with A.
     fn adjoint(&mut self, r: &Array2<f64>, out: &mut Array2<f64>) {
-        let [p0, p1] = self.p;
-        let mut buf = std::mem::take(&mut self.buf);
-        buf.iter_mut().for_each(|z| *z = Complex64::default());
-        for ((u, v), &x) in r.indexed_iter() {
-            buf[(u + self.off[0]) * p1 + v + self.off[1]].re = x;
-        }
-        self.fft2(&mut buf, true);
-        for (z, a) in buf.iter_mut().zip(self.ahat.iter()) {
-            *z *= a.conj();
-        }
-        self.fft2(&mut buf, false);
-        let scale = 1.0 / (p0 * p1) as f64;
-        for i in 0..self.n[0] {
-            for j in 0..self.n[1] {
-                out[[i, j]] = buf[i * p1 + j].re * scale;
-            }
-        }
-        self.buf = buf;
+        self.forward(r.view(), self.off);
+        self.back(true, [0, 0], out);
     }
 }
 
@@ -789,6 +817,40 @@ mod tests {
         let qp = deconvolve(a.view(), c.view(), &set).unwrap();
         let rel = (fast.objective - qp.objective) / qp.objective;
         assert!(rel.abs() < 1e-4, "fast {} vs clarabel {}", fast.objective, qp.objective);
+    }
+
+    #[test]
+    fn fft_operator_matches_the_direct_convolution_and_its_adjoint() {
+        // Valid and full models, square and oblong supports, and the 1-D problem.
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for (shape, support, kernel) in [
+            ((25, 25), 4, None),
+            ((25, 25), 6, Some(5)),
+            ((31, 21), 5, Some(3)),
+            ((1, 41), 7, Some(9)),
+            ((1, 41), 9, None),
+        ] {
+            let a = Array2::from_shape_fn(shape, |_| rnd());
+            let c = Array2::from_shape_fn(shape, |_| rnd());
+            let set = DeconvolveSettings { support: Support::Fixed(support), kernel, ..Default::default() };
+            let p = problem(a.view(), c.view(), &set).unwrap();
+            let n = p.n();
+            let f = Array2::from_shape_fn((n[0], n[1]), |_| rnd());
+            let r = Array2::from_shape_fn(p.c.dim(), |_| rnd());
+            let mut op = Conv::new(&p);
+            let (mut kf, mut ktr) = (Array2::zeros(p.c.dim()), Array2::zeros((n[0], n[1])));
+            op.apply(&f, &mut kf);
+            op.adjoint(&r, &mut ktr);
+            let direct = p.apply(&f);
+            let err = (&kf - &direct).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(err < 1e-12, "{shape:?} M {support} K {kernel:?}: K f off by {err}");
+            let (lhs, rhs) = ((&kf * &r).sum(), (&f * &ktr).sum());
+            assert!((lhs - rhs).abs() < 1e-11 * lhs.abs().max(1.0), "{shape:?}: <Kf, r> {lhs} vs <f, Kᵀr> {rhs}");
+        }
     }
 
     #[test]
