@@ -33,17 +33,22 @@ fn tiff_stack_regressions_are_errors() {
     }
 }
 
+/// `natoms-9e17.dump` claims 9·10¹⁷ atoms: the parser once reserved memory for them before
+/// reading a line (found by reading the code while fuzzing); now it is a line-numbered error.
 #[test]
-fn dump_regressions_are_errors_or_frames() {
-    for f in inputs("dump") {
+fn dump_regressions_are_errors() {
+    let files = inputs("dump");
+    assert!(!files.is_empty());
+    for f in files {
         let text = String::from_utf8_lossy(&std::fs::read(&f).unwrap()).into_owned();
-        match parse_dump(&text, &f, 1.0) {
-            Ok(frames) => assert!(!frames.is_empty()),
-            Err(e) => eprintln!("{e}"),
-        }
+        let msg = parse_dump(&text, &f, 1.0).expect_err("a corrupt dump must be an error").to_string();
+        assert!(msg.contains(&*f.to_string_lossy()), "the message names the file: {msg}");
+        eprintln!("{msg}");
     }
 }
 
+/// Fuzzing has found no crashing configuration yet, so `fuzz/regressions/config/` is empty
+/// and this replays nothing until it does.
 #[test]
 fn config_regressions_are_errors_or_valid() {
     for f in inputs("config") {
