@@ -145,7 +145,7 @@ fn matching_sweep(
 
 /// Against the number of random paths (best 50).
 fn matching(rows: &mut Vec<String>) -> Vec<TradePoint> {
-    let sets: Vec<MatchSettings> = [100usize, 300, 1000, 3000, 10000]
+    let sets: Vec<MatchSettings> = [100usize, 300, 1000, 3000, 10000, 20000]
         .iter()
         .map(|&paths| MatchSettings { paths, best: 50.min(paths), ..Default::default() })
         .collect();
