@@ -201,11 +201,12 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     // exact PDF of the thesis) and the grains each window holds in the pairs used (what the
     // correlations can see); the difference between the two is the packing's sampling.
     let (pdf_mean_err, pdf_grain_err) = {
-        let m = (vmax * sf.scene.dt / ps).ceil() as usize + 2;
         let (mut s, mut g, mut k) = (0.0, 0.0, 0usize);
         for d in &dec {
             let lag = d.pdfs.pdfs.iter().flatten().map(|q| q.lag).next().unwrap_or(1);
             let lag_time = lag as f64 * sf.scene.dt;
+            // A support that holds the fastest motion over one lag, plus 2 px.
+            let m = (vmax * lag_time / ps).ceil() as usize + 2;
             let starts = xrheo_core::correlate::pair_starts(sf.scene.frames, lag, dargs.pairs.unwrap_or(20))?;
             let centers: Vec<_> = d.pdfs.windows.iter().map(|w| w.center).collect();
             let grains = xrheo_core::scene::grain_pdfs(&sf.scene, &d.pdfs.view, &centers, 60.0, m, lag_time, &starts)?;
