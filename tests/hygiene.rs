@@ -70,7 +70,7 @@ proptest! {
             prop_assert!(all_finite(&d.f), "f has a non-finite value: {:?}", d.status);
             prop_assert!(d.f.iter().all(|&v| v >= -1e-9));
             prop_assert!((d.f.sum() - 1.0).abs() < 1e-6, "mass {}", d.f.sum());
-            prop_assert!(d.objective.is_finite() && d.residual.is_finite() && d.edge_mass.is_finite());
+            prop_assert!(d.objective.is_finite() && d.residual.is_finite() && d.edge_mass.is_finite() && d.edge_peak.is_finite());
         }
     }
 

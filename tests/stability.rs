@@ -135,8 +135,13 @@ fn motion_beyond_the_support_is_warned_about() {
     // 9 px per frame against a ±4 px support: mass piles on the edge.
     let r = run(&grains(9, 0.0), 4);
     assert!(r.edge.iter().filter(|e| **e).count() >= 7, "{:?}", r.edge);
-    let w = r.warnings.iter().find(|w| w.contains("support edge")).expect("an edge warning");
+    let w = r.warnings.iter().find(|w| w.contains("motion beyond the support")).expect("an edge warning");
     assert!(w.contains("larger --support"), "{w}");
+    assert!(r.edge_noise.iter().all(|e| !e), "a pile-up read as noise: {:?}", r.edge_noise);
+    // The same grains moving 2 px, well inside the support: no pile-up anywhere.
+    let r = run(&grains(2, 0.0), 4);
+    assert!(r.edge.iter().all(|e| !e), "{:?}", r.edge);
+    assert!(!r.warnings.iter().any(|w| w.contains("motion beyond the support")), "{:?}", r.warnings);
 }
 
 #[test]

@@ -96,6 +96,18 @@ fn missing_stack_and_short_stack_and_grid_mismatch() {
         ],
     );
     assert_eq!(r.code, 0, "{}", r.stderr);
+    // The per-window edge diagnostics are in the file, one finite share per window. Read from
+    // a copy: HDF5 opens without O_CLOEXEC, and a child spawned meanwhile must not inherit a
+    // lock on the file the commands below use.
+    std::fs::copy(ex.join("pdfs.h5"), ex.join("readback.h5")).unwrap();
+    {
+        let f = hdf5::File::open(ex.join("readback.h5")).unwrap();
+        let v = f.group("views/x").unwrap();
+        let mass: Vec<f64> = v.dataset("edge_mass").unwrap().read_raw().unwrap();
+        let peak: Vec<f64> = v.dataset("edge_peak").unwrap().read_raw().unwrap();
+        assert_eq!(mass.len(), peak.len());
+        assert!(peak.iter().chain(&mass).all(|x| (0.0..=1.0).contains(x)), "{mass:?} {peak:?}");
+    }
     let other = std::fs::read_to_string(ex.join("experiment.toml")).unwrap().replacen(
         "    9,\n    9,\n    9,\n",
         "    7,\n    7,\n    7,\n",

@@ -160,6 +160,8 @@ pub struct Deconvolution {
     pub residual: f64,
     /// Probability on the outermost ring of the support.
     pub edge_mass: f64,
+    /// Highest density on the outermost ring over the highest anywhere ([`edge_peak`]).
+    pub edge_peak: f64,
     /// Wall-clock seconds.
     pub seconds: f64,
     /// Support half-widths M (rows, columns) used.
@@ -352,6 +354,7 @@ pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettin
             objective: 0.0,
             residual: 0.0,
             edge_mass: 0.0,
+            edge_peak: 0.0,
             seconds: 0.0,
             support: p.m,
             kernel: p.k,
@@ -363,6 +366,7 @@ pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettin
     };
     let (objective, residual) = p.objective(&f);
     let edge_mass = edge(&f);
+    let edge_peak = edge_peak(&f);
     Ok(Deconvolution {
         f,
         status,
@@ -370,19 +374,44 @@ pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettin
         objective,
         residual,
         edge_mass,
+        edge_peak,
         seconds: t0.elapsed().as_secs_f64(),
         support: p.m,
         kernel: p.k,
     })
 }
 
+/// Whether `(i, j)` is on the outermost ring of an `h × w` support (per non-trivial axis).
+fn on_edge(h: usize, w: usize, i: usize, j: usize) -> bool {
+    (h > 1 && (i == 0 || i == h - 1)) || (w > 1 && (j == 0 || j == w - 1))
+}
+
 /// Probability on the outermost ring of the support (per non-trivial axis).
 pub fn edge(f: &Array2<f64>) -> f64 {
     let (h, w) = f.dim();
-    f.indexed_iter()
-        .filter(|((i, j), _)| (h > 1 && (*i == 0 || *i == h - 1)) || (w > 1 && (*j == 0 || *j == w - 1)))
-        .map(|(_, v)| v)
-        .sum()
+    f.indexed_iter().filter(|((i, j), _)| on_edge(h, w, *i, *j)).map(|(_, v)| v).sum()
+}
+
+/// An edge peak at or above this share of the PDF's peak is a pile-up: motion beyond the
+/// support ([`edge_peak`]).
+pub const PILE_UP: f64 = 0.75;
+
+/// The highest probability on the support's outermost ring over the highest anywhere
+/// (0 for an all-zero f).
+///
+/// Why: when the motion runs beyond the support, the fit puts the missing mass on the
+/// nearest admissible shifts, so the edge holds the PDF's peak or close to it (1.0 in
+/// `tests/stability.rs`, 9 px per frame against ±4 px). A few per cent of probability on the
+/// edge also appears without any such motion: isolated points of noise fitted at the
+/// largest shifts, far below the peak (0.04–0.69 of it in the demo's scene (b), where a
+/// larger support made the PDFs worse, not better). Only the first is worth a larger
+/// support.
+pub fn edge_peak(f: &Array2<f64>) -> f64 {
+    let (h, w) = f.dim();
+    let (edge, all) = f
+        .indexed_iter()
+        .fold((0.0f64, 0.0f64), |(e, a), ((i, j), &v)| (if on_edge(h, w, i, j) { e.max(v) } else { e }, a.max(v)));
+    if all > 0.0 { edge / all } else { 0.0 }
 }
 
 fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
@@ -897,5 +926,29 @@ mod tests {
         let set = DeconvolveSettings { support: Support::Fixed(6), kernel: Some(4), ..Default::default() };
         let d = deconvolve(a.view(), c.view(), &set).unwrap();
         assert!(d.edge_mass > set.edge_mass, "edge mass {}", d.edge_mass);
+        assert!(d.edge_peak >= PILE_UP, "edge peak {}", d.edge_peak);
+        // The same motion inside the support: no pile-up.
+        let mut f_in = Array2::zeros((n + 8, n + 8));
+        f_in[[10, 13]] = 1.0;
+        let (a, c) = synth(&f_in, 16, 4, 1.2);
+        let d = deconvolve(a.view(), c.view(), &set).unwrap();
+        assert!(d.edge_peak < PILE_UP, "edge peak {}", d.edge_peak);
+    }
+
+    #[test]
+    fn an_isolated_edge_point_is_not_a_pile_up() {
+        // A PDF with its peak inside and 3 % in one edge point (the demo's noise spikes), and
+        // one whose peak density sits on the edge (truncated motion); and 1-D alike.
+        let mut f = Array2::zeros((9, 9));
+        f[[4, 4]] = 0.5;
+        f[[4, 5]] = 0.47;
+        f[[0, 7]] = 0.03;
+        assert!(edge(&f) > 0.02);
+        approx::assert_abs_diff_eq!(edge_peak(&f), 0.06, epsilon = 1e-12);
+        f[[4, 8]] = 0.4;
+        assert!(edge_peak(&f) >= PILE_UP, "{}", edge_peak(&f));
+        let line = Array2::from_shape_vec((1, 5), vec![0.0, 0.1, 0.2, 0.3, 0.4]).unwrap();
+        approx::assert_abs_diff_eq!(edge_peak(&line), 1.0);
+        approx::assert_abs_diff_eq!(edge_peak(&Array2::zeros((3, 3))), 0.0);
     }
 }

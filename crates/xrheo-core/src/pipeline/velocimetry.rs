@@ -2,7 +2,7 @@
 //! with the quality flags and warnings of DESIGN.md's failure regimes.
 
 use crate::correlate::{CorrelationSettings, correlate_stack, grid_windows};
-use crate::deconvolve::{Deconvolution, DeconvolveSettings, Status, deconvolve};
+use crate::deconvolve::{Deconvolution, DeconvolveSettings, PILE_UP, Status, deconvolve};
 use crate::error::Result;
 use crate::geom::{Grid, View};
 use crate::pdf::Pdf;
@@ -42,8 +42,12 @@ pub struct ViewDeconvolution {
     pub static_fraction: Vec<Option<f64>>,
     /// Per-window flags (empty = usable).
     pub flags: Vec<Option<Flag>>,
-    /// Per-window probability on the support edge above the warning level.
+    /// Per-window motion beyond the support: probability on the support edge above the
+    /// warning level, piled up to near the PDF's peak ([`crate::deconvolve::edge_peak`]).
     pub edge: Vec<bool>,
+    /// Per-window probability on the support edge above the warning level, but well below
+    /// the peak: a tail or noise fitted at the largest shifts, not a pile-up.
+    pub edge_noise: Vec<bool>,
     /// Warnings for the user, one line each.
     pub warnings: Vec<String>,
     /// Seconds spent normalising (the temporal-mean pass), correlating, deconvolving.
@@ -118,6 +122,7 @@ pub fn deconvolve_view(
     let mut flags = Vec::with_capacity(n);
     let mut pdfs = Vec::with_capacity(n);
     let mut edge = Vec::with_capacity(n);
+    let mut edge_noise = Vec::with_capacity(n);
     for ((w, c), r) in windows.iter().zip(&corrs).zip(&results) {
         let flag = if w.excluded.is_some() {
             Some(Flag::OutsideImage)
@@ -130,7 +135,9 @@ pub fn deconvolve_view(
         } else {
             None
         };
-        edge.push(r.as_ref().is_some_and(|d| d.edge_mass > dec.edge_mass && d.status != Status::NoData));
+        let heavy = r.as_ref().filter(|d| d.edge_mass > dec.edge_mass && d.status != Status::NoData);
+        edge.push(heavy.is_some_and(|d| d.edge_peak >= PILE_UP));
+        edge_noise.push(heavy.is_some_and(|d| d.edge_peak < PILE_UP));
         pdfs.push(match (&flag, r) {
             (None, Some(d)) => Some(Pdf {
                 f: d.f.clone(),
@@ -186,6 +193,15 @@ pub fn deconvolve_view(
             2 * m.max(1)
         ));
     }
+    let (k, w) = list(&|i| edge_noise[i]);
+    if k > 0 {
+        warnings.push(format!(
+            "view {}: {k} windows hold more than {:.0} % of their probability on the PDF support edge, but below {:.0} % of the PDF's peak: {w}; a tail or noise fitted at the largest shifts, not motion beyond the support (that piles up to the peak's height) — read their tails with care; a larger --support does not sharpen them",
+            view.name,
+            100.0 * dec.edge_mass,
+            100.0 * PILE_UP
+        ));
+    }
     Ok(ViewDeconvolution {
         pdfs: ViewPdfs { view: view.clone(), windows, pdfs },
         results,
@@ -193,6 +209,7 @@ pub fn deconvolve_view(
         static_fraction: corrs.iter().map(|c| c.static_fraction).collect(),
         flags,
         edge,
+        edge_noise,
         warnings,
         seconds: [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64()],
     })
