@@ -8,8 +8,14 @@ use xrheo_core::deconvolve::{DeconvolveSettings, Support};
 use xrheo_core::pipeline::velocimetry::{ViewDeconvolution, deconvolve_view};
 use xrheo_core::scene::{SceneSpec, exact_pdf, grain_pdfs};
 
-fn run(px: f64, hp: Option<f64>, dec: DeconvolveSettings) -> (SceneSpec, xrheo_core::geom::View, ViewDeconvolution) {
-    let (scene, v, grid) = layered_shear(px, 201);
+type Scene = (SceneSpec, xrheo_core::geom::View, xrheo_core::geom::Grid);
+
+fn run(
+    scene: Scene,
+    hp: Option<f64>,
+    dec: DeconvolveSettings,
+) -> (SceneSpec, xrheo_core::geom::View, ViewDeconvolution) {
+    let (scene, v, grid) = scene;
     let mut st = render(&scene, &v);
     let corr = CorrelationSettings {
         window: 180,
@@ -34,7 +40,11 @@ fn run(px: f64, hp: Option<f64>, dec: DeconvolveSettings) -> (SceneSpec, xrheo_c
 /// short of the issue's 0.05 px / 0.1 px bar against either. The assertions guard that.
 #[test]
 fn layered_shear_mean_and_spread_match_the_exact_pdf() {
-    let (scene, v, r) = run(8.0, Some(2.0), DeconvolveSettings { support: Support::Fixed(12), ..Default::default() });
+    let (scene, v, r) = run(
+        layered_shear(8.0, 201),
+        Some(2.0),
+        DeconvolveSettings { support: Support::Fixed(12), ..Default::default() },
+    );
     let starts = pair_starts(scene.frames, 1, 20).unwrap();
     let moments = |pdf: &xrheo_core::pdf::Pdf, f: &ndarray::Array2<f64>| {
         xrheo_core::pdf::Pdf { f: f.clone(), ..pdf.clone() }.moments_px()[1]
@@ -65,4 +75,36 @@ fn layered_shear_mean_and_spread_match_the_exact_pdf() {
     let [[cm, cs, cl], [gm, gs, gl]] = worst;
     assert!(cm < 0.25 && cs < 0.4 && cl < 0.7, "continuum: {cm} {cs} {cl}");
     assert!(gm < 0.15 && gs < 0.55 && gl < 0.8, "grains: {gm} {gs} {gl}");
+}
+
+/// The same grains, window and settings in a nearly rigid sub-pixel translation (4.3 px per
+/// lag, ±1 % through the depth): with one displacement per window the per-window mean and
+/// standard deviation meet issue 3's 0.05 px / 0.1 px with 20 pairs. Measured (2026-12-13):
+/// worst |mean error| 0.003 px, worst |std error| 0.059 px against the grains. What the
+/// layered shear adds is a spread of displacements through the depth; its shortfall comes
+/// with that spread, not with the rendering, correlation or solver. (At a whole-pixel 4.0 px
+/// the truth is one bin, std 0.14 px, and α = 0.01 spreads it to 0.54 px — the
+/// regulariser's own width; measured once with this scene, not asserted.)
+#[test]
+fn rigid_sub_pixel_translation_meets_the_mean_and_spread_bar() {
+    let (scene, v, r) =
+        run(translation(4.3, 201), Some(2.0), DeconvolveSettings { support: Support::Fixed(12), ..Default::default() });
+    let starts = pair_starts(scene.frames, 1, 20).unwrap();
+    let centers: Vec<_> = r.pdfs.windows.iter().map(|w| w.center).collect();
+    let truth = grain_pdfs(&scene, &v, &centers, 180.0, 12, scene.dt, &starts).unwrap();
+    let (mut wm, mut ws) = (0.0f64, 0.0f64);
+    for (i, w) in r.pdfs.windows.iter().enumerate() {
+        let Some(pdf) = &r.pdfs.pdfs[i] else { panic!("window {:?} unusable: {:?}", w.index, r.flags[i]) };
+        let [(mr, _), (mc, sc)] = pdf.moments_px();
+        let [_, (tm, ts)] = xrheo_core::pdf::Pdf { f: truth[i].clone(), ..pdf.clone() }.moments_px();
+        eprintln!(
+            "window {:?}: mean {mc:.3} px (truth {tm:.3}), std {sc:.3} px (truth {ts:.3}), rows {mr:+.3}",
+            w.index
+        );
+        assert!(mr.abs() < 0.05, "no motion along rows, got {mr}");
+        wm = wm.max((mc - tm).abs());
+        ws = ws.max((sc - ts).abs());
+    }
+    eprintln!("rigid 4.3 px: worst |mean error| {wm:.3} px, |std error| {ws:.3} px");
+    assert!(wm < 0.05 && ws < 0.1, "mean {wm}, std {ws}");
 }

@@ -54,6 +54,17 @@ pub fn layered_shear(px_per_lag: f64, frames: usize) -> (SceneSpec, xrheo_core::
     (scene, v, grid)
 }
 
+/// [`layered_shear`]'s box and grains in a nearly rigid translation: v_y is
+/// `px_per_lag` pixels per lag at the box centre and varies by ±1 % through the depth (a shear
+/// whose zero lies 1000 mm behind the box), so every window holds one sharp displacement.
+pub fn translation(px_per_lag: f64, frames: usize) -> (SceneSpec, xrheo_core::geom::View, Grid) {
+    let (mut scene, v, grid) = layered_shear(px_per_lag, frames);
+    let offset = -1000.0;
+    let rate = px_per_lag * v.pixel_size / scene.dt / (0.0 - offset);
+    scene.flows = vec![Flow::Shear { rate, flow: Axis::Y, gradient: Axis::X, offset }];
+    (scene, v, grid)
+}
+
 pub fn render(scene: &SceneSpec, v: &xrheo_core::geom::View) -> MemoryStack {
     let mut ps = pack(scene).unwrap();
     let mut frames = Vec::new();
