@@ -43,6 +43,10 @@ fn run(film: &Film, support: usize) -> ViewDeconvolution {
 }
 
 fn run_with(film: &Film, support: usize, normalisation: Normalisation) -> ViewDeconvolution {
+    run_settings(film, normalisation, DeconvolveSettings { support: Support::Fixed(support), ..Default::default() })
+}
+
+fn run_settings(film: &Film, normalisation: Normalisation, dec: DeconvolveSettings) -> ViewDeconvolution {
     let w = N + FRAMES * film.shift;
     let mut rnd = xorshift(0x9E37_79B9_7F4A_7C15);
     let mut att = Array2::<f64>::zeros((N, w));
@@ -75,7 +79,6 @@ fn run_with(film: &Film, support: usize, normalisation: Normalisation) -> ViewDe
     let view = common::view("x", "+X", "+Y", "-Z", 1.0, N, [0.0, 0.0, 0.0]);
     let grid = Grid { lower: [-1.0, -96.0, -96.0], upper: [1.0, 96.0, 96.0], cells: [1, 3, 3] };
     let corr = CorrelationSettings { window: 64, pairs: 20, max_shift: Some(16), normalisation, ..Default::default() };
-    let dec = DeconvolveSettings { support: Support::Fixed(support), ..Default::default() };
     deconvolve_view(&mut src, &view, &grid, 1.0, 1, &corr, &dec, &|_, _, _| {}).unwrap()
 }
 
@@ -142,6 +145,17 @@ fn motion_beyond_the_support_is_warned_about() {
     let r = run(&grains(2, 0.0), 4);
     assert!(r.edge.iter().all(|e| !e), "{:?}", r.edge);
     assert!(!r.warnings.iter().any(|w| w.contains("motion beyond the support")), "{:?}", r.warnings);
+}
+
+#[test]
+fn a_solve_stopped_short_is_excluded_with_advice() {
+    // Three iterations cannot certify an optimum: every window is flagged, none is a PDF.
+    let dec = DeconvolveSettings { support: Support::Fixed(6), max_iter: 3, ..Default::default() };
+    let r = run_settings(&grains(2, 0.0), Normalisation::Log, dec);
+    assert!(r.flags.iter().all(|f| *f == Some(Flag::NotConverged)), "{:?}", r.flags);
+    assert!(r.pdfs.pdfs.iter().all(|p| p.is_none()));
+    let w = r.warnings.iter().find(|w| w.contains("did not converge")).expect("a convergence warning");
+    assert!(w.contains("9 windows") && w.contains("--alpha") && w.contains("max_iter"), "{w}");
 }
 
 #[test]

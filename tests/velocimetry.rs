@@ -108,3 +108,62 @@ fn rigid_sub_pixel_translation_meets_the_mean_and_spread_bar() {
     eprintln!("rigid 4.3 px: worst |mean error| {wm:.3} px, |std error| {ws:.3} px");
     assert!(wm < 0.05 && ws < 0.1, "mean {wm}, std {ws}");
 }
+
+/// Issue 3's layered shear in the fully mixed limit: each of 800 pairs is rendered from its
+/// own packing, so no two pairs share a grain configuration, and the truth is the grains' PDF
+/// of each pair's packing, averaged. Why: in the streamed scene the grains never rearrange
+/// (pure advection, no diffusion), so the pair structure of co-moving neighbours never
+/// averages out; the errors of [`layered_shear_mean_and_spread_match_the_exact_pdf`] stall
+/// near 0.055 px with more frames. Here they fall as the pairs grow (worst mean / std:
+/// 0.059 / 0.290 px at 50 pairs, 0.036 / 0.164 at 200) and meet the 0.05 / 0.1 px bar at 800.
+/// Measured (2026-12-13, about 5 minutes on 2 cores, so not in CI): worst |mean error|
+/// 0.016 px, |std error| 0.050 px, mean bias −0.003 px.
+#[test]
+#[ignore = "about 5 minutes; run by hand: cargo test --release --test velocimetry -- --ignored"]
+fn layered_shear_over_independent_configurations_meets_the_bar() {
+    use xrheo_core::project::{ProjectionSettings, radiograph};
+    use xrheo_core::scene::{advance, pack};
+    let pairs = 800;
+    let (base, v, grid) = layered_shear(8.0, 2);
+    let settings = ProjectionSettings { i0: 1.0, supersample: 1 };
+    let mut frames = Vec::with_capacity(2 * pairs);
+    let specs: Vec<SceneSpec> = (0..pairs).map(|k| SceneSpec { seed: 1000 + k as u64, ..base.clone() }).collect();
+    for s in &specs {
+        let mut ps = pack(s).unwrap();
+        frames.push(radiograph(&ps, &v, &settings).unwrap());
+        advance(s, &mut ps, s.dt);
+        frames.push(radiograph(&ps, &v, &settings).unwrap());
+    }
+    // With 2·pairs frames at lag 1, `pair_starts` picks frames 0, 2, 4, …: each pair is one
+    // packing's two frames.
+    assert_eq!(pair_starts(2 * pairs, 1, pairs).unwrap(), (0..pairs).map(|k| 2 * k).collect::<Vec<_>>());
+    let mut st = xrheo_core::stack::MemoryStack::new(frames, "independent").unwrap();
+    let corr = CorrelationSettings {
+        window: 180,
+        pairs,
+        max_shift: None,
+        highpass: Some(2.0),
+        normalisation: xrheo_core::stack::Normalisation::Log,
+        ..Default::default()
+    };
+    let dec = DeconvolveSettings { support: Support::Fixed(12), ..Default::default() };
+    let r = deconvolve_view(&mut st, &v, &grid, base.dt, 1, &corr, &dec, &|_, _, _| {}).unwrap();
+    let centers: Vec<_> = r.pdfs.windows.iter().map(|w| w.center).collect();
+    let mut truth = vec![ndarray::Array2::<f64>::zeros((25, 25)); centers.len()];
+    for s in &specs {
+        for (t, g) in truth.iter_mut().zip(grain_pdfs(s, &v, &centers, 180.0, 12, s.dt, &[0]).unwrap()) {
+            t.scaled_add(1.0 / pairs as f64, &g);
+        }
+    }
+    let (mut wm, mut ws) = (0.0f64, 0.0f64);
+    for (i, w) in r.pdfs.windows.iter().enumerate() {
+        let Some(pdf) = &r.pdfs.pdfs[i] else { panic!("window {:?} unusable: {:?}", w.index, r.flags[i]) };
+        let [_, (mc, sc)] = pdf.moments_px();
+        let [_, (tm, ts)] = xrheo_core::pdf::Pdf { f: truth[i].clone(), ..pdf.clone() }.moments_px();
+        eprintln!("window {:?}: mean {mc:.3} px (grains {tm:.3}), std {sc:.3} px (grains {ts:.3})", w.index);
+        wm = wm.max((mc - tm).abs());
+        ws = ws.max((sc - ts).abs());
+    }
+    eprintln!("{pairs} independent pairs: worst |mean error| {wm:.3} px, |std error| {ws:.3} px");
+    assert!(wm < 0.05 && ws < 0.1, "mean {wm}, std {ws}");
+}

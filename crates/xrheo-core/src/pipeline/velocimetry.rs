@@ -174,7 +174,10 @@ pub fn deconvolve_view(
     }
     let (k, w) = list(&|i| flags[i] == Some(Flag::NotConverged));
     if k > 0 {
-        warnings.push(format!("view {}: {k} windows whose deconvolution did not converge: {w}", view.name));
+        warnings.push(format!(
+            "view {}: {k} windows whose deconvolution did not converge: {w}; they are excluded — use a larger --alpha (convergence slows as α falls), raise `max_iter` in [deconvolution], or --solver clarabel",
+            view.name
+        ));
     }
     let still = STATIC_WARNING.max(3.0 / corr.pairs.max(1) as f64);
     let (k, w) = list(&|i| flags[i].is_none() && corrs[i].static_fraction.is_some_and(|f| f > still));
