@@ -140,7 +140,7 @@ fn motion_beyond_the_support_is_warned_about() {
     assert!(r.edge.iter().filter(|e| **e).count() >= 7, "{:?}", r.edge);
     let w = r.warnings.iter().find(|w| w.contains("motion beyond the support")).expect("an edge warning");
     assert!(w.contains("larger --support"), "{w}");
-    assert!(r.edge_noise.iter().all(|e| !e), "a pile-up read as noise: {:?}", r.edge_noise);
+    assert!(r.edge_tail.iter().all(|e| !e), "a pile-up read as noise: {:?}", r.edge_tail);
     // The same grains moving 2 px, well inside the support: no pile-up anywhere.
     let r = run(&grains(2, 0.0), 4);
     assert!(r.edge.iter().all(|e| !e), "{:?}", r.edge);

@@ -183,7 +183,7 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<(config::Experiment, Ve
             "view": name, "windows": vd.pdfs.windows.len(), "usable": usable,
             "excluded": vd.flags.iter().filter(|f| f.is_some()).count(),
             "edge_warnings": vd.edge.iter().filter(|e| **e).count(),
-            "edge_tail_warnings": vd.edge_noise.iter().filter(|e| **e).count(),
+            "edge_tail_warnings": vd.edge_tail.iter().filter(|e| **e).count(),
             "seconds": { "mean": vd.seconds[0], "correlate": vd.seconds[1], "deconvolve": vd.seconds[2] },
             "warnings": vd.warnings,
         }));

@@ -47,7 +47,7 @@ pub struct ViewDeconvolution {
     pub edge: Vec<bool>,
     /// Per-window probability on the support edge above the warning level, but well below
     /// the peak: a tail or noise fitted at the largest shifts, not a pile-up.
-    pub edge_noise: Vec<bool>,
+    pub edge_tail: Vec<bool>,
     /// Warnings for the user, one line each.
     pub warnings: Vec<String>,
     /// Seconds spent normalising (the temporal-mean pass), correlating, deconvolving.
@@ -122,7 +122,7 @@ pub fn deconvolve_view(
     let mut flags = Vec::with_capacity(n);
     let mut pdfs = Vec::with_capacity(n);
     let mut edge = Vec::with_capacity(n);
-    let mut edge_noise = Vec::with_capacity(n);
+    let mut edge_tail = Vec::with_capacity(n);
     for ((w, c), r) in windows.iter().zip(&corrs).zip(&results) {
         let flag = if w.excluded.is_some() {
             Some(Flag::OutsideImage)
@@ -137,7 +137,7 @@ pub fn deconvolve_view(
         };
         let heavy = r.as_ref().filter(|d| d.edge_mass > dec.edge_mass && d.status != Status::NoData);
         edge.push(heavy.is_some_and(|d| d.edge_peak >= PILE_UP));
-        edge_noise.push(heavy.is_some_and(|d| d.edge_peak < PILE_UP));
+        edge_tail.push(heavy.is_some_and(|d| d.edge_peak < PILE_UP));
         pdfs.push(match (&flag, r) {
             (None, Some(d)) => Some(Pdf {
                 f: d.f.clone(),
@@ -196,7 +196,7 @@ pub fn deconvolve_view(
             2 * m.max(1)
         ));
     }
-    let (k, w) = list(&|i| edge_noise[i]);
+    let (k, w) = list(&|i| edge_tail[i]);
     if k > 0 {
         warnings.push(format!(
             "view {}: {k} windows hold more than {:.0} % of their probability on the PDF support edge, but below {:.0} % of the PDF's peak: {w}; a tail or noise fitted at the largest shifts, not motion beyond the support (that piles up to the peak's height) — read their tails with care; a larger --support does not sharpen them",
@@ -212,7 +212,7 @@ pub fn deconvolve_view(
         static_fraction: corrs.iter().map(|c| c.static_fraction).collect(),
         flags,
         edge,
-        edge_noise,
+        edge_tail,
         warnings,
         seconds: [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64()],
     })
