@@ -660,14 +660,64 @@ impl Conv {
     }
 }
 
-fn solve_fast(p: &Problem, max_iter: usize, tol: f64) -> (Array2<f64>, Status, usize) {
+/// Power iterations for the estimate of ‖K‖² in [`solve_fast`].
+const POWER_ITER: usize = 30;
+/// Margin on the power-iteration estimate of ‖K‖².
+const POWER_MARGIN: f64 = 1.25;
+
+/// Power-iteration estimate of ‖K‖² = λ_max(KᵀK) from a pseudo-random start: a lower bound
+/// that converges from below.
+///
+/// Why: FISTA's step is 1/L, and the bound max|Â|² on ‖K‖² ignores that K only reads the
+/// fitted shifts from a support-sized f. For the exact valid model on rendered windows the
+/// true ‖K‖² was 0.24–0.34 of the bound, so the bound's step was 3–4× too short. After
+/// [`POWER_ITER`] iterations, eigenvalues below 0.8 λ_max keep less than 0.8⁶⁰ ≈ 2e-6 of
+/// their weight, so the estimate times [`POWER_MARGIN`] is at least about λ_max; the solver
+/// also checks that its objective never rises.
+fn power_norm(p: &Problem, op: &mut Conv) -> f64 {
     let n = p.n();
+    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+    let mut v = Array2::from_shape_fn((n[0], n[1]), |_| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    });
+    let mut r = Array2::zeros(p.c.dim());
+    let mut w = Array2::zeros((n[0], n[1]));
+    let mut est = 0.0;
+    for _ in 0..POWER_ITER {
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            return 0.0;
+        }
+        v /= norm;
+        op.apply(&v, &mut r);
+        op.adjoint(&r, &mut w);
+        est = (&w * &v).sum();
+        std::mem::swap(&mut v, &mut w);
+    }
+    est
+}
+
+fn solve_fast(p: &Problem, max_iter: usize, tol: f64) -> (Array2<f64>, Status, usize) {
     let mut op = Conv::new(p);
+    let start = POWER_MARGIN * power_norm(p, &mut op);
+    solve_fast_from(p, op, max_iter, tol, start)
+}
+
+/// [`solve_fast`] from a given estimate of ‖K‖² (tests start it far too low).
+fn solve_fast_from(p: &Problem, mut op: Conv, max_iter: usize, tol: f64, start: f64) -> (Array2<f64>, Status, usize) {
+    let n = p.n();
     let cc: f64 = p.c.iter().map(|v| v * v).sum();
     // Lipschitz constant of ∇F = 2Kᵀ(K f − c) + 2α DᵀD f; ‖DᵀD‖ ≤ 8 in 2-D (4 in 1-D).
+    // ‖K‖² from power iteration with a margin (see [`power_norm`]), never above the bound
+    // max|Â|²; doubled, up to that bound, if the objective ever rises.
     let dmax = if n[0] > 1 && n[1] > 1 { 8.0 } else { 4.0 };
-    let lip = 2.0 * (1.05 * op.lmax + p.alpha * dmax) + 1e-300;
-    let step = 1.0 / lip;
+    let bound = 1.05 * op.lmax;
+    let mut knorm = start.min(bound);
+    let lip = |knorm: f64| 2.0 * (knorm + p.alpha * dmax) + 1e-300;
+    let mut step = 1.0 / lip(knorm);
     let shape = (n[0], n[1]);
     let mut f = Array2::from_elem(shape, 1.0 / (n[0] * n[1]) as f64);
     let mut y = f.clone();
@@ -699,6 +749,8 @@ fn solve_fast(p: &Problem, max_iter: usize, tol: f64) -> (Array2<f64>, Status, u
         (gap.max(0.0) / fval.max(1e-14 * cc).max(1e-300), fval)
     };
     let mut history: Vec<f64> = Vec::new();
+    // The lowest objective seen, and where.
+    let mut best = (gradient(&f, &mut op, &mut res, &mut grad, &mut dtd), f.clone());
     while it < max_iter {
         it += 1;
         gradient(&y, &mut op, &mut res, &mut grad, &mut dtd);
@@ -716,6 +768,20 @@ fn solve_fast(p: &Problem, max_iter: usize, tol: f64) -> (Array2<f64>, Status, u
         std::mem::swap(&mut f, &mut next);
         if it % 10 == 0 {
             let (g, fval) = certify(&f, &mut op, &mut res, &mut grad, &mut dtd);
+            // A rise means the estimated step is too long: go back to the best iterate with
+            // twice the estimate (at most the bound) and no momentum.
+            if fval > best.0 * (1.0 + 1e-9) && knorm < bound {
+                knorm = (2.0 * knorm).min(bound);
+                step = 1.0 / lip(knorm);
+                f.assign(&best.1);
+                y.assign(&best.1);
+                t = 1.0;
+                continue;
+            }
+            if fval < best.0 {
+                best.0 = fval;
+                best.1.assign(&f);
+            }
             gap_rel = g;
             if gap_rel <= tol {
                 return (f, Status::Solved, it);
@@ -847,6 +913,46 @@ mod tests {
         let qp = deconvolve(a.view(), c.view(), &set).unwrap();
         let rel = (fast.objective - qp.objective) / qp.objective;
         assert!(rel.abs() < 1e-4, "fast {} vs clarabel {}", fast.objective, qp.objective);
+    }
+
+    #[test]
+    fn estimated_step_reaches_the_optimum_on_the_valid_model() {
+        // The valid model, where ‖K‖² is well below the bound max|Â|²: the estimate is close
+        // to λ_max from below, and the fast solver meets Clarabel's optimum from it — and
+        // also from an estimate 1000× too small, which the rising objective corrects.
+        let (_, f_true) = &cases()[1];
+        let (a, c) = synth(f_true, 11, 5, 1.2);
+        let set = DeconvolveSettings { support: Support::Fixed(4), ..Default::default() };
+        let p = problem(a.view(), c.view(), &set).unwrap();
+        let mut op = Conv::new(&p);
+        let est = power_norm(&p, &mut op);
+        let exact = {
+            let n = p.n();
+            let mut v = Array2::from_elem((n[0], n[1]), 1.0);
+            let (mut r, mut w) = (Array2::zeros(p.c.dim()), Array2::zeros((n[0], n[1])));
+            let mut lam = 0.0;
+            for _ in 0..2000 {
+                v /= v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                op.apply(&v, &mut r);
+                op.adjoint(&r, &mut w);
+                lam = (&w * &v).sum();
+                std::mem::swap(&mut v, &mut w);
+            }
+            lam
+        };
+        assert!(est <= exact * (1.0 + 1e-9) && est * POWER_MARGIN >= exact, "estimate {est}, λ_max {exact}");
+        assert!(exact < 0.9 * op.lmax, "λ_max {exact} against the bound {}", op.lmax);
+        let qp = deconvolve(a.view(), c.view(), &DeconvolveSettings { solver: Solver::Clarabel, ..set }).unwrap();
+        for start in [POWER_MARGIN * est, 1e-3 * est] {
+            let (f, status, _) = solve_fast_from(&p, Conv::new(&p), set.max_iter, set.tol, start);
+            let (obj, _) = p.objective(&f);
+            let rel = (obj - qp.objective) / qp.objective;
+            assert!(
+                status.usable() && rel.abs() < 1e-4,
+                "start {start}: {status:?}, fast {obj} vs clarabel {}",
+                qp.objective
+            );
+        }
     }
 
     #[test]
