@@ -21,8 +21,8 @@
 //!   `r = K f − c` is a variable, so the Hessian is `2·diag(α DᵀD, I)` (banded), and the
 //!   dense `KᵀK` is never formed;
 //! - [`Solver::Fast`]: FISTA with gradient-based adaptive restart and exact Euclidean
-//!   projection onto the simplex; `K f` and `Kᵀ r` are applied by FFT, and a Frank–Wolfe
-//!   duality gap certifies the accuracy.
+//!   projection onto the simplex; `K f` and `Kᵀ r` are applied by FFT, the step comes from a
+//!   power-iteration estimate of ‖K‖², and a Frank–Wolfe duality gap certifies the accuracy.
 
 use crate::error::{Error, Result};
 use ndarray::{Array2, ArrayView2, s};
@@ -674,7 +674,7 @@ const POWER_MARGIN: f64 = 1.25;
 /// [`POWER_ITER`] iterations, eigenvalues below 0.8 λ_max keep less than 0.8⁶⁰ ≈ 2e-6 of
 /// their weight, so the estimate times [`POWER_MARGIN`] is at least about λ_max; the solver
 /// also checks that its objective never rises.
-fn power_norm(p: &Problem, op: &mut Conv) -> f64 {
+fn power_norm(p: &Problem, op: &mut Conv, iterations: usize) -> f64 {
     let n = p.n();
     let mut seed = 0x9E37_79B9_7F4A_7C15u64;
     let mut v = Array2::from_shape_fn((n[0], n[1]), |_| {
@@ -686,7 +686,7 @@ fn power_norm(p: &Problem, op: &mut Conv) -> f64 {
     let mut r = Array2::zeros(p.c.dim());
     let mut w = Array2::zeros((n[0], n[1]));
     let mut est = 0.0;
-    for _ in 0..POWER_ITER {
+    for _ in 0..iterations {
         let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
         if norm == 0.0 {
             return 0.0;
@@ -702,7 +702,7 @@ fn power_norm(p: &Problem, op: &mut Conv) -> f64 {
 
 fn solve_fast(p: &Problem, max_iter: usize, tol: f64) -> (Array2<f64>, Status, usize) {
     let mut op = Conv::new(p);
-    let start = POWER_MARGIN * power_norm(p, &mut op);
+    let start = POWER_MARGIN * power_norm(p, &mut op, POWER_ITER);
     solve_fast_from(p, op, max_iter, tol, start)
 }
 
@@ -925,21 +925,8 @@ mod tests {
         let set = DeconvolveSettings { support: Support::Fixed(4), ..Default::default() };
         let p = problem(a.view(), c.view(), &set).unwrap();
         let mut op = Conv::new(&p);
-        let est = power_norm(&p, &mut op);
-        let exact = {
-            let n = p.n();
-            let mut v = Array2::from_elem((n[0], n[1]), 1.0);
-            let (mut r, mut w) = (Array2::zeros(p.c.dim()), Array2::zeros((n[0], n[1])));
-            let mut lam = 0.0;
-            for _ in 0..2000 {
-                v /= v.iter().map(|x| x * x).sum::<f64>().sqrt();
-                op.apply(&v, &mut r);
-                op.adjoint(&r, &mut w);
-                lam = (&w * &v).sum();
-                std::mem::swap(&mut v, &mut w);
-            }
-            lam
-        };
+        let est = power_norm(&p, &mut op, POWER_ITER);
+        let exact = power_norm(&p, &mut op, 2000);
         assert!(est <= exact * (1.0 + 1e-9) && est * POWER_MARGIN >= exact, "estimate {est}, λ_max {exact}");
         assert!(exact < 0.9 * op.lmax, "λ_max {exact} against the bound {}", op.lmax);
         let qp = deconvolve(a.view(), c.view(), &DeconvolveSettings { solver: Solver::Clarabel, ..set }).unwrap();
