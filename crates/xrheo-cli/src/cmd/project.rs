@@ -25,7 +25,7 @@ pub struct Args {
     /// DEM dump files (a glob such as 'dumps/*.liggghts'); one frame per timestep.
     #[arg(long, requires = "views")]
     dump: Option<String>,
-    /// Views file for --dump: [[views]] tables, optional [projection] and [time].
+    /// Views file for --dump: `[[views]]` tables, optional `[projection]` and `[time]`.
     #[arg(long)]
     views: Option<PathBuf>,
     /// Attenuation per length of solid for --dump grains.
