@@ -77,6 +77,24 @@ fn layered_shear_mean_and_spread_match_the_exact_pdf() {
     assert!(gm < 0.15 && gs < 0.55 && gl < 0.8, "grains: {gm} {gs} {gl}");
 }
 
+/// Worst |mean error| and |std error| along the columns over the windows against the grain
+/// truth `truth` (one PDF per window), and the largest |mean| along the rows. Every window
+/// must be usable.
+fn worst_errors(r: &ViewDeconvolution, truth: &[ndarray::Array2<f64>]) -> [f64; 3] {
+    let mut worst = [0.0f64; 3];
+    for (i, w) in r.pdfs.windows.iter().enumerate() {
+        let Some(pdf) = &r.pdfs.pdfs[i] else { panic!("window {:?} unusable: {:?}", w.index, r.flags[i]) };
+        let [(mr, _), (mc, sc)] = pdf.moments_px();
+        let [_, (tm, ts)] = xrheo_core::pdf::Pdf { f: truth[i].clone(), ..pdf.clone() }.moments_px();
+        eprintln!(
+            "window {:?}: mean {mc:.3} px (grains {tm:.3}), std {sc:.3} px (grains {ts:.3}), rows {mr:+.3}",
+            w.index
+        );
+        worst = [worst[0].max((mc - tm).abs()), worst[1].max((sc - ts).abs()), worst[2].max(mr.abs())];
+    }
+    worst
+}
+
 /// The same grains, window and settings in a nearly rigid sub-pixel translation (4.3 px per
 /// lag, ±1 % through the depth): with one displacement per window the per-window mean and
 /// standard deviation meet issue 3's 0.05 px / 0.1 px with 20 pairs. Measured (2026-12-13):
@@ -92,19 +110,8 @@ fn rigid_sub_pixel_translation_meets_the_mean_and_spread_bar() {
     let starts = pair_starts(scene.frames, 1, 20).unwrap();
     let centers: Vec<_> = r.pdfs.windows.iter().map(|w| w.center).collect();
     let truth = grain_pdfs(&scene, &v, &centers, 180.0, 12, scene.dt, &starts).unwrap();
-    let (mut wm, mut ws) = (0.0f64, 0.0f64);
-    for (i, w) in r.pdfs.windows.iter().enumerate() {
-        let Some(pdf) = &r.pdfs.pdfs[i] else { panic!("window {:?} unusable: {:?}", w.index, r.flags[i]) };
-        let [(mr, _), (mc, sc)] = pdf.moments_px();
-        let [_, (tm, ts)] = xrheo_core::pdf::Pdf { f: truth[i].clone(), ..pdf.clone() }.moments_px();
-        eprintln!(
-            "window {:?}: mean {mc:.3} px (truth {tm:.3}), std {sc:.3} px (truth {ts:.3}), rows {mr:+.3}",
-            w.index
-        );
-        assert!(mr.abs() < 0.05, "no motion along rows, got {mr}");
-        wm = wm.max((mc - tm).abs());
-        ws = ws.max((sc - ts).abs());
-    }
+    let [wm, ws, rows] = worst_errors(&r, &truth);
+    assert!(rows < 0.05, "no motion along rows, got {rows}");
     eprintln!("rigid 4.3 px: worst |mean error| {wm:.3} px, |std error| {ws:.3} px");
     assert!(wm < 0.05 && ws < 0.1, "mean {wm}, std {ws}");
 }
@@ -155,15 +162,7 @@ fn layered_shear_over_independent_configurations_meets_the_bar() {
             t.scaled_add(1.0 / pairs as f64, &g);
         }
     }
-    let (mut wm, mut ws) = (0.0f64, 0.0f64);
-    for (i, w) in r.pdfs.windows.iter().enumerate() {
-        let Some(pdf) = &r.pdfs.pdfs[i] else { panic!("window {:?} unusable: {:?}", w.index, r.flags[i]) };
-        let [_, (mc, sc)] = pdf.moments_px();
-        let [_, (tm, ts)] = xrheo_core::pdf::Pdf { f: truth[i].clone(), ..pdf.clone() }.moments_px();
-        eprintln!("window {:?}: mean {mc:.3} px (grains {tm:.3}), std {sc:.3} px (grains {ts:.3})", w.index);
-        wm = wm.max((mc - tm).abs());
-        ws = ws.max((sc - ts).abs());
-    }
+    let [wm, ws, _] = worst_errors(&r, &truth);
     eprintln!("{pairs} independent pairs: worst |mean error| {wm:.3} px, |std error| {ws:.3} px");
     assert!(wm < 0.05 && ws < 0.1, "mean {wm}, std {ws}");
 }
