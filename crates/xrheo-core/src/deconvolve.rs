@@ -482,8 +482,17 @@ fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
     let cones = [ZeroConeT(nr + 1), NonnegativeConeT(nf)];
     // The objective can be ~1e-6 of ‖C‖² on clean data: Clarabel's default absolute gap
     // (1e-8) would then be a 1e-2 relative error, so tighten the gaps.
-    let settings =
-        DefaultSettings { verbose: false, tol_gap_abs: 1e-12, tol_gap_rel: 1e-10, ..DefaultSettings::default() };
+    // KᵀK fills the factor in densely over the support, where faer's supernodal LDL beats
+    // QDLDL (bench case: 4.7 s → 2.6 s). One thread: windows already run in parallel, and
+    // faer's two workers spun against each other (5.4 s, 29 s of system time).
+    let settings = DefaultSettings {
+        verbose: false,
+        tol_gap_abs: 1e-12,
+        tol_gap_rel: 1e-10,
+        direct_solve_method: if cfg!(feature = "faer") { "faer" } else { "qdldl" }.into(),
+        max_threads: 1,
+        ..DefaultSettings::default()
+    };
     let mut solver = match DefaultSolver::new(&pm, &q, &am, &b, &cones, settings) {
         Ok(s) => s,
         Err(e) => return (Array2::from_elem((n[0], n[1]), 1.0 / nf as f64), Status::Failed(format!("{e:?}")), 0),
@@ -530,7 +539,9 @@ pub(crate) fn project_simplex(v: &mut [f64]) {
 /// only its n₀ rows (the others are zero), the inverse only the rows read back (the fitted
 /// region for `K f`, the support for `Kᵀ r`). Counted in 1-D transforms that is about a
 /// third of full complex 2-D transforms; measured on a 41² support with a 17² kernel the
-/// fast solve took 216 ms instead of 397 ms.
+/// fast solve took 216 ms instead of 397 ms. For the full model `KᵀK` is itself a
+/// convolution, with the kernel's autocorrelation (spectrum `|Â|²`), so a gradient costs
+/// one product instead of two: 206 → 125 ms on the same case, the same iterates.
 struct Conv {
     p: [usize; 2],
     /// Columns of the half spectrum, `P₁/2 + 1`.
@@ -550,6 +561,18 @@ struct Conv {
     scratch: Vec<Complex64>,
     /// `max |Â|²` = ‖K‖² bound (the fitted region is a restriction of the full convolution).
     lmax: f64,
+    /// `|Â|²` on the half spectrum: `KᵀK` as one convolution when the fit is the full model.
+    gram: Vec<f64>,
+    /// Whether the fitted region is the whole convolution (then `KᵀK f` = one product).
+    full: bool,
+}
+
+/// What [`Conv::back`] multiplies the spectrum by.
+#[derive(Clone, Copy)]
+enum Mult {
+    A,
+    AConj,
+    Gram,
 }
 
 impl Conv {
@@ -588,10 +611,13 @@ impl Conv {
             col: vec![Complex64::default(); p[0] * h],
             scratch: vec![Complex64::default(); sl],
             lmax: 0.0,
+            gram: Vec::new(),
+            full: pr.c.dim() == (n[0] + kh - 1, n[1] + kw - 1),
         };
         g.forward(pr.a.view(), [0, 0]);
         g.ahat = g.spec.clone();
-        g.lmax = g.ahat.iter().map(|z| z.norm_sqr()).fold(0.0, f64::max);
+        g.gram = g.ahat.iter().map(|z| z.norm_sqr()).collect();
+        g.lmax = g.gram.iter().cloned().fold(0.0, f64::max);
         g
     }
     /// Spectrum of `x` placed at `at` on the zero P-grid, into `spec`.
@@ -628,10 +654,12 @@ impl Conv {
     }
     /// Multiplies `spec` by Â (or its conjugate), transforms back, and writes the real part
     /// of rows `at.0 ..`, columns `at.1 ..` (scaled) into `out`.
-    fn back(&mut self, conj: bool, at: [usize; 2], out: &mut Array2<f64>) {
+    fn back(&mut self, mult: Mult, at: [usize; 2], out: &mut Array2<f64>) {
         let h = self.h;
-        for (z, a) in self.spec.iter_mut().zip(self.ahat.iter()) {
-            *z *= if conj { a.conj() } else { *a };
+        match mult {
+            Mult::A => self.spec.iter_mut().zip(&self.ahat).for_each(|(z, a)| *z *= a),
+            Mult::AConj => self.spec.iter_mut().zip(&self.ahat).for_each(|(z, a)| *z *= a.conj()),
+            Mult::Gram => self.spec.iter_mut().zip(&self.gram).for_each(|(z, a)| *z *= a),
         }
         self.columns(false);
         let scale = 1.0 / (self.p[0] * self.p[1]) as f64;
@@ -651,12 +679,23 @@ impl Conv {
     /// `out = K f` (fitted region).
     fn apply(&mut self, f: &Array2<f64>, out: &mut Array2<f64>) {
         self.forward(f.view(), [0, 0]);
-        self.back(false, self.off, out);
+        self.back(Mult::A, self.off, out);
     }
     /// `out = Kᵀ r`: the correlation of r (placed at `off`) with A.
     fn adjoint(&mut self, r: &Array2<f64>, out: &mut Array2<f64>) {
         self.forward(r.view(), self.off);
-        self.back(true, [0, 0], out);
+        self.back(Mult::AConj, [0, 0], out);
+    }
+    /// `out = KᵀK f`: one product for the full model, `K` then `Kᵀ` otherwise (`res` is
+    /// scratch of the fitted region's shape).
+    fn gram(&mut self, f: &Array2<f64>, res: &mut Array2<f64>, out: &mut Array2<f64>) {
+        if self.full {
+            self.forward(f.view(), [0, 0]);
+            self.back(Mult::Gram, [0, 0], out);
+        } else {
+            self.apply(f, res);
+            self.adjoint(res, out);
+        }
     }
 }
 
@@ -692,8 +731,7 @@ fn power_norm(p: &Problem, op: &mut Conv, iterations: usize) -> f64 {
             return 0.0;
         }
         v /= norm;
-        op.apply(&v, &mut r);
-        op.adjoint(&r, &mut w);
+        op.gram(&v, &mut r, &mut w);
         est = (&w * &v).sum();
         std::mem::swap(&mut v, &mut w);
     }
@@ -751,9 +789,15 @@ fn solve_fast_from(p: &Problem, mut op: Conv, max_iter: usize, tol: f64, start: 
     let mut history: Vec<f64> = Vec::new();
     // The lowest objective seen, and where.
     let mut best = (gradient(&f, &mut op, &mut res, &mut grad, &mut dtd), f.clone());
+    // Kᵀc, so that the iterations need only KᵀK y (one product for the full model).
+    let mut ktc = Array2::zeros(shape);
+    op.adjoint(&p.c, &mut ktc);
     while it < max_iter {
         it += 1;
-        gradient(&y, &mut op, &mut res, &mut grad, &mut dtd);
+        op.gram(&y, &mut res, &mut grad);
+        grad -= &ktc;
+        Problem::smooth_into(&y, &mut dtd);
+        grad.scaled_add(p.alpha, &dtd);
         ndarray::Zip::from(&mut next).and(&y).and(&grad).for_each(|x, &yv, &g| *x = yv - 2.0 * step * g);
         if let Some(sl) = next.as_slice_mut() {
             project_simplex(sl);
@@ -973,6 +1017,14 @@ mod tests {
             assert!(err < 1e-12, "{shape:?} M {support} K {kernel:?}: K f off by {err}");
             let (lhs, rhs) = ((&kf * &r).sum(), (&f * &ktr).sum());
             assert!((lhs - rhs).abs() < 1e-11 * lhs.abs().max(1.0), "{shape:?}: <Kf, r> {lhs} vs <f, Kᵀr> {rhs}");
+            // KᵀK f: one product by |Â|² for the full model, K then Kᵀ for the valid one.
+            assert_eq!(op.full, kernel.is_some(), "{shape:?} M {support} K {kernel:?}");
+            let (mut gram, mut scratch, mut ktkf) =
+                (Array2::zeros((n[0], n[1])), Array2::zeros(p.c.dim()), Array2::zeros((n[0], n[1])));
+            op.gram(&f, &mut scratch, &mut gram);
+            op.adjoint(&direct, &mut ktkf);
+            let err = (&gram - &ktkf).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(err < 1e-11, "{shape:?} M {support} K {kernel:?}: KᵀK f off by {err}");
         }
     }
 
