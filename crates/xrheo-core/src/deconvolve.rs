@@ -17,9 +17,12 @@
 //!   kernels (fine grains, a high-pass filter), with a larger fitted region.
 //!
 //! Two solvers reach the same optimum:
-//! - [`Solver::Clarabel`]: the interior-point QP, formulated so that it scales — the residual
-//!   `r = K f − c` is a variable, so the Hessian is `2·diag(α DᵀD, I)` (banded), and the
-//!   dense `KᵀK` is never formed;
+//! - [`Solver::Clarabel`]: the interior-point QP on a *working set* — the points a short
+//!   FISTA screening gives mass, and their neighbours — with the dense Hessian of those
+//!   points only, certified for the whole support by a Lagrangian dual bound; when the
+//!   bound does not certify it within 1e-5, or the set would be most of the support, the
+//!   QP on the whole support in the residual form (`r = K f − c` a variable, so the Hessian
+//!   is `2·diag(α DᵀD, I)`, banded, and `KᵀK` is never formed);
 //! - [`Solver::Fast`]: FISTA with gradient-based adaptive restart and exact Euclidean
 //!   projection onto the simplex; `K f` and `Kᵀ r` are applied by FFT, the step comes from a
 //!   power-iteration estimate of ‖K‖², and a Frank–Wolfe duality gap certifies the accuracy.
@@ -124,10 +127,12 @@ impl DeconvolveSettings {
 /// Outcome of a solve: a status, never an `Err`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Status {
-    /// Converged to the requested accuracy.
+    /// Converged to the requested accuracy (for Clarabel on a working set: converged there
+    /// and certified for the whole support within a relative gap of 1e-5).
     Solved,
-    /// Converged to reduced accuracy: Clarabel's reduced tolerances, or for the fast solver
-    /// a Frank–Wolfe certificate within 1e-2, or an objective that stopped decreasing
+    /// Converged to reduced accuracy: Clarabel's reduced tolerances, or a Clarabel
+    /// working-set answer certified within 2e-3 but not 1e-5; for the fast solver a
+    /// Frank–Wolfe certificate within 1e-2, or an objective that stopped decreasing
     /// (relative change below 1e-7 over 100 iterations) before the certificate reached `tol`.
     AlmostSolved,
     /// Stopped at the iteration limit.
@@ -414,9 +419,105 @@ pub fn edge_peak(f: &Array2<f64>) -> f64 {
     if all > 0.0 { edge / all } else { 0.0 }
 }
 
+/// FISTA iterations that screen the support before the working-set QP.
+const SCREEN_ITER: usize = 300;
+/// The working set may grow this many times before the full QP takes over.
+const SET_ROUNDS: usize = 3;
+/// Largest working set, as a fraction of the support, worth solving with a dense Hessian.
+const SET_FRACTION: f64 = 0.8;
+/// Certified relative gap below which a working-set answer that missed [`CERT_GAP`] is
+/// still returned, as [`Status::AlmostSolved`], instead of solving the full QP. At
+/// α = 1e-4 on the bench case the working set certified 1.4e-3 while its objective was
+/// 5.8e-5 *below* the full QP's: that QP is no more accurate there, and takes seconds.
+const ALMOST_GAP: f64 = 2e-3;
+/// Largest working set for the dense Hessian: its upper triangle takes ~40 MB at 2500.
+const MAX_SET: usize = 2500;
+/// Certified relative optimality gap a working-set solution must reach, `(F − D)/F`, with
+/// `D` the dual bound of [`dual_bound`]. The full residual-form solve certifies 5.2e-6 on
+/// issue 3's bench case.
+const CERT_GAP: f64 = 1e-5;
+
+/// The QP by Clarabel, on a working set when one can be certified.
+///
+/// Why: whatever the formulation, `KᵀK` fills Clarabel's factor in densely over the
+/// variables it couples, so the cost is the cube of the variables, ~14 times over. The
+/// optimum is zero on a good part of the support (on issue 3's bench case 608 of 1681
+/// points carry mass after screening, 745 with their neighbours), so: screen with [`SCREEN_ITER`] FISTA
+/// iterations, take the points with mass and their 8 neighbours, and solve the QP on them
+/// with the dense Hessian `H_SS` (built column by column with the FFT operator). The
+/// answer is then *certified for the whole support* by the Lagrangian dual bound
+/// ([`dual_bound`]); if its gap exceeds [`CERT_GAP`] the set takes in every point whose
+/// gradient is below the multiplier and the QP is solved again, and after
+/// [`SET_ROUNDS`] rounds (or once the set holds [`SET_FRACTION`] of the support, or more
+/// than [`MAX_SET`] points) the best answer is returned as [`Status::AlmostSolved`] if it
+/// is certified within [`ALMOST_GAP`], and the full residual-form QP is solved otherwise.
+///
+/// Measured (2026-12-13): the bench case 2.75–3.29 s → 0.375–0.463 s (criterion medians),
+/// objective 8.2e-7 above the best seen against the full form's 1.1e-6, certified to 7.4e-6;
+/// the rendered rigid translation (9 windows, 25² support) 1.3 s for the whole view (fast:
+/// 7.9 s; the whole-support QP 152 s), moments equal to 5 decimals, certified to ~1e-10.
 fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
+    let n = p.n();
+    let all = n[0] * n[1];
+    let mut op = Conv::new(p);
+    let (f0, _, _) = solve_fast(p, SCREEN_ITER, 0.0);
+    let mut set = dilate(&f0.mapv(|v| v > 0.0));
+    let mut iterations = 0;
+    // The lowest objective found, and the highest dual bound: every bound holds for all.
+    let mut best: Option<(Array2<f64>, f64)> = None;
+    let mut bound = f64::NEG_INFINITY;
+    for _ in 0..SET_ROUNDS {
+        let idx: Vec<usize> = set.iter().enumerate().filter_map(|(i, &b)| b.then_some(i)).collect();
+        if idx.len() as f64 > SET_FRACTION * all as f64 || idx.len() > MAX_SET {
+            break;
+        }
+        let Some((f, status, it)) = solve_clarabel_set(p, &mut op, &idx, &f0) else { break };
+        iterations += it;
+        if !status.usable() {
+            break;
+        }
+        let cert = dual_bound(p, &mut op, &f);
+        let (fval, _) = p.objective(&f);
+        bound = bound.max(fval * (1.0 - cert.gap));
+        if best.as_ref().is_none_or(|b| fval < b.1) {
+            best = Some((f, fval));
+        }
+        if let Some((bf, bv)) = &best
+            && (bv - bound) / bv <= CERT_GAP
+        {
+            return (bf.clone(), Status::Solved, iterations);
+        }
+        // Points that want mass: gradient below the multiplier Σ f w.
+        let grow = cert.w.mapv(|v| v < cert.multiplier);
+        let before = idx.len();
+        ndarray::Zip::from(&mut set).and(&grow).for_each(|s, &g| *s |= g);
+        if set.iter().filter(|&&b| b).count() == before {
+            break;
+        }
+    }
+    if let Some((f, fval)) = best
+        && (fval - bound) / fval <= ALMOST_GAP
+    {
+        return (f, Status::AlmostSolved, iterations);
+    }
+    let (f, status, it) = solve_clarabel_full(p);
+    (f, status, iterations + it)
+}
+
+/// `set` grown by its 8 neighbours.
+fn dilate(set: &Array2<bool>) -> Array2<bool> {
+    let (h, w) = set.dim();
+    Array2::from_shape_fn((h, w), |(i, j)| {
+        (i.saturating_sub(1)..(i + 2).min(h)).any(|a| (j.saturating_sub(1)..(j + 2).min(w)).any(|b| set[[a, b]]))
+    })
+}
+
+/// Clarabel on the whole support in the residual form: variables `[f, r]`, `K f − r = c`,
+/// `Σ f = 1`, `f ≥ 0`, so P stays diagonal plus the banded `2α DᵀD` (issue 3). The
+/// fallback when the working set cannot be certified, and the reference in tests.
+fn solve_clarabel_full(p: &Problem) -> (Array2<f64>, Status, usize) {
     use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT};
+    use clarabel::solver::{DefaultSolver, IPSolver, NonnegativeConeT, ZeroConeT};
     let n = p.n();
     let nf = n[0] * n[1];
     let (ch, cw) = p.c.dim();
@@ -482,28 +583,13 @@ fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
     let cones = [ZeroConeT(nr + 1), NonnegativeConeT(nf)];
     // The objective can be ~1e-6 of ‖C‖² on clean data: Clarabel's default absolute gap
     // (1e-8) would then be a 1e-2 relative error, so tighten the gaps.
-    // KᵀK fills the factor in densely over the support, where faer's supernodal LDL beats
-    // QDLDL (bench case: 4.7 s → 2.6 s). One thread: windows already run in parallel, and
-    // faer's two workers spun against each other (5.4 s, 29 s of system time).
-    let settings = DefaultSettings {
-        verbose: false,
-        tol_gap_abs: 1e-12,
-        tol_gap_rel: 1e-10,
-        direct_solve_method: if cfg!(feature = "faer") { "faer" } else { "qdldl" }.into(),
-        max_threads: 1,
-        ..DefaultSettings::default()
-    };
+    let settings = clarabel_settings(1e-12, 1e-10);
     let mut solver = match DefaultSolver::new(&pm, &q, &am, &b, &cones, settings) {
         Ok(s) => s,
         Err(e) => return (Array2::from_elem((n[0], n[1]), 1.0 / nf as f64), Status::Failed(format!("{e:?}")), 0),
     };
     solver.solve();
-    let status = match solver.solution.status {
-        SolverStatus::Solved => Status::Solved,
-        SolverStatus::AlmostSolved => Status::AlmostSolved,
-        SolverStatus::MaxIterations | SolverStatus::MaxTime => Status::MaxIterations,
-        other => Status::Failed(format!("{other:?}")),
-    };
+    let status = clarabel_status(solver.solution.status);
     let mut f = Array2::from_shape_fn((n[0], n[1]), |(i, j)| solver.solution.x[i * n[1] + j].max(0.0));
     let s = f.sum();
     if s > 0.0 {
@@ -565,6 +651,8 @@ struct Conv {
     gram: Vec<f64>,
     /// Whether the fitted region is the whole convolution (then `KᵀK f` = one product).
     full: bool,
+    /// `1 / (|Â|² + α|D̂|²)`: the preconditioner of [`dual_bound`]'s correction.
+    pre: Vec<f64>,
 }
 
 /// What [`Conv::back`] multiplies the spectrum by.
@@ -573,6 +661,7 @@ enum Mult {
     A,
     AConj,
     Gram,
+    Pre,
 }
 
 impl Conv {
@@ -612,12 +701,17 @@ impl Conv {
             scratch: vec![Complex64::default(); sl],
             lmax: 0.0,
             gram: Vec::new(),
+            pre: Vec::new(),
             full: pr.c.dim() == (n[0] + kh - 1, n[1] + kw - 1),
         };
         g.forward(pr.a.view(), [0, 0]);
         g.ahat = g.spec.clone();
         g.gram = g.ahat.iter().map(|z| z.norm_sqr()).collect();
         g.lmax = g.gram.iter().cloned().fold(0.0, f64::max);
+        let d = |k: usize, p: usize| 2.0 - 2.0 * (2.0 * std::f64::consts::PI * k as f64 / p as f64).cos();
+        g.pre = (0..p[0] * h)
+            .map(|ij| 1.0 / (g.gram[ij] + pr.alpha * (d(ij / h, p[0]) + d(ij % h, p[1])) + 1e-12 * g.lmax))
+            .collect();
         g
     }
     /// Spectrum of `x` placed at `at` on the zero P-grid, into `spec`.
@@ -660,6 +754,7 @@ impl Conv {
             Mult::A => self.spec.iter_mut().zip(&self.ahat).for_each(|(z, a)| *z *= a),
             Mult::AConj => self.spec.iter_mut().zip(&self.ahat).for_each(|(z, a)| *z *= a.conj()),
             Mult::Gram => self.spec.iter_mut().zip(&self.gram).for_each(|(z, a)| *z *= a),
+            Mult::Pre => self.spec.iter_mut().zip(&self.pre).for_each(|(z, a)| *z *= a),
         }
         self.columns(false);
         let scale = 1.0 / (self.p[0] * self.p[1]) as f64;
@@ -696,6 +791,205 @@ impl Conv {
             self.apply(f, res);
             self.adjoint(res, out);
         }
+    }
+    /// `out = M⁻¹ v` on the support, `M = |Â|² + α|D̂|²` circulant on the P-grid: an SPD
+    /// preconditioner for `H` (exact in the interior for the full model, where `KᵀK` has
+    /// the spectrum `|Â|²`).
+    fn precondition(&mut self, v: &Array2<f64>, out: &mut Array2<f64>) {
+        self.forward(v.view(), [0, 0]);
+        self.back(Mult::Pre, [0, 0], out);
+    }
+}
+
+/// `H v = KᵀK v + α DᵀD v` (half the objective's Hessian); `res` is scratch of the fitted
+/// region's shape.
+fn hess(p: &Problem, op: &mut Conv, v: &Array2<f64>, res: &mut Array2<f64>) -> Array2<f64> {
+    let mut out = Array2::zeros(v.dim());
+    op.gram(v, res, &mut out);
+    let (_, dtd) = Problem::smooth(v);
+    out.scaled_add(p.alpha, &dtd);
+    out
+}
+
+/// Conjugate-gradient iterations for the dual bound's correction.
+const CERT_CG: usize = 500;
+
+/// A lower bound on the optimum and what it says about a candidate `f`.
+struct Certificate {
+    /// `(F(f) − D) / F(f)`: an upper bound on `f`'s relative suboptimality.
+    gap: f64,
+    /// `H f − b`, half the gradient at `f`.
+    w: Array2<f64>,
+    /// `Σ f w`: the simplex multiplier at `f`.
+    multiplier: f64,
+}
+
+/// Certifies `f` for the whole support by weak Lagrangian duality.
+///
+/// With `F(f) = fᵀHf − 2bᵀf + ‖c‖²` (`b = Kᵀc`), the Lagrangian of `f ≥ 0`, `Σ f = 1` has,
+/// for *any* `f̂`, the dual-feasible point `λ = H f̂ − b − ν ≥ 0` with `ν = min (H f̂ − b)`,
+/// hence `F* ≥ D(f̂) = ‖c‖² − f̂ᵀHf̂ + 2 min_i (H f̂ − b)_i`. At `f̂ = f` the gap `F(f) − D`
+/// is the Frank–Wolfe gap, which stays large while points outside the support have a
+/// gradient a little below the multiplier. The correction `f̂ = f + tδ`, `H δ = e` with
+/// `e = (Σ f w − w)₊` by preconditioned CG (circulant `|Â|² + α|D̂|²`), lifts those points
+/// to the multiplier; the bound holds for any `δ` and `t` (only its tightness depends on
+/// them), so `t` is the best of a few.
+fn dual_bound(p: &Problem, op: &mut Conv, f: &Array2<f64>) -> Certificate {
+    let mut res = Array2::zeros(p.c.dim());
+    let mut b = Array2::zeros(f.dim());
+    op.adjoint(&p.c, &mut b);
+    let cc: f64 = p.c.iter().map(|v| v * v).sum();
+    let hf = hess(p, op, f, &mut res);
+    let w = &hf - &b;
+    let (fval, _) = p.objective(f);
+    let multiplier = (&w * f).sum();
+    let fhf = (f * &hf).sum();
+    let mut r = w.mapv(|v| (multiplier - v).max(0.0));
+    // The bound from the correction `delta`, best over a few step lengths t.
+    let gap_of = |delta: &Array2<f64>, op: &mut Conv, res: &mut Array2<f64>| {
+        let hd = hess(p, op, delta, res);
+        let (fhd, dhd) = ((f * &hd).sum(), (delta * &hd).sum());
+        let bound = [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5]
+            .into_iter()
+            .map(|t| {
+                let low = ndarray::Zip::from(&w).and(&hd).fold(f64::INFINITY, |m, &wv, &hv| m.min(wv + t * hv));
+                cc - (fhf + 2.0 * t * fhd + t * t * dhd) + 2.0 * low
+            })
+            .fold(f64::NEG_INFINITY, f64::max);
+        let gap = ((fval - bound) / fval.max(1e-300)).max(0.0);
+        if gap.is_finite() { gap } else { f64::INFINITY }
+    };
+    let mut delta = Array2::zeros(f.dim());
+    let mut z = Array2::zeros(f.dim());
+    op.precondition(&r, &mut z);
+    let mut d = z.clone();
+    let mut rz = (&r * &z).sum();
+    let rz0 = rz;
+    let mut gap = f64::INFINITY;
+    for k in 1..=CERT_CG {
+        if rz <= 1e-20 * rz0 {
+            break;
+        }
+        let q = hess(p, op, &d, &mut res);
+        let dq = (&d * &q).sum();
+        if dq <= 0.0 {
+            break;
+        }
+        let a = rz / dq;
+        delta.scaled_add(a, &d);
+        r.scaled_add(-a, &q);
+        op.precondition(&r, &mut z);
+        let rz1 = (&r * &z).sum();
+        d *= rz1 / rz;
+        d += &z;
+        rz = rz1;
+        // Every 50 iterations: stop once certified, or once the bound stops improving.
+        if k % 50 == 0 {
+            let g = gap_of(&delta, op, &mut res);
+            if g <= CERT_GAP || g > 0.9 * gap {
+                gap = gap.min(g);
+                return Certificate { gap, w, multiplier };
+            }
+            gap = g;
+        }
+    }
+    let gap = gap.min(gap_of(&delta, op, &mut res));
+    Certificate { gap, w, multiplier }
+}
+
+/// Clarabel on the working set `set` (flat support indices) with the dense Hessian
+/// `2 H_SS`, `f = 0` elsewhere; `None` if Clarabel rejects the problem.
+///
+/// Solved for the step `g = f − f0` from the screened `f0`: in `f` the objective
+/// `fᵀHf − 2bᵀf` is `F − ‖c‖²`, and `F` can be ~1e-6 of `‖c‖²`, so Clarabel's relative gap
+/// would be taken against the larger number (at 1e-10 the bench case came out 7.6e-6 above
+/// the optimum, and needed 1e-13 and 18 iterations for 5.4e-7). In `g` it is the size of
+/// the remaining improvement: 14 iterations, 8.2e-7.
+fn solve_clarabel_set(
+    p: &Problem,
+    op: &mut Conv,
+    set: &[usize],
+    f0: &Array2<f64>,
+) -> Option<(Array2<f64>, Status, usize)> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{DefaultSolver, IPSolver, NonnegativeConeT, ZeroConeT};
+    let n = p.n();
+    let ns = set.len();
+    let at = |i: usize| (i / n[1], i % n[1]);
+    let mut res = Array2::zeros(p.c.dim());
+    let mut b = Array2::zeros((n[0], n[1]));
+    op.adjoint(&p.c, &mut b);
+    let mut unit = Array2::<f64>::zeros((n[0], n[1]));
+    // Upper triangle of 2 H_SS, one column (one H e_j) at a time.
+    let (mut pc, mut pr, mut pv) = (vec![0usize], Vec::new(), Vec::new());
+    for (cj, &j) in set.iter().enumerate() {
+        unit[at(j)] = 1.0;
+        let h = hess(p, op, &unit, &mut res);
+        unit[at(j)] = 0.0;
+        for (ci, &i) in set.iter().enumerate().take(cj + 1) {
+            pr.push(ci);
+            pv.push(2.0 * h[at(i)]);
+        }
+        pc.push(pr.len());
+    }
+    let pm = CscMatrix::new(ns, ns, pc, pr, pv);
+    // In the step g = f − f0 from the screened f0: the objective F(f0 + g) − F(f0) =
+    // gᵀHg + 2 w0ᵀg is of the size of the remaining improvement, not of ‖c‖².
+    let w0 = &hess(p, op, f0, &mut res) - &b;
+    let q: Vec<f64> = set.iter().map(|&i| 2.0 * w0[at(i)]).collect();
+    // Rows: Σ g = 0, then −g ≤ f0.
+    let (mut ac, mut ar, mut av) = (vec![0usize], Vec::new(), Vec::new());
+    for k in 0..ns {
+        ar.extend([0, 1 + k]);
+        av.extend([1.0, -1.0]);
+        ac.push(ar.len());
+    }
+    let am = CscMatrix::new(ns + 1, ns, ac, ar, av);
+    let mut rhs = vec![0.0; ns + 1];
+    for (k, &i) in set.iter().enumerate() {
+        rhs[1 + k] = f0[at(i)];
+    }
+    let cones = [ZeroConeT(1), NonnegativeConeT(ns)];
+    // Gaps: relative to the step's objective (see above), absolute far below F.
+    let settings = clarabel_settings(1e-14, 1e-10);
+    let mut solver = DefaultSolver::new(&pm, &q, &am, &rhs, &cones, settings).ok()?;
+    solver.solve();
+    let mut f = Array2::zeros((n[0], n[1]));
+    for (k, &i) in set.iter().enumerate() {
+        f[at(i)] = (f0[at(i)] + solver.solution.x[k]).max(0.0);
+    }
+    let mass = f.sum();
+    if mass > 0.0 {
+        f /= mass;
+    }
+    Some((f, clarabel_status(solver.solution.status), solver.solution.iterations as usize))
+}
+
+/// Clarabel's settings with the given gap tolerances (quiet; faer's LDL when built in).
+///
+/// `KᵀK` fills the factor in densely over the variables it couples, where faer's
+/// supernodal LDL beats QDLDL (full residual form on the bench case: 4.7 s → 2.6 s). One
+/// thread: windows already run in parallel, and faer's two workers spun against each other
+/// (5.4 s, 29 s of system time).
+fn clarabel_settings(gap_abs: f64, gap_rel: f64) -> clarabel::solver::DefaultSettings<f64> {
+    clarabel::solver::DefaultSettings {
+        verbose: false,
+        tol_gap_abs: gap_abs,
+        tol_gap_rel: gap_rel,
+        direct_solve_method: if cfg!(feature = "faer") { "faer" } else { "qdldl" }.into(),
+        max_threads: 1,
+        ..clarabel::solver::DefaultSettings::default()
+    }
+}
+
+/// Clarabel's status in ours.
+fn clarabel_status(s: clarabel::solver::SolverStatus) -> Status {
+    use clarabel::solver::SolverStatus;
+    match s {
+        SolverStatus::Solved => Status::Solved,
+        SolverStatus::AlmostSolved => Status::AlmostSolved,
+        SolverStatus::MaxIterations | SolverStatus::MaxTime => Status::MaxIterations,
+        other => Status::Failed(format!("{other:?}")),
     }
 }
 
@@ -1025,6 +1319,109 @@ mod tests {
             op.adjoint(&direct, &mut ktkf);
             let err = (&gram - &ktkf).iter().fold(0.0f64, |m, v| m.max(v.abs()));
             assert!(err < 1e-11, "{shape:?} M {support} K {kernel:?}: KᵀK f off by {err}");
+        }
+    }
+
+    /// A bench-like problem: a Gaussian PDF off centre on a (2M+1)² support, a Gaussian
+    /// kernel of radius k, the full model (`kernel: Some(k)`) or the valid one.
+    fn bench_like(m: usize, k: usize, full: bool) -> (Problem, Array2<f64>) {
+        let n = 2 * m + 1;
+        let f_true = Array2::from_shape_fn((n, n), |(i, j)| {
+            let (r, c) = (i as f64 - m as f64 - 4.0, j as f64 - m as f64 + 3.0);
+            (-(r * r + c * c) / 8.0).exp()
+        });
+        let f_true = &f_true / f_true.sum();
+        let s = if full { m + k } else { m + k + 6 };
+        let (a, c) = synth(&f_true, s, k, 3.0);
+        let set = DeconvolveSettings { support: Support::Fixed(m), kernel: full.then_some(k), ..Default::default() };
+        (problem(a.view(), c.view(), &set).unwrap(), f_true)
+    }
+
+    #[test]
+    fn working_set_qp_is_certified_for_the_whole_support() {
+        // The working set (screened support + neighbours) holds well under the whole support;
+        // its QP reaches the full residual-form QP's objective, the dual bound certifies it
+        // for the whole support within CERT_GAP, and the PDFs' moments agree.
+        for full in [true, false] {
+            let (p, _) = bench_like(14, 6, full);
+            let n = p.n();
+            let mut op = Conv::new(&p);
+            let (fq, sq, _) = solve_clarabel_full(&p);
+            assert_eq!(sq, Status::Solved);
+            let (fq_obj, _) = p.objective(&fq);
+            let (f0, _, _) = solve_fast(&p, SCREEN_ITER, 0.0);
+            let set = dilate(&f0.mapv(|v| v > 0.0));
+            let idx: Vec<usize> = set.iter().enumerate().filter_map(|(i, &b)| b.then_some(i)).collect();
+            assert!(
+                (idx.len() as f64) < 0.7 * (n[0] * n[1]) as f64,
+                "full {full}: set {} of {}",
+                idx.len(),
+                n[0] * n[1]
+            );
+            let (fw, sw, _) = solve_clarabel_set(&p, &mut op, &idx, &f0).unwrap();
+            assert!(sw.usable(), "{sw:?}");
+            let (fw_obj, _) = p.objective(&fw);
+            let cert = dual_bound(&p, &mut op, &fw);
+            let bound = fw_obj * (1.0 - cert.gap);
+            eprintln!(
+                "full model {full}: set {} of {}, F {fw_obj:.9e} (full QP {fq_obj:.9e}), certified gap {:.2e}",
+                idx.len(),
+                n[0] * n[1],
+                cert.gap
+            );
+            assert!(cert.gap <= CERT_GAP, "full {full}: gap {}", cert.gap);
+            assert!(fw_obj <= fq_obj * (1.0 + CERT_GAP), "full {full}: {fw_obj} against {fq_obj}");
+            // Soundness: the bound never exceeds an objective any feasible point reaches.
+            assert!(bound <= fq_obj * (1.0 + 1e-9), "full {full}: bound {bound} above {fq_obj}");
+            let mean = |f: &Array2<f64>, axis: usize| {
+                f.indexed_iter().map(|(ij, v)| [ij.0, ij.1][axis] as f64 * v).sum::<f64>()
+            };
+            for axis in 0..2 {
+                let d = (mean(&fw, axis) - mean(&fq, axis)).abs();
+                assert!(d < 1e-3, "full {full}: mean along {axis} differs by {d} px");
+            }
+            // The entry point takes this path and certifies what it returns.
+            let (fe, se, _) = solve_clarabel(&p);
+            assert!(se.usable() && dual_bound(&p, &mut op, &fe).gap <= CERT_GAP);
+        }
+    }
+
+    #[test]
+    fn dual_bound_never_exceeds_the_optimum() {
+        // For arbitrary feasible points, near and far, the bound stays below the optimum
+        // (Clarabel's full QP), and it is tight only near the optimum.
+        for full in [true, false] {
+            let (p, f_true) = bench_like(8, 4, full);
+            let mut op = Conv::new(&p);
+            let (fq, _, _) = solve_clarabel_full(&p);
+            let (fq_obj, _) = p.objective(&fq);
+            let n = p.n();
+            let mut seed = 11u64;
+            let mut rnd = || {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (seed >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let random = Array2::from_shape_fn((n[0], n[1]), |_| rnd());
+            let uniform = Array2::from_elem((n[0], n[1]), 1.0);
+            let mut spike = Array2::zeros((n[0], n[1]));
+            spike[[1, 2]] = 1.0;
+            for (name, f) in
+                [("random", random), ("uniform", uniform), ("spike", spike), ("truth", f_true), ("optimum", fq.clone())]
+            {
+                let f = &f / f.sum();
+                let (fv, _) = p.objective(&f);
+                let cert = dual_bound(&p, &mut op, &f);
+                let bound = fv * (1.0 - cert.gap);
+                assert!(
+                    bound <= fq_obj * (1.0 + 1e-9),
+                    "full {full}, {name}: bound {bound} above the optimum {fq_obj}"
+                );
+                if name == "optimum" {
+                    assert!(cert.gap < 1e-4, "full {full}: the optimum certifies only to {}", cert.gap);
+                } else if name != "truth" {
+                    assert!(cert.gap > 1e-2, "full {full}, {name}: far point certified to {}", cert.gap);
+                }
+            }
         }
     }
 
