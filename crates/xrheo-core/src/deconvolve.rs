@@ -804,11 +804,23 @@ impl Conv {
 /// `H v = KᵀK v + α DᵀD v` (half the objective's Hessian); `res` is scratch of the fitted
 /// region's shape.
 fn hess(p: &Problem, op: &mut Conv, v: &Array2<f64>, res: &mut Array2<f64>) -> Array2<f64> {
-    let mut out = Array2::zeros(v.dim());
-    op.gram(v, res, &mut out);
-    let (_, dtd) = Problem::smooth(v);
-    out.scaled_add(p.alpha, &dtd);
+    let (mut out, mut dtd) = (Array2::zeros(v.dim()), Array2::zeros(v.dim()));
+    hess_into(p, op, v, res, &mut dtd, &mut out);
     out
+}
+
+/// As [`hess`], into `out` (`dtd` is scratch of the support's shape).
+fn hess_into(
+    p: &Problem,
+    op: &mut Conv,
+    v: &Array2<f64>,
+    res: &mut Array2<f64>,
+    dtd: &mut Array2<f64>,
+    out: &mut Array2<f64>,
+) {
+    op.gram(v, res, out);
+    Problem::smooth_into(v, dtd);
+    out.scaled_add(p.alpha, dtd);
 }
 
 /// Conjugate-gradient iterations for the dual bound's correction.
@@ -1088,10 +1100,8 @@ fn solve_fast_from(p: &Problem, mut op: Conv, max_iter: usize, tol: f64, start: 
     op.adjoint(&p.c, &mut ktc);
     while it < max_iter {
         it += 1;
-        op.gram(&y, &mut res, &mut grad);
+        hess_into(p, &mut op, &y, &mut res, &mut dtd, &mut grad);
         grad -= &ktc;
-        Problem::smooth_into(&y, &mut dtd);
-        grad.scaled_add(p.alpha, &dtd);
         ndarray::Zip::from(&mut next).and(&y).and(&grad).for_each(|x, &yv, &g| *x = yv - 2.0 * step * g);
         if let Some(sl) = next.as_slice_mut() {
             project_simplex(sl);
