@@ -26,6 +26,9 @@
 //! - [`Solver::Fast`]: FISTA with gradient-based adaptive restart and exact Euclidean
 //!   projection onto the simplex; `K f` and `Kᵀ r` are applied by FFT, the step comes from a
 //!   power-iteration estimate of ‖K‖², and a Frank–Wolfe duality gap certifies the accuracy.
+//!   Once FISTA has found the support, a Newton step on the free set (conjugate gradients
+//!   with a circulant preconditioner) every 50 iterations does what FISTA would take
+//!   thousands of iterations for.
 
 use crate::error::{Error, Result};
 use ndarray::{Array2, ArrayView2, s};
@@ -133,7 +136,8 @@ pub enum Status {
     /// Converged to reduced accuracy: Clarabel's reduced tolerances, or a Clarabel
     /// working-set answer certified within 2e-3 but not 1e-5; for the fast solver a
     /// Frank–Wolfe certificate within 1e-2, or an objective that stopped decreasing
-    /// (relative change below 1e-7 over 100 iterations) before the certificate reached `tol`.
+    /// (relative change below 1e-7 over 100 iterations, or two Newton steps in a row that
+    /// gained less than 1e-7 of it) before the certificate reached `tol`.
     AlmostSolved,
     /// Stopped at the iteration limit.
     MaxIterations,
@@ -292,29 +296,46 @@ impl Problem {
         let v = Self::smooth_into(f, &mut g);
         (v, g)
     }
-    /// As [`Problem::smooth`], writing `DᵀD f` into `g`.
+    /// As [`Problem::smooth`], writing `DᵀD f` into `g`: row by row, then pairs of
+    /// neighbouring rows (it is in every gradient of the fast solver).
     fn smooth_into(f: &Array2<f64>, g: &mut Array2<f64>) -> f64 {
         let (h, w) = f.dim();
         g.fill(0.0);
         let mut v = 0.0;
         for i in 0..h {
-            for j in 0..w {
-                if j + 1 < w {
-                    let d = f[[i, j]] - f[[i, j + 1]];
-                    v += d * d;
-                    g[[i, j]] += d;
-                    g[[i, j + 1]] -= d;
-                }
-                if i + 1 < h {
-                    let d = f[[i, j]] - f[[i + 1, j]];
-                    v += d * d;
-                    g[[i, j]] += d;
-                    g[[i + 1, j]] -= d;
-                }
+            let fr = f.row(i);
+            let mut gr = g.row_mut(i);
+            for j in 1..w {
+                let d = fr[j - 1] - fr[j];
+                v += d * d;
+                gr[j - 1] += d;
+                gr[j] -= d;
             }
+        }
+        for i in 1..h {
+            let (up, down) = (f.row(i - 1), f.row(i));
+            let (mut gu, mut gd) = g.multi_slice_mut((s![i - 1, ..], s![i, ..]));
+            ndarray::Zip::from(&up).and(&down).and(&mut gu).and(&mut gd).for_each(|&a, &b, u, dn| {
+                let d = a - b;
+                v += d * d;
+                *u += d;
+                *dn -= d;
+            });
         }
         v
     }
+    /// As [`Problem::objective`], with `K f` by the FFT operator: the direct sum costs
+    /// `|C| · |f|` taps, 7.1–7.9 ms on issue 3's bench case against 0.1 ms, the same value to 12 digits.
+    fn objective_by(&self, op: &mut Conv, f: &Array2<f64>) -> (f64, f64) {
+        let mut r = Array2::zeros(self.c.dim());
+        op.apply(f, &mut r);
+        r -= &self.c;
+        let rr = r.iter().map(|v| v * v).sum::<f64>();
+        let (sm, _) = Self::smooth(f);
+        (rr + self.alpha * sm, (rr / self.c.iter().map(|v| v * v).sum::<f64>().max(1e-300)).sqrt())
+    }
+    /// The objective of eq. 3.12 and the relative residual `‖C − A*f‖/‖C‖`, by the direct
+    /// sum (the reference for the FFT operator and for [`evaluate`]).
     fn objective(&self, f: &Array2<f64>) -> (f64, f64) {
         let r = &self.apply(f) - &self.c;
         let rr = r.iter().map(|v| v * v).sum::<f64>();
@@ -367,9 +388,9 @@ pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettin
     }
     let (f, status, iterations) = match set.solver {
         Solver::Clarabel => solve_clarabel(&p),
-        Solver::Fast => solve_fast(&p, set.max_iter, set.tol),
+        Solver::Fast => solve_fast(&p, set.max_iter, set.tol, true),
     };
-    let (objective, residual) = p.objective(&f);
+    let (objective, residual) = p.objective_by(&mut Conv::new(&p), &f);
     let edge_mass = edge(&f);
     let edge_peak = edge_peak(&f);
     Ok(Deconvolution {
@@ -460,7 +481,7 @@ fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
     let n = p.n();
     let all = n[0] * n[1];
     let mut op = Conv::new(p);
-    let (f0, _, _) = solve_fast(p, SCREEN_ITER, 0.0);
+    let (f0, _, _) = solve_fast(p, SCREEN_ITER, 0.0, false);
     let mut set = dilate(&f0.mapv(|v| v > 0.0));
     let mut iterations = 0;
     // The lowest objective found, and the highest dual bound: every bound holds for all.
@@ -477,7 +498,7 @@ fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
             break;
         }
         let cert = dual_bound(p, &mut op, &f);
-        let (fval, _) = p.objective(&f);
+        let (fval, _) = p.objective_by(&mut op, &f);
         bound = bound.max(fval * (1.0 - cert.gap));
         if best.as_ref().is_none_or(|b| fval < b.1) {
             best = Some((f, fval));
@@ -598,23 +619,54 @@ fn solve_clarabel_full(p: &Problem) -> (Array2<f64>, Status, usize) {
     (f, status, solver.solution.iterations as usize)
 }
 
-/// Euclidean projection onto the probability simplex (Michelot 1986): repeatedly drop the
-/// entries below the current threshold; exact, usually a handful of O(n) passes.
+/// Euclidean projection onto the probability simplex: `v ← max(v − τ, 0)` with `τ` the
+/// root of `φ(τ) = Σ max(v − τ, 0) − 1`.
+///
+/// Michelot's iteration (1986) `τ ← (Σ_{v > τ} v − 1) / |{v > τ}|` is Newton's method on
+/// the convex, decreasing, piecewise-linear `φ`; from `τ₀ = (Σ v − 1)/n ≤ τ*` it rises
+/// monotonically and stops, exactly, once the set `{v > τ}` no longer changes. Each step
+/// here is one branch-free pass over all entries (a sum and a count under a mask), with
+/// no index list to filter and no allocation (the index-list version took 18 % of the
+/// fast solver's time on issue 3's bench case).
 pub(crate) fn project_simplex(v: &mut [f64]) {
-    let mut active: Vec<usize> = (0..v.len()).collect();
-    let mut theta;
-    loop {
-        let sum: f64 = active.iter().map(|&i| v[i]).sum();
-        theta = (sum - 1.0) / active.len() as f64;
-        let before = active.len();
-        active.retain(|&i| v[i] > theta);
-        if active.len() == before || active.is_empty() {
+    if v.is_empty() {
+        return;
+    }
+    let mut tau = (v.iter().sum::<f64>() - 1.0) / v.len() as f64;
+    let mut count = v.len();
+    // Monotone and finite (at most n distinct sets); the cap only guards rounding.
+    for _ in 0..v.len() {
+        let (sum, n) = above(v, tau);
+        if n == count || n == 0 {
             break;
         }
+        count = n;
+        tau = (sum - 1.0) / n as f64;
     }
     for x in v.iter_mut() {
-        *x = (*x - theta).max(0.0);
+        *x = (*x - tau).max(0.0);
     }
+}
+
+/// `(Σ_{x > τ} x, |{x > τ}|)`, in four lanes that the compiler vectorises.
+fn above(v: &[f64], tau: f64) -> (f64, usize) {
+    let (mut s, mut k) = ([0.0f64; 4], [0.0f64; 4]);
+    let chunks = v.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for l in 0..4 {
+            let m = if c[l] > tau { 1.0 } else { 0.0 };
+            s[l] += m * c[l];
+            k[l] += m;
+        }
+    }
+    for &x in rest {
+        if x > tau {
+            s[0] += x;
+            k[0] += 1.0;
+        }
+    }
+    (s.iter().sum(), k.iter().sum::<f64>() as usize)
 }
 
 /// `K` and `Kᵀ` by FFT: the full convolution of f with A on a P-grid large enough that
@@ -633,13 +685,12 @@ struct Conv {
     /// Columns of the half spectrum, `P₁/2 + 1`.
     h: usize,
     off: [usize; 2],
-    /// Â on the half spectrum, rows × `h`.
+    /// Â on the half spectrum in column layout (`h` columns of P₀).
     ahat: Vec<Complex64>,
     r2c: Arc<dyn RealToComplex<f64>>,
     c2r: Arc<dyn ComplexToReal<f64>>,
     col_fwd: Arc<dyn Fft<f64>>,
     col_inv: Arc<dyn Fft<f64>>,
-    spec: Vec<Complex64>,
     row: Vec<f64>,
     row_c: Vec<Complex64>,
     /// The half spectrum transposed: one column after another.
@@ -647,7 +698,7 @@ struct Conv {
     scratch: Vec<Complex64>,
     /// `max |Â|²` = ‖K‖² bound (the fitted region is a restriction of the full convolution).
     lmax: f64,
-    /// `|Â|²` on the half spectrum: `KᵀK` as one convolution when the fit is the full model.
+    /// `|Â|²` on the half spectrum (column layout): `KᵀK` as one convolution when the fit is the full model.
     gram: Vec<f64>,
     /// Whether the fitted region is the whole convolution (then `KᵀK f` = one product).
     full: bool,
@@ -694,7 +745,6 @@ impl Conv {
             c2r,
             col_fwd,
             col_inv,
-            spec: vec![Complex64::default(); p[0] * h],
             row: vec![0.0; p[1]],
             row_c: vec![Complex64::default(); h],
             col: vec![Complex64::default(); p[0] * h],
@@ -705,19 +755,24 @@ impl Conv {
             full: pr.c.dim() == (n[0] + kh - 1, n[1] + kw - 1),
         };
         g.forward(pr.a.view(), [0, 0]);
-        g.ahat = g.spec.clone();
+        g.ahat = g.col.clone();
         g.gram = g.ahat.iter().map(|z| z.norm_sqr()).collect();
         g.lmax = g.gram.iter().cloned().fold(0.0, f64::max);
         let d = |k: usize, p: usize| 2.0 - 2.0 * (2.0 * std::f64::consts::PI * k as f64 / p as f64).cos();
+        // Column layout: entry `j·P₀ + i` is frequency (i, j).
         g.pre = (0..p[0] * h)
-            .map(|ij| 1.0 / (g.gram[ij] + pr.alpha * (d(ij / h, p[0]) + d(ij % h, p[1])) + 1e-12 * g.lmax))
+            .map(|ji| 1.0 / (g.gram[ji] + pr.alpha * (d(ji % p[0], p[0]) + d(ji / p[0], p[1])) + 1e-12 * g.lmax))
             .collect();
         g
     }
-    /// Spectrum of `x` placed at `at` on the zero P-grid, into `spec`.
+    /// Spectrum of `x` placed at `at` on the zero P-grid, into `col` (column after column).
+    ///
+    /// The spectrum stays in column layout until [`Conv::back`] has multiplied it and run
+    /// the inverse column transforms: two transposes per product instead of four, and only
+    /// of the rows that hold data or are read back.
     fn forward(&mut self, x: ArrayView2<f64>, at: [usize; 2]) {
-        let h = self.h;
-        self.spec.fill(Complex64::default());
+        let p0 = self.p[0];
+        self.col.fill(Complex64::default());
         for i in 0..x.nrows() {
             self.row.fill(0.0);
             for (j, &v) in x.row(i).iter().enumerate() {
@@ -725,43 +780,32 @@ impl Conv {
             }
             let r = at[0] + i;
             // Only a length mismatch can fail, and the buffers are sized by the plan.
-            let _ = self.r2c.process_with_scratch(&mut self.row, &mut self.spec[r * h..(r + 1) * h], &mut self.scratch);
-        }
-        self.columns(true);
-    }
-    /// The 1-D transforms along every column of the half spectrum: transposed into `col`
-    /// so that one call transforms them all, then back.
-    fn columns(&mut self, forward: bool) {
-        let (h, p0) = (self.h, self.p[0]);
-        let plan = if forward { &self.col_fwd } else { &self.col_inv };
-        for (i, row) in self.spec.chunks_exact(h).enumerate() {
-            for (j, &z) in row.iter().enumerate() {
-                self.col[j * p0 + i] = z;
+            let _ = self.r2c.process_with_scratch(&mut self.row, &mut self.row_c, &mut self.scratch);
+            for (j, &z) in self.row_c.iter().enumerate() {
+                self.col[j * p0 + r] = z;
             }
         }
-        plan.process_with_scratch(&mut self.col, &mut self.scratch);
-        for (i, row) in self.spec.chunks_exact_mut(h).enumerate() {
-            for (j, z) in row.iter_mut().enumerate() {
-                *z = self.col[j * p0 + i];
-            }
-        }
+        self.col_fwd.process_with_scratch(&mut self.col, &mut self.scratch);
     }
-    /// Multiplies `spec` by Â (or its conjugate), transforms back, and writes the real part
-    /// of rows `at.0 ..`, columns `at.1 ..` (scaled) into `out`.
+    /// Multiplies the spectrum by Â (or its conjugate, `|Â|²`, the preconditioner),
+    /// transforms back, and writes the real part of rows `at.0 ..`, columns `at.1 ..`
+    /// (scaled) into `out`.
     fn back(&mut self, mult: Mult, at: [usize; 2], out: &mut Array2<f64>) {
-        let h = self.h;
+        let (h, p0) = (self.h, self.p[0]);
         match mult {
-            Mult::A => self.spec.iter_mut().zip(&self.ahat).for_each(|(z, a)| *z *= a),
-            Mult::AConj => self.spec.iter_mut().zip(&self.ahat).for_each(|(z, a)| *z *= a.conj()),
-            Mult::Gram => self.spec.iter_mut().zip(&self.gram).for_each(|(z, a)| *z *= a),
-            Mult::Pre => self.spec.iter_mut().zip(&self.pre).for_each(|(z, a)| *z *= a),
+            Mult::A => self.col.iter_mut().zip(&self.ahat).for_each(|(z, a)| *z *= a),
+            Mult::AConj => self.col.iter_mut().zip(&self.ahat).for_each(|(z, a)| *z *= a.conj()),
+            Mult::Gram => self.col.iter_mut().zip(&self.gram).for_each(|(z, a)| *z *= a),
+            Mult::Pre => self.col.iter_mut().zip(&self.pre).for_each(|(z, a)| *z *= a),
         }
-        self.columns(false);
-        let scale = 1.0 / (self.p[0] * self.p[1]) as f64;
+        self.col_inv.process_with_scratch(&mut self.col, &mut self.scratch);
+        let scale = 1.0 / (p0 * self.p[1]) as f64;
         let (rows, cols) = out.dim();
         for i in 0..rows {
             let r = at[0] + i;
-            self.row_c.copy_from_slice(&self.spec[r * h..(r + 1) * h]);
+            for (j, z) in self.row_c.iter_mut().enumerate() {
+                *z = self.col[j * p0 + r];
+            }
             // The spectrum of a real row is Hermitian: DC and Nyquist are real up to rounding.
             self.row_c[0].im = 0.0;
             self.row_c[h - 1].im = 0.0;
@@ -853,10 +897,10 @@ fn dual_bound(p: &Problem, op: &mut Conv, f: &Array2<f64>) -> Certificate {
     let cc: f64 = p.c.iter().map(|v| v * v).sum();
     let hf = hess(p, op, f, &mut res);
     let w = &hf - &b;
-    let (fval, _) = p.objective(f);
+    let (fval, _) = p.objective_by(op, f);
     let multiplier = (&w * f).sum();
     let fhf = (f * &hf).sum();
-    let mut r = w.mapv(|v| (multiplier - v).max(0.0));
+    let r = w.mapv(|v| (multiplier - v).max(0.0));
     // The bound from the correction `delta`, best over a few step lengths t.
     let gap_of = |delta: &Array2<f64>, op: &mut Conv, res: &mut Array2<f64>| {
         let hd = hess(p, op, delta, res);
@@ -871,42 +915,66 @@ fn dual_bound(p: &Problem, op: &mut Conv, f: &Array2<f64>) -> Certificate {
         let gap = ((fval - bound) / fval.max(1e-300)).max(0.0);
         if gap.is_finite() { gap } else { f64::INFINITY }
     };
-    let mut delta = Array2::zeros(f.dim());
-    let mut z = Array2::zeros(f.dim());
+    // Every 50 iterations: stop once certified, or once the bound stops improving.
+    let mut gap = f64::INFINITY;
+    let delta = pcg(p, op, r, &|_| {}, CERT_CG, &mut |k, delta, op| {
+        if k % 50 != 0 {
+            return false;
+        }
+        let g = gap_of(delta, op, &mut res);
+        let stop = g <= CERT_GAP || g > 0.9 * gap;
+        gap = gap.min(g);
+        stop
+    });
+    let gap = gap.min(gap_of(&delta, op, &mut res));
+    Certificate { gap, w, multiplier }
+}
+
+/// Preconditioned conjugate gradients for `H x = r` on the subspace `project` maps onto
+/// (`H` as in [`hess`], the preconditioner `project ∘ M⁻¹ ∘ project` with the circulant
+/// `M` of [`Conv::precondition`], SPD on that subspace, so CG stays valid there): at most
+/// `iters` iterations, until `rᵀz` falls by 1e-20 or `stop(k, x)` says so.
+fn pcg(
+    p: &Problem,
+    op: &mut Conv,
+    mut r: Array2<f64>,
+    project: &dyn Fn(&mut Array2<f64>),
+    iters: usize,
+    stop: &mut dyn FnMut(usize, &Array2<f64>, &mut Conv) -> bool,
+) -> Array2<f64> {
+    let shape = r.dim();
+    let (mut res, mut dtd) = (Array2::zeros(p.c.dim()), Array2::zeros(shape));
+    let (mut z, mut q, mut x) = (Array2::zeros(shape), Array2::zeros(shape), Array2::zeros(shape));
+    project(&mut r);
     op.precondition(&r, &mut z);
+    project(&mut z);
     let mut d = z.clone();
     let mut rz = (&r * &z).sum();
     let rz0 = rz;
-    let mut gap = f64::INFINITY;
-    for k in 1..=CERT_CG {
-        if rz <= 1e-20 * rz0 {
+    for k in 1..=iters {
+        if rz <= 1e-20 * rz0 || rz <= 0.0 {
             break;
         }
-        let q = hess(p, op, &d, &mut res);
+        hess_into(p, op, &d, &mut res, &mut dtd, &mut q);
+        project(&mut q);
         let dq = (&d * &q).sum();
         if dq <= 0.0 {
             break;
         }
         let a = rz / dq;
-        delta.scaled_add(a, &d);
+        x.scaled_add(a, &d);
         r.scaled_add(-a, &q);
         op.precondition(&r, &mut z);
+        project(&mut z);
         let rz1 = (&r * &z).sum();
         d *= rz1 / rz;
         d += &z;
         rz = rz1;
-        // Every 50 iterations: stop once certified, or once the bound stops improving.
-        if k % 50 == 0 {
-            let g = gap_of(&delta, op, &mut res);
-            if g <= CERT_GAP || g > 0.9 * gap {
-                gap = gap.min(g);
-                return Certificate { gap, w, multiplier };
-            }
-            gap = g;
+        if stop(k, &x, op) {
+            break;
         }
     }
-    let gap = gap.min(gap_of(&delta, op, &mut res));
-    Certificate { gap, w, multiplier }
+    x
 }
 
 /// Clarabel on the working set `set` (flat support indices) with the dense Hessian
@@ -1044,14 +1112,100 @@ fn power_norm(p: &Problem, op: &mut Conv, iterations: usize) -> f64 {
     est
 }
 
-fn solve_fast(p: &Problem, max_iter: usize, tol: f64) -> (Array2<f64>, Status, usize) {
+/// The fast solver: FISTA, with [`newton_step`]s when `newton` (the Clarabel path's
+/// screening runs without them: it wants the support, not the optimum).
+///
+/// Measured (2026-12-13, one process, medians of 3): issue 3's bench case 99 → 30–36 ms,
+/// its objective 3.5e-7 above Clarabel's → 5.3e-7 below; over eight bench-like problems
+/// (both models, α = 1e-3…0.1, one noisy) 1215 → 665–747 ms in all, every one at or below
+/// Clarabel's objective but α = 1e-3 (within 1.7e-6).
+fn solve_fast(p: &Problem, max_iter: usize, tol: f64, newton: bool) -> (Array2<f64>, Status, usize) {
     let mut op = Conv::new(p);
     let start = POWER_MARGIN * power_norm(p, &mut op, POWER_ITER);
-    solve_fast_from(p, op, max_iter, tol, start)
+    solve_fast_from(p, op, max_iter, tol, start, newton)
 }
 
+/// A Newton step on the free set of `f`, safeguarded: the new point and its objective if
+/// it lowers `F(f) = fval`, `None` otherwise.
+///
+/// Why: FISTA finds the support within a few hundred iterations, then crawls: on issue 3's
+/// bench case it needs ~3000 more on the ill-conditioned kernel (α|D̂|² is all that lifts
+/// the smallest eigenvalues of `H`). With the support known the QP is the linear system
+/// `H_SS f_S = b_S + λ 1` on `Σ f = 1`. The free set `S` is `f > 0` plus the points whose
+/// gradient `w = H f − b` is below the multiplier `λ = Σ f w` (they want mass); the step
+/// `g` solves `P H P g = −P w` by conjugate gradients ([`face_cg`]). The path
+/// `Π(f + t g)`, `t = 1, ½, …` (`Π` the simplex projection) drops the points the step would
+/// make negative; the first `t` that lowers `F` is taken.
+fn newton_step(
+    p: &Problem,
+    op: &mut Conv,
+    f: &Array2<f64>,
+    w: &Array2<f64>,
+    (ktc, cc, fval): (&Array2<f64>, f64, f64),
+) -> Option<(Array2<f64>, f64)> {
+    let lam = (w * f).sum();
+    let free = ndarray::Zip::from(f).and(w).map_collect(|&fv, &wv| fv > 0.0 || wv < lam);
+    if free.iter().filter(|&&x| x).count() < 2 {
+        return None;
+    }
+    let g = face_cg(p, op, &free, w);
+    let (mut res, mut dtd, mut q) = (Array2::zeros(p.c.dim()), Array2::zeros(f.dim()), Array2::zeros(f.dim()));
+    let mut t = 1.0;
+    for _ in 0..NEWTON_PATH {
+        let mut cand = f + &(&g * t);
+        if let Some(sl) = cand.as_slice_mut() {
+            project_simplex(sl);
+        }
+        hess_into(p, op, &cand, &mut res, &mut dtd, &mut q);
+        let fc = (&cand * &q).sum() - 2.0 * (&cand * ktc).sum() + cc;
+        if fc < fval {
+            return Some((cand, fc));
+        }
+        t *= 0.5;
+    }
+    None
+}
+
+/// The step `g` on the face `free` that solves `P H P g = −P w` by [`pcg`], at most
+/// [`NEWTON_CG`] iterations; `P` projects onto the face's tangent space (zero outside,
+/// mean removed inside).
+fn face_cg(p: &Problem, op: &mut Conv, free: &Array2<bool>, w: &Array2<f64>) -> Array2<f64> {
+    let nf = free.iter().filter(|&&x| x).count().max(1);
+    let tangent = |v: &mut Array2<f64>| {
+        let mean = ndarray::Zip::from(&*v).and(free).fold(0.0, |a, &x, &m| if m { a + x } else { a }) / nf as f64;
+        ndarray::Zip::from(v).and(free).for_each(|x, &m| *x = if m { *x - mean } else { 0.0 });
+    };
+    pcg(p, op, w.mapv(|v| -v), &tangent, NEWTON_CG, &mut |_, _, _| false)
+}
+
+/// Conjugate-gradient iterations of one [`newton_step`].
+const NEWTON_CG: usize = 100;
+/// Halvings of the step length a [`newton_step`] tries before giving up.
+const NEWTON_PATH: usize = 12;
+/// FISTA iterations before the first [`newton_step`], and between two of them
+/// ([`NEWTON_EVERY`]). Measured on eight problems (issue 3's bench case at α = 1e-3, 1e-2,
+/// 0.1 and bench-like ones of both models, one noisy): 300/50/100 CG iterations was the
+/// best of the tried settings (150–350, 50–100, 30–150).
+const NEWTON_START: usize = 300;
+/// See [`NEWTON_START`].
+const NEWTON_EVERY: usize = 50;
+/// A Newton step that lowers `F` by less than this fraction, [`NEWTON_STALLS`] times in a
+/// row, ends the solve as [`Status::AlmostSolved`]: the support has settled and the face
+/// solve has nothing left to give. Once (instead of twice) stopped α = 1e-3 at 1.9e-5 above
+/// the Clarabel optimum, twice at 1.2e-6 *below* it.
+const NEWTON_STALL: f64 = 1e-7;
+/// See [`NEWTON_STALL`].
+const NEWTON_STALLS: usize = 2;
+
 /// [`solve_fast`] from a given estimate of ‖K‖² (tests start it far too low).
-fn solve_fast_from(p: &Problem, mut op: Conv, max_iter: usize, tol: f64, start: f64) -> (Array2<f64>, Status, usize) {
+fn solve_fast_from(
+    p: &Problem,
+    mut op: Conv,
+    max_iter: usize,
+    tol: f64,
+    start: f64,
+    newton: bool,
+) -> (Array2<f64>, Status, usize) {
     let n = p.n();
     let cc: f64 = p.c.iter().map(|v| v * v).sum();
     // Lipschitz constant of ∇F = 2Kᵀ(K f − c) + 2α DᵀD f; ‖DᵀD‖ ≤ 8 in 2-D (4 in 1-D).
@@ -1098,6 +1252,7 @@ fn solve_fast_from(p: &Problem, mut op: Conv, max_iter: usize, tol: f64, start: 
     // Kᵀc, so that the iterations need only KᵀK y (one product for the full model).
     let mut ktc = Array2::zeros(shape);
     op.adjoint(&p.c, &mut ktc);
+    let mut stalls = 0;
     while it < max_iter {
         it += 1;
         hess_into(p, &mut op, &y, &mut res, &mut dtd, &mut grad);
@@ -1115,7 +1270,17 @@ fn solve_fast_from(p: &Problem, mut op: Conv, max_iter: usize, tol: f64, start: 
         t = t1;
         std::mem::swap(&mut f, &mut next);
         if it % 10 == 0 {
-            let (g, fval) = certify(&f, &mut op, &mut res, &mut grad, &mut dtd);
+            let (mut g, mut fval) = certify(&f, &mut op, &mut res, &mut grad, &mut dtd);
+            if newton && it >= NEWTON_START && it % NEWTON_EVERY == 0 && fval <= best.0 {
+                // `grad` holds ∇F(f)/2 = H f − b after `certify`.
+                if let Some((fnew, fnv)) = newton_step(p, &mut op, &f, &grad, (&ktc, cc, fval)) {
+                    stalls = if fval - fnv < NEWTON_STALL * fval { stalls + 1 } else { 0 };
+                    f.assign(&fnew);
+                    y.assign(&fnew);
+                    t = 1.0;
+                    (g, fval) = certify(&f, &mut op, &mut res, &mut grad, &mut dtd);
+                }
+            }
             // A rise means the estimated step is too long: go back to the best iterate with
             // twice the estimate (at most the bound) and no momentum.
             if fval > best.0 * (1.0 + 1e-9) && knorm < bound {
@@ -1133,6 +1298,9 @@ fn solve_fast_from(p: &Problem, mut op: Conv, max_iter: usize, tol: f64, start: 
             gap_rel = g;
             if gap_rel <= tol {
                 return (f, Status::Solved, it);
+            }
+            if stalls >= NEWTON_STALLS {
+                return (f, Status::AlmostSolved, it);
             }
             // Stagnation: the objective fell by less than 1e-7 of itself over 100 iterations.
             history.push(fval);
@@ -1279,7 +1447,7 @@ mod tests {
         assert!(exact < 0.9 * op.lmax, "λ_max {exact} against the bound {}", op.lmax);
         let qp = deconvolve(a.view(), c.view(), &DeconvolveSettings { solver: Solver::Clarabel, ..set }).unwrap();
         for start in [POWER_MARGIN * est, 1e-3 * est] {
-            let (f, status, _) = solve_fast_from(&p, Conv::new(&p), set.max_iter, set.tol, start);
+            let (f, status, _) = solve_fast_from(&p, Conv::new(&p), set.max_iter, set.tol, start, true);
             let (obj, _) = p.objective(&f);
             let rel = (obj - qp.objective) / qp.objective;
             assert!(
@@ -1359,7 +1527,7 @@ mod tests {
             let (fq, sq, _) = solve_clarabel_full(&p);
             assert_eq!(sq, Status::Solved);
             let (fq_obj, _) = p.objective(&fq);
-            let (f0, _, _) = solve_fast(&p, SCREEN_ITER, 0.0);
+            let (f0, _, _) = solve_fast(&p, SCREEN_ITER, 0.0, false);
             let set = dilate(&f0.mapv(|v| v > 0.0));
             let idx: Vec<usize> = set.iter().enumerate().filter_map(|(i, &b)| b.then_some(i)).collect();
             assert!(
@@ -1393,6 +1561,31 @@ mod tests {
             // The entry point takes this path and certifies what it returns.
             let (fe, se, _) = solve_clarabel(&p);
             assert!(se.usable() && dual_bound(&p, &mut op, &fe).gap <= CERT_GAP);
+        }
+    }
+
+    #[test]
+    fn newton_steps_reach_the_optimum_in_far_fewer_iterations() {
+        // The same FISTA with and without the free-set Newton steps, on both models: with
+        // them it must stop in at most a third of the iterations, at an objective no worse,
+        // and within 1e-6 of Clarabel's (measured: 500 against 4060 iterations on the full
+        // model, 750 against 3530 on the valid one, both 1e-8 below Clarabel).
+        let set = DeconvolveSettings::default();
+        for full in [true, false] {
+            let (p, _) = bench_like(14, 6, full);
+            let (fc, sc, _) = solve_clarabel(&p);
+            assert!(sc.usable(), "{sc:?}");
+            let fref = p.objective(&fc).0;
+            let (f0, s0, it0) = solve_fast(&p, set.max_iter, set.tol, false);
+            let (f1, s1, it1) = solve_fast(&p, set.max_iter, set.tol, true);
+            let (o0, o1) = (p.objective(&f0).0, p.objective(&f1).0);
+            eprintln!(
+                "full {full}: FISTA {it0} iterations {o0:.9e} {s0:?}; Newton {it1} {o1:.9e} {s1:?}; Clarabel {fref:.9e}"
+            );
+            assert!(s1.usable(), "full {full}: {s1:?}");
+            assert!(3 * it1 <= it0, "full {full}: {it1} iterations against {it0}");
+            assert!(o1 <= o0 * (1.0 + 1e-7), "full {full}: {o1} against {o0}");
+            assert!(o1 <= fref * (1.0 + 1e-6), "full {full}: {o1} against Clarabel's {fref}");
         }
     }
 
@@ -1445,6 +1638,37 @@ mod tests {
         let th = 0.7 / 3.0;
         assert!((v[0] - (0.5 - th)).abs() < 1e-12 && (v[1] - (0.9 - th)).abs() < 1e-12 && v[2] == 0.0);
         assert!((v[3] - (0.3 - th)).abs() < 1e-12);
+        // Against the sort-based projection (Held, Wolfe & Crowder 1974) on random vectors
+        // of several sizes and scales, with ties and all-negative inputs among them.
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut rand = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for trial in 0..300 {
+            let n = 1 + trial % 97;
+            let scale = [1e-3, 0.1, 1.0, 30.0][trial % 4];
+            let shift = [-1.0, 0.0, 0.5][trial % 3];
+            let mut v: Vec<f64> =
+                (0..n).map(|k| if trial % 5 == 0 && k % 3 == 0 { 0.25 } else { scale * (rand() + shift) }).collect();
+            let mut u = v.clone();
+            u.sort_by(|a, b| b.total_cmp(a));
+            let (mut sum, mut tau) = (0.0, 0.0);
+            for (k, &uk) in u.iter().enumerate() {
+                sum += uk;
+                let t = (sum - 1.0) / (k + 1) as f64;
+                if uk > t {
+                    tau = t;
+                }
+            }
+            let want: Vec<f64> = v.iter().map(|&x| (x - tau).max(0.0)).collect();
+            project_simplex(&mut v);
+            for (got, want) in v.iter().zip(&want) {
+                assert!((got - want).abs() < 1e-12 * (1.0 + scale), "trial {trial}: {got} against {want}");
+            }
+        }
     }
 
     #[test]
