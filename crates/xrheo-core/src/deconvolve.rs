@@ -477,6 +477,8 @@ const CERT_GAP: f64 = 1e-5;
 /// objective 8.2e-7 above the best seen against the full form's 1.1e-6, certified to 7.4e-6;
 /// the rendered rigid translation (9 windows, 25² support) 1.3 s for the whole view (fast:
 /// 7.9 s; the whole-support QP 152 s), moments equal to 5 decimals, certified to ~1e-10.
+/// Session 7, with `H_SS` cut to the pairs within the kernel's reach: bench case
+/// 0.293–0.345 s (criterion medians of four rounds).
 fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
     let n = p.n();
     let all = n[0] * n[1];
@@ -1000,15 +1002,28 @@ fn solve_clarabel_set(
     let mut b = Array2::zeros((n[0], n[1]));
     op.adjoint(&p.c, &mut b);
     let mut unit = Array2::<f64>::zeros((n[0], n[1]));
-    // Upper triangle of 2 H_SS, one column (one H e_j) at a time.
+    // Upper triangle of 2 H_SS, one column (one H e_j) at a time. `H` couples only points
+    // within twice the kernel radius per axis (both A's in `Σ_u A(u − i) A(u − j)` must
+    // be non-zero; `DᵀD` reaches one point): the other entries are zero but for FFT
+    // rounding, and are left out. With the full model's compact kernel that keeps 202 713 of
+    // the bench case's 277 885 pairs (73 %), and Clarabel's products with P (a symmetric
+    // product and three quadratic forms per KKT solve, plus iterative refinement; 42 % of
+    // its time before) shrink alike: 0.38 → 0.30 s, the same 14 iterations and objective.
+    let reach = [2 * p.k[0], 2 * p.k[1]];
+    let near = |i: usize, j: usize| {
+        let ((ri, ci), (rj, cj)) = (at(i), at(j));
+        ri.abs_diff(rj) <= reach[0] && ci.abs_diff(cj) <= reach[1]
+    };
     let (mut pc, mut pr, mut pv) = (vec![0usize], Vec::new(), Vec::new());
     for (cj, &j) in set.iter().enumerate() {
         unit[at(j)] = 1.0;
         let h = hess(p, op, &unit, &mut res);
         unit[at(j)] = 0.0;
         for (ci, &i) in set.iter().enumerate().take(cj + 1) {
-            pr.push(ci);
-            pv.push(2.0 * h[at(i)]);
+            if near(i, j) {
+                pr.push(ci);
+                pv.push(2.0 * h[at(i)]);
+            }
         }
         pc.push(pr.len());
     }
@@ -1586,6 +1601,32 @@ mod tests {
             assert!(3 * it1 <= it0, "full {full}: {it1} iterations against {it0}");
             assert!(o1 <= o0 * (1.0 + 1e-7), "full {full}: {o1} against {o0}");
             assert!(o1 <= fref * (1.0 + 1e-6), "full {full}: {o1} against Clarabel's {fref}");
+        }
+    }
+
+    #[test]
+    fn hessian_vanishes_beyond_twice_the_kernel_radius() {
+        // What the working set's sparse H_SS relies on: H e_j is zero (to FFT rounding) at
+        // points more than 2k away along either axis, and not at 2k, on both models.
+        for full in [true, false] {
+            let (p, _) = bench_like(14, 6, full);
+            let n = p.n();
+            let mut op = Conv::new(&p);
+            let mut res = Array2::zeros(p.c.dim());
+            for j in [(0, 0), (n[0] / 2, n[1] / 2), (3, n[1] - 4), (n[0] - 1, 9)] {
+                let mut e = Array2::zeros((n[0], n[1]));
+                e[j] = 1.0;
+                let h = hess(&p, &mut op, &e, &mut res);
+                let top = h.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for ((r, c), &v) in h.indexed_iter() {
+                    let (dr, dc) = (r.abs_diff(j.0), c.abs_diff(j.1));
+                    if dr > 2 * p.k[0] || dc > 2 * p.k[1] {
+                        assert!(v.abs() <= 1e-12 * top, "full {full}, column {j:?}: {v} at ({r}, {c})");
+                    } else if (dr == 2 * p.k[0] && dc == 0) || (dr == 0 && dc == 2 * p.k[1]) {
+                        assert!(v.abs() > 1e-6 * top, "full {full}, column {j:?}: nothing at reach ({r}, {c})");
+                    }
+                }
+            }
         }
     }
 
