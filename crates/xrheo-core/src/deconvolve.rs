@@ -325,7 +325,8 @@ impl Problem {
         v
     }
     /// As [`Problem::objective`], with `K f` by the FFT operator: the direct sum costs
-    /// `|C| · |f|` taps, 7.1–7.9 ms on issue 3's bench case against 0.1 ms, the same value to 12 digits.
+    /// `|C| · |f|` taps, 7.1–7.9 ms on issue 3's bench case against 0.1 ms, the same value
+    /// to 12 digits.
     fn objective_by(&self, op: &mut Conv, f: &Array2<f64>) -> (f64, f64) {
         let mut r = Array2::zeros(self.c.dim());
         op.apply(f, &mut r);
@@ -700,7 +701,8 @@ struct Conv {
     scratch: Vec<Complex64>,
     /// `max |Â|²` = ‖K‖² bound (the fitted region is a restriction of the full convolution).
     lmax: f64,
-    /// `|Â|²` on the half spectrum (column layout): `KᵀK` as one convolution when the fit is the full model.
+    /// `|Â|²` on the half spectrum (column layout): `KᵀK` as one convolution when the fit
+    /// is the full model.
     gram: Vec<f64>,
     /// Whether the fitted region is the whole convolution (then `KᵀK f` = one product).
     full: bool,
