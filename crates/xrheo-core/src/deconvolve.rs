@@ -387,11 +387,13 @@ pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettin
             kernel: p.k,
         });
     }
+    // One FFT operator (plans, Â and the preconditioner) serves the solve and the report.
+    let mut op = Conv::new(&p);
     let (f, status, iterations) = match set.solver {
-        Solver::Clarabel => solve_clarabel(&p),
-        Solver::Fast => solve_fast(&p, set.max_iter, set.tol, true),
+        Solver::Clarabel => solve_clarabel(&p, &mut op),
+        Solver::Fast => solve_fast(&p, &mut op, set.max_iter, set.tol, true),
     };
-    let (objective, residual) = p.objective_by(&mut Conv::new(&p), &f);
+    let (objective, residual) = p.objective_by(&mut op, &f);
     let edge_mass = edge(&f);
     let edge_peak = edge_peak(&f);
     Ok(Deconvolution {
@@ -480,11 +482,10 @@ const CERT_GAP: f64 = 1e-5;
 /// 7.9 s; the whole-support QP 152 s), moments equal to 5 decimals, certified to ~1e-10.
 /// Session 7, with `H_SS` cut to the pairs within the kernel's reach: bench case
 /// 0.293–0.345 s (criterion medians of four rounds).
-fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
+fn solve_clarabel(p: &Problem, op: &mut Conv) -> (Array2<f64>, Status, usize) {
     let n = p.n();
     let all = n[0] * n[1];
-    let mut op = Conv::new(p);
-    let (f0, _, _) = solve_fast(p, SCREEN_ITER, 0.0, false);
+    let (f0, _, _) = solve_fast(p, op, SCREEN_ITER, 0.0, false);
     let mut set = dilate(&f0.mapv(|v| v > 0.0));
     let mut iterations = 0;
     // The lowest objective found, and the highest dual bound: every bound holds for all.
@@ -495,13 +496,13 @@ fn solve_clarabel(p: &Problem) -> (Array2<f64>, Status, usize) {
         if idx.len() as f64 > SET_FRACTION * all as f64 || idx.len() > MAX_SET {
             break;
         }
-        let Some((f, status, it)) = solve_clarabel_set(p, &mut op, &idx, &f0) else { break };
+        let Some((f, status, it)) = solve_clarabel_set(p, op, &idx, &f0) else { break };
         iterations += it;
         if !status.usable() {
             break;
         }
-        let cert = dual_bound(p, &mut op, &f);
-        let (fval, _) = p.objective_by(&mut op, &f);
+        let cert = dual_bound(p, op, &f);
+        let (fval, _) = p.objective_by(op, &f);
         bound = bound.max(fval * (1.0 - cert.gap));
         if best.as_ref().is_none_or(|b| fval < b.1) {
             best = Some((f, fval));
@@ -1136,9 +1137,8 @@ fn power_norm(p: &Problem, op: &mut Conv, iterations: usize) -> f64 {
 /// its objective 3.5e-7 above Clarabel's → 5.3e-7 below; over eight bench-like problems
 /// (both models, α = 1e-3…0.1, one noisy) 1215 → 665–747 ms in all, every one at or below
 /// Clarabel's objective but α = 1e-3 (within 1.7e-6).
-fn solve_fast(p: &Problem, max_iter: usize, tol: f64, newton: bool) -> (Array2<f64>, Status, usize) {
-    let mut op = Conv::new(p);
-    let start = POWER_MARGIN * power_norm(p, &mut op, POWER_ITER);
+fn solve_fast(p: &Problem, op: &mut Conv, max_iter: usize, tol: f64, newton: bool) -> (Array2<f64>, Status, usize) {
+    let start = POWER_MARGIN * power_norm(p, op, POWER_ITER);
     solve_fast_from(p, op, max_iter, tol, start, newton)
 }
 
@@ -1217,7 +1217,7 @@ const NEWTON_STALLS: usize = 2;
 /// [`solve_fast`] from a given estimate of ‖K‖² (tests start it far too low).
 fn solve_fast_from(
     p: &Problem,
-    mut op: Conv,
+    op: &mut Conv,
     max_iter: usize,
     tol: f64,
     start: f64,
@@ -1265,14 +1265,14 @@ fn solve_fast_from(
     };
     let mut history: Vec<f64> = Vec::new();
     // The lowest objective seen, and where.
-    let mut best = (gradient(&f, &mut op, &mut res, &mut grad, &mut dtd), f.clone());
+    let mut best = (gradient(&f, op, &mut res, &mut grad, &mut dtd), f.clone());
     // Kᵀc, so that the iterations need only KᵀK y (one product for the full model).
     let mut ktc = Array2::zeros(shape);
     op.adjoint(&p.c, &mut ktc);
     let mut stalls = 0;
     while it < max_iter {
         it += 1;
-        hess_into(p, &mut op, &y, &mut res, &mut dtd, &mut grad);
+        hess_into(p, op, &y, &mut res, &mut dtd, &mut grad);
         grad -= &ktc;
         ndarray::Zip::from(&mut next).and(&y).and(&grad).for_each(|x, &yv, &g| *x = yv - 2.0 * step * g);
         if let Some(sl) = next.as_slice_mut() {
@@ -1287,15 +1287,15 @@ fn solve_fast_from(
         t = t1;
         std::mem::swap(&mut f, &mut next);
         if it % 10 == 0 {
-            let (mut g, mut fval) = certify(&f, &mut op, &mut res, &mut grad, &mut dtd);
+            let (mut g, mut fval) = certify(&f, op, &mut res, &mut grad, &mut dtd);
             if newton && it >= NEWTON_START && it % NEWTON_EVERY == 0 && fval <= best.0 {
                 // `grad` holds ∇F(f)/2 = H f − b after `certify`.
-                if let Some((fnew, fnv)) = newton_step(p, &mut op, &f, &grad, (&ktc, cc, fval)) {
+                if let Some((fnew, fnv)) = newton_step(p, op, &f, &grad, (&ktc, cc, fval)) {
                     stalls = if fval - fnv < NEWTON_STALL * fval { stalls + 1 } else { 0 };
                     f.assign(&fnew);
                     y.assign(&fnew);
                     t = 1.0;
-                    (g, fval) = certify(&f, &mut op, &mut res, &mut grad, &mut dtd);
+                    (g, fval) = certify(&f, op, &mut res, &mut grad, &mut dtd);
                 }
             }
             // A rise means the estimated step is too long: go back to the best iterate with
@@ -1326,7 +1326,7 @@ fn solve_fast_from(
             }
         }
     }
-    gap_rel = gap_rel.min(certify(&f, &mut op, &mut res, &mut grad, &mut dtd).0);
+    gap_rel = gap_rel.min(certify(&f, op, &mut res, &mut grad, &mut dtd).0);
     let status = if gap_rel <= tol {
         Status::Solved
     } else if gap_rel <= 1e-2 {
@@ -1464,7 +1464,7 @@ mod tests {
         assert!(exact < 0.9 * op.lmax, "λ_max {exact} against the bound {}", op.lmax);
         let qp = deconvolve(a.view(), c.view(), &DeconvolveSettings { solver: Solver::Clarabel, ..set }).unwrap();
         for start in [POWER_MARGIN * est, 1e-3 * est] {
-            let (f, status, _) = solve_fast_from(&p, Conv::new(&p), set.max_iter, set.tol, start, true);
+            let (f, status, _) = solve_fast_from(&p, &mut Conv::new(&p), set.max_iter, set.tol, start, true);
             let (obj, _) = p.objective(&f);
             let rel = (obj - qp.objective) / qp.objective;
             assert!(
@@ -1544,7 +1544,7 @@ mod tests {
             let (fq, sq, _) = solve_clarabel_full(&p);
             assert_eq!(sq, Status::Solved);
             let (fq_obj, _) = p.objective(&fq);
-            let (f0, _, _) = solve_fast(&p, SCREEN_ITER, 0.0, false);
+            let (f0, _, _) = solve_fast(&p, &mut op, SCREEN_ITER, 0.0, false);
             let set = dilate(&f0.mapv(|v| v > 0.0));
             let idx: Vec<usize> = set.iter().enumerate().filter_map(|(i, &b)| b.then_some(i)).collect();
             assert!(
@@ -1576,7 +1576,7 @@ mod tests {
                 assert!(d < 1e-3, "full {full}: mean along {axis} differs by {d} px");
             }
             // The entry point takes this path and certifies what it returns.
-            let (fe, se, _) = solve_clarabel(&p);
+            let (fe, se, _) = solve_clarabel(&p, &mut op);
             assert!(se.usable() && dual_bound(&p, &mut op, &fe).gap <= CERT_GAP);
         }
     }
@@ -1590,11 +1590,11 @@ mod tests {
         let set = DeconvolveSettings::default();
         for full in [true, false] {
             let (p, _) = bench_like(14, 6, full);
-            let (fc, sc, _) = solve_clarabel(&p);
+            let (fc, sc, _) = solve_clarabel(&p, &mut Conv::new(&p));
             assert!(sc.usable(), "{sc:?}");
             let fref = p.objective(&fc).0;
-            let (f0, s0, it0) = solve_fast(&p, set.max_iter, set.tol, false);
-            let (f1, s1, it1) = solve_fast(&p, set.max_iter, set.tol, true);
+            let (f0, s0, it0) = solve_fast(&p, &mut Conv::new(&p), set.max_iter, set.tol, false);
+            let (f1, s1, it1) = solve_fast(&p, &mut Conv::new(&p), set.max_iter, set.tol, true);
             let (o0, o1) = (p.objective(&f0).0, p.objective(&f1).0);
             eprintln!(
                 "full {full}: FISTA {it0} iterations {o0:.9e} {s0:?}; Newton {it1} {o1:.9e} {s1:?}; Clarabel {fref:.9e}"
