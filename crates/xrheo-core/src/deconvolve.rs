@@ -1202,7 +1202,7 @@ const NEWTON_PATH: usize = 12;
 /// FISTA iterations before the first [`newton_step`], and between two of them
 /// ([`NEWTON_EVERY`]). Measured on eight problems (issue 3's bench case at α = 1e-3, 1e-2,
 /// 0.1 and bench-like ones of both models, one noisy): 300/50/100 CG iterations was the
-/// best of the tried settings (150–350, 50–100, 30–150).
+/// best of the tried settings (start 200–400, every 30–100, 30–150 CG iterations).
 const NEWTON_START: usize = 300;
 /// See [`NEWTON_START`].
 const NEWTON_EVERY: usize = 50;
