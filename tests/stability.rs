@@ -47,6 +47,15 @@ fn run_with(film: &Film, support: usize, normalisation: Normalisation) -> ViewDe
 }
 
 fn run_settings(film: &Film, normalisation: Normalisation, dec: DeconvolveSettings) -> ViewDeconvolution {
+    run_full(film, normalisation, dec, true)
+}
+
+fn run_full(
+    film: &Film,
+    normalisation: Normalisation,
+    dec: DeconvolveSettings,
+    pixel_noise: bool,
+) -> ViewDeconvolution {
     let w = N + FRAMES * film.shift;
     let mut rnd = xorshift(0x9E37_79B9_7F4A_7C15);
     let mut att = Array2::<f64>::zeros((N, w));
@@ -78,7 +87,14 @@ fn run_settings(film: &Film, normalisation: Normalisation, dec: DeconvolveSettin
     // View "x": columns along +Y, rows along −Z, 1 length unit per pixel, centred on 0.
     let view = common::view("x", "+X", "+Y", "-Z", 1.0, N, [0.0, 0.0, 0.0]);
     let grid = Grid { lower: [-1.0, -96.0, -96.0], upper: [1.0, 96.0, 96.0], cells: [1, 3, 3] };
-    let corr = CorrelationSettings { window: 64, pairs: 20, max_shift: Some(16), normalisation, ..Default::default() };
+    let corr = CorrelationSettings {
+        window: 64,
+        pairs: 20,
+        max_shift: Some(16),
+        normalisation,
+        pixel_noise,
+        ..Default::default()
+    };
     deconvolve_view(&mut src, &view, &grid, 1.0, 1, &corr, &dec, &|_, _, _| {}).unwrap()
 }
 
@@ -121,6 +137,51 @@ fn noise_sweep_never_returns_a_silent_wrong_displacement() {
     // Quality falls with noise, and the noisiest film is rejected, not measured.
     let last = run(&grains(2, 0.8), 6);
     assert!(last.flags.iter().filter(|f| **f == Some(Flag::LowQuality)).count() >= 5, "{:?}", last.flags);
+}
+
+#[test]
+fn noise_changes_the_pdfs_smoothly() {
+    // Issue 3: the same noise pattern at doubling strengths (up to 10 % of the intensity,
+    // where all nine windows stay usable) must move each PDF smoothly away from the
+    // noiseless one. Measured: mean L1 change 0.005, 0.011, 0.022, 0.046, 0.148 at
+    // 0.625 %, 1.25 %, 2.5 %, 5 %, 10 % (linear in the noise up to 5 %). Without the
+    // pixel-noise spike removal the noise broadens every PDF: 0.010, 0.038, 0.177, 0.670,
+    // 1.128.
+    let dec = || DeconvolveSettings { support: Support::Fixed(6), ..Default::default() };
+    let l1 = |a: &ViewDeconvolution, b: &ViewDeconvolution| {
+        let d: Vec<f64> = a
+            .results
+            .iter()
+            .zip(&b.results)
+            .map(|(x, y)| {
+                let (x, y) = (x.as_ref().expect("a solved window"), y.as_ref().expect("a solved window"));
+                (&x.f - &y.f).iter().map(|v| v.abs()).sum()
+            })
+            .collect();
+        d.iter().sum::<f64>() / d.len() as f64
+    };
+    let sweep = |pixel_noise: bool| -> Vec<f64> {
+        let clean = run_full(&grains(2, 0.0), Normalisation::Log, dec(), pixel_noise);
+        [0.00625, 0.0125, 0.025, 0.05, 0.1]
+            .iter()
+            .map(|&noise| {
+                let r = run_full(&grains(2, noise), Normalisation::Log, dec(), pixel_noise);
+                assert!(r.flags.iter().all(|f| f.is_none()), "noise {noise}: {:?}", r.flags);
+                l1(&r, &clean)
+            })
+            .collect()
+    };
+    let (on, off) = (sweep(true), sweep(false));
+    eprintln!("mean L1 change from the noiseless PDFs: spike removed {on:.3?}, kept {off:.3?}");
+    // Smooth: the change grows no faster than the noise power (×4 per doubling), from a
+    // small start, so there is no cliff.
+    assert!(on[0] < 0.02, "{on:?}");
+    for k in 1..on.len() {
+        assert!(on[k] <= 4.0 * on[k - 1], "noise step {k}: {on:?}");
+    }
+    assert!(on[3] < 0.1, "5 % noise moved the PDFs by L1 {}", on[3]);
+    // The spike removal is what keeps them: without it 5 % noise moves them five times more.
+    assert!(off[3] > 5.0 * on[3], "kept {off:?} against removed {on:?}");
 }
 
 #[test]

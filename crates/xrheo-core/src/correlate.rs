@@ -49,6 +49,12 @@ pub struct CorrelationSettings {
     pub highpass: Option<f64>,
     /// How frames are normalised before correlating.
     pub normalisation: crate::stack::Normalisation,
+    /// Removes the spike that pixel noise adds to A at zero shift ([`pixel_noise_spike`]).
+    /// Noise independent between pixels and frames adds its variance to `A(0)` alone and
+    /// nothing to C, so `C = A * f` fails by exactly that spike; left in, it broadens the
+    /// PDFs (`tests/stability.rs`: at 5 % intensity noise the PDFs moved by L1 0.49–0.76
+    /// from the noiseless ones, 0.02–0.07 with the spike removed).
+    pub pixel_noise: bool,
 }
 
 impl Default for CorrelationSettings {
@@ -60,6 +66,7 @@ impl Default for CorrelationSettings {
             min_quality: 0.15,
             highpass: Some(2.0),
             normalisation: crate::stack::Normalisation::MeanIntensity,
+            pixel_noise: true,
         }
     }
 }
@@ -334,8 +341,13 @@ pub struct WindowCorrelation {
     pub pairs: usize,
     /// Pairs skipped because a window was flat (σ = 0).
     pub flat_pairs: usize,
-    /// Peak of the averaged cross-correlation: the window's texture/quality measure.
+    /// Peak of the averaged cross-correlation: the window's texture/quality measure. It is
+    /// taken relative to A(0) *before* the pixel-noise spike is removed, so noise lowers it.
     pub quality: f64,
+    /// Share of the unfiltered `A(0)` removed as the pixel-noise spike
+    /// ([`pixel_noise_spike`]; 0 when off or when none was found).
+    #[serde(default)]
+    pub pixel_noise: f64,
     /// Share of the window's texture that does not move over the stack, as the correlation
     /// sees it: `Σ_k g²|⟨F⟩|² / Σ_k g²⟨|F|²⟩` over the window spectra F of the pairs' first
     /// frames, g the high-pass. About 1/pairs for texture that renews; towards 1 for static
@@ -424,7 +436,69 @@ fn accumulate(
     acc.pairs += 1;
 }
 
-fn finish(plan: &CorrelationPlan, acc: &mut Accumulator, sc: &mut Scratch, highpass: Option<f64>) -> WindowCorrelation {
+/// The high-pass `G(k) = 1 − exp(−2π²σ²|k|²)` at the plan's frequency `(r, f)` (row index,
+/// half-spectrum column), 1 without a filter.
+fn highpass_gain(plan: &CorrelationPlan, highpass: Option<f64>, r: usize, f: usize) -> f64 {
+    let c = highpass.map(|sigma| -2.0 * (std::f64::consts::PI * sigma).powi(2));
+    let kc = f as f64 / plan.pw as f64;
+    let kr = if r <= plan.ph / 2 { r as f64 } else { r as f64 - plan.ph as f64 } / plan.ph as f64;
+    c.map_or(1.0, |c| 1.0 - (c * (kr * kr + kc * kc)).exp())
+}
+
+/// A unit spike at zero shift after the high-pass: what [`finish`] subtracts, times the
+/// spike's height, from the filtered A. A spike's spectrum is constant, so this is the
+/// filter's own impulse response on the shifts.
+fn spike_image(plan: &CorrelationPlan, highpass: Option<f64>, sc: &mut Scratch) -> Array2<f64> {
+    let mut spec = vec![Complex32::default(); plan.spectrum_len()];
+    for f in 0..plan.pw / 2 + 1 {
+        for r in 0..plan.ph {
+            spec[f * plan.ph + r] = Complex32::new(highpass_gain(plan, highpass, r, f) as f32, 0.0);
+        }
+    }
+    plan.shifts_with_scratch(&spec, sc)
+}
+
+/// The height of the pixel-noise spike on an unfiltered auto-correlation `raw` (indexed
+/// `[S + m_row, S + m_col]`): `A(0)` less its extrapolation from the shifts ±1 and ±2
+/// along each axis, at least 0.
+///
+/// Why: noise independent from pixel to pixel (detector, photon counting, rendering
+/// round-off) correlates with itself only at zero shift, so it adds its variance to
+/// `A(0)` and to no other shift, and to no shift of C (the noise of two frames is
+/// independent). The texture's own A is smooth at the grain scale, so its `A(0)` follows
+/// from the neighbouring shifts. Per axis, with `a₁`, `a₂` the means at ±1 and ±2, the
+/// Gaussian through them gives `ln A(0) = (4 ln a₁ − ln a₂)/3`, exact for a Gaussian-
+/// correlated texture. It needs `0 < a₂ < a₁`; otherwise (no smooth peak: noise or texture
+/// finer than a pixel, or S < 2) nothing is removed. Noise correlated over neighbouring
+/// pixels raises `a₁` too, and the spike is then under-estimated rather than over. Texture
+/// that is sharp at the pixel scale also stands above that Gaussian and is removed with
+/// the noise: the unblurred edges of the demo's small rendered spheres read 1.7–3.3 % of
+/// `A(0)` with no noise at all.
+pub fn pixel_noise_spike(raw: ArrayView2<f64>) -> f64 {
+    let (h, w) = raw.dim();
+    if h < 5 || w < 5 {
+        return 0.0;
+    }
+    let (sr, sc) = (h / 2, w / 2);
+    let a0 = raw[[sr, sc]];
+    let peak = |a1: f64, a2: f64| (0.0 < a2 && a2 < a1 && a1 < a0).then(|| a1.powf(4.0 / 3.0) / a2.powf(1.0 / 3.0));
+    let rows = peak(0.5 * (raw[[sr - 1, sc]] + raw[[sr + 1, sc]]), 0.5 * (raw[[sr - 2, sc]] + raw[[sr + 2, sc]]));
+    let cols = peak(0.5 * (raw[[sr, sc - 1]] + raw[[sr, sc + 1]]), 0.5 * (raw[[sr, sc - 2]] + raw[[sr, sc + 2]]));
+    match (rows, cols) {
+        (Some(r), Some(c)) => (a0 - 0.5 * (r + c)).max(0.0),
+        _ => 0.0,
+    }
+}
+
+/// The averaged, filtered and normalised correlations of one window. `spike` is the
+/// filtered unit spike of [`spike_image`] when the pixel-noise spike is to be removed.
+fn finish(
+    plan: &CorrelationPlan,
+    acc: &mut Accumulator,
+    sc: &mut Scratch,
+    highpass: Option<f64>,
+    spike: Option<&Array2<f64>>,
+) -> WindowCorrelation {
     let n = 2 * plan.s + 1;
     if acc.pairs == 0 {
         return WindowCorrelation {
@@ -433,19 +507,22 @@ fn finish(plan: &CorrelationPlan, acc: &mut Accumulator, sc: &mut Scratch, highp
             pairs: 0,
             flat_pairs: acc.flat,
             quality: 0.0,
+            pixel_noise: 0.0,
             static_fraction: None,
         };
     }
+    // The spike's height, from A before the high-pass (which spreads it over the shifts).
+    let noise = spike.map(|_| {
+        let raw = plan.shifts_with_scratch(&acc.auto, sc);
+        (pixel_noise_spike(raw.view()), raw[[plan.s, plan.s]])
+    });
     let (mut still, mut total) = (0.0f64, 0.0f64);
     let p = acc.pairs as f64;
-    let c = highpass.map(|sigma| -2.0 * (std::f64::consts::PI * sigma).powi(2));
     for f in 0..plan.pw / 2 + 1 {
-        let kc = f as f64 / plan.pw as f64;
         for r in 0..plan.ph {
-            let kr = if r <= plan.ph / 2 { r as f64 } else { r as f64 - plan.ph as f64 } / plan.ph as f64;
-            let g = c.map_or(1.0, |c| 1.0 - (c * (kr * kr + kc * kc)).exp());
+            let g = highpass_gain(plan, highpass, r, f);
             let i = f * plan.ph + r;
-            if c.is_some() {
+            if highpass.is_some() {
                 acc.auto[i] *= g as f32;
                 acc.cross[i] *= g as f32;
             }
@@ -455,13 +532,23 @@ fn finish(plan: &CorrelationPlan, acc: &mut Accumulator, sc: &mut Scratch, highp
     }
     let mut auto = plan.shifts_with_scratch(&acc.auto, sc);
     let mut cross = plan.shifts_with_scratch(&acc.cross, sc);
+    // The quality is C's peak relative to A(0) as measured, noise included.
+    let a0 = auto[[plan.s, plan.s]].max(1e-300);
+    let quality = cross.iter().cloned().fold(f64::NEG_INFINITY, f64::max) / a0;
+    let mut pixel_noise = 0.0;
+    if let (Some(h), Some((height, raw0))) = (spike, noise)
+        && height > 0.0
+        && auto[[plan.s, plan.s]] - height * h[[plan.s, plan.s]] > 0.0
+    {
+        auto.scaled_add(-height, h);
+        pixel_noise = height / raw0;
+    }
     // Keep A(0) = 1 after averaging and filtering (C scaled alike).
     let k = 1.0 / auto[[plan.s, plan.s]].max(1e-300);
     auto *= k;
     cross *= k;
-    let quality = cross.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     let static_fraction = (acc.pairs > 1 && total > 0.0).then(|| still / total);
-    WindowCorrelation { auto, cross, pairs: acc.pairs, flat_pairs: acc.flat, quality, static_fraction }
+    WindowCorrelation { auto, cross, pairs: acc.pairs, flat_pairs: acc.flat, quality, pixel_noise, static_fraction }
 }
 
 fn plan_for(windows: &[Window], s: usize) -> CorrelationPlan {
@@ -470,7 +557,8 @@ fn plan_for(windows: &[Window], s: usize) -> CorrelationPlan {
     CorrelationPlan::new(h, w, s)
 }
 
-/// Correlations of the windows of one pair of frames (no averaging): the building block.
+/// Correlations of the windows of one pair of frames (no averaging, no high-pass, no
+/// pixel-noise spike removal): the building block.
 /// `l1`, `l2` are whole frames, so each window sees its search region.
 pub fn correlate_pair(
     l1: ArrayView2<f32>,
@@ -486,7 +574,7 @@ pub fn correlate_pair(
             |sc, win| {
                 let mut acc = Accumulator::new(plan.spectrum_len());
                 accumulate(&plan, l1, l2, win, &mut acc, sc);
-                finish(&plan, &mut acc, sc, None)
+                finish(&plan, &mut acc, sc, None, None)
             },
         )
         .collect()
@@ -536,7 +624,11 @@ pub fn correlate_stack(
             .for_each_init(|| plan.scratch(), |sc, (acc, win)| accumulate(&plan, l1.view(), l2.view(), win, acc, sc));
         progress(i + 1, starts.len());
     }
-    Ok(accs.par_iter_mut().map_init(|| plan.scratch(), |sc, acc| finish(&plan, acc, sc, settings.highpass)).collect())
+    let spike = settings.pixel_noise.then(|| spike_image(&plan, settings.highpass, &mut plan.scratch()));
+    Ok(accs
+        .par_iter_mut()
+        .map_init(|| plan.scratch(), |sc, acc| finish(&plan, acc, sc, settings.highpass, spike.as_ref()))
+        .collect())
 }
 
 #[cfg(test)]
@@ -579,6 +671,50 @@ pub(crate) fn correlate_direct(
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
+
+    #[test]
+    fn pixel_noise_removal_is_a_setting_on_by_default() {
+        let on: CorrelationSettings = toml::from_str("window = 64").unwrap();
+        let off: CorrelationSettings = toml::from_str("window = 64\npixel_noise = false").unwrap();
+        assert!(on.pixel_noise && !off.pixel_noise);
+        assert!(toml::from_str::<CorrelationSettings>("pixel_noize = false").is_err());
+    }
+
+    #[test]
+    fn pixel_noise_spike_is_found_on_a_smooth_peak_and_nowhere_else() {
+        // A Gaussian-correlated texture (widths differ per axis) plus a spike at zero shift:
+        // the extrapolation is exact there, so the spike comes back to rounding.
+        let gauss = |sr: f64, sc: f64| {
+            Array2::from_shape_fn((21, 21), |(i, j)| {
+                let (r, c) = (i as f64 - 10.0, j as f64 - 10.0);
+                (-(r * r) / (2.0 * sr * sr) - (c * c) / (2.0 * sc * sc)).exp()
+            })
+        };
+        for (sr, sc) in [(3.0, 3.0), (2.0, 5.0), (8.0, 1.5)] {
+            let clean = gauss(sr, sc);
+            assert!(pixel_noise_spike(clean.view()) < 1e-12, "{sr} {sc}");
+            for eps in [1e-3, 0.1, 2.0] {
+                let mut a = clean.clone();
+                a[[10, 10]] += eps;
+                let got = pixel_noise_spike(a.view());
+                assert!((got - eps).abs() < 1e-9, "widths {sr}, {sc}: spike {eps} read as {got}");
+            }
+        }
+        // No smooth peak: a lone spike (texture finer than a pixel, or pure noise), a flat
+        // neighbourhood, a peak off zero shift, or too few shifts: nothing is removed.
+        let mut lone = Array2::zeros((21, 21));
+        lone[[10, 10]] = 1.0;
+        let flat = Array2::from_elem((21, 21), 0.5);
+        let off = gauss(3.0, 3.0).slice(s![1.., ..20]).to_owned();
+        for (name, a) in [
+            ("lone", lone),
+            ("flat", flat),
+            ("off", off),
+            ("small", gauss(1.0, 1.0).slice(s![8..12, 8..12]).to_owned()),
+        ] {
+            assert_eq!(pixel_noise_spike(a.view()), 0.0, "{name}");
+        }
+    }
 
     fn noise(h: usize, w: usize, seed: u64) -> Array2<f32> {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
