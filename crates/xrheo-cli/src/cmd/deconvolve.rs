@@ -110,7 +110,7 @@ pub fn view_image(exp: &config::Experiment, vd: &ViewDeconvolution) -> ImageData
     origin[ba] = 0.5 * (g.lower[ba] + g.upper[ba]);
     let lookup: std::collections::HashMap<[usize; 2], usize> =
         vd.pdfs.windows.iter().enumerate().map(|(i, w)| (w.index, i)).collect();
-    let (mut mean, mut std, mut quality) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut mean, mut std, mut quality, mut noise) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for k in 0..dims[2] {
         for j in 0..dims[1] {
             for i in 0..dims[0] {
@@ -121,6 +121,7 @@ pub fn view_image(exp: &config::Experiment, vd: &ViewDeconvolution) -> ImageData
                 mean.extend(m);
                 std.extend(s);
                 quality.push(w.map_or(f64::NAN, |w| vd.quality[w]));
+                noise.push(w.map_or(f64::NAN, |w| vd.pixel_noise[w]));
             }
         }
     }
@@ -132,6 +133,7 @@ pub fn view_image(exp: &config::Experiment, vd: &ViewDeconvolution) -> ImageData
             DataArray { name: "mean_velocity".into(), components: 3, values: mean },
             DataArray { name: "std_velocity".into(), components: 3, values: std },
             DataArray { name: "quality".into(), components: 1, values: quality },
+            DataArray { name: "pixel_noise".into(), components: 1, values: noise },
         ],
     }
 }
@@ -172,8 +174,10 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<(config::Experiment, Ve
             eprintln!("warning: {w}");
         }
         let usable = vd.pdfs.pdfs.iter().filter(|p| p.is_some()).count();
+        let noise =
+            vd.median_pixel_noise().map_or(String::new(), |n| format!(", pixel noise {:.1} % of A(0)", 100.0 * n));
         p.say(&format!(
-            "view {name}: {usable}/{} windows usable ({:.1} s mean, {:.1} s correlate, {:.1} s deconvolve)",
+            "view {name}: {usable}/{} windows usable{noise} ({:.1} s mean, {:.1} s correlate, {:.1} s deconvolve)",
             vd.pdfs.windows.len(),
             vd.seconds[0],
             vd.seconds[1],
@@ -184,6 +188,7 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<(config::Experiment, Ve
             "excluded": vd.flags.iter().filter(|f| f.is_some()).count(),
             "edge_warnings": vd.edge.iter().filter(|e| **e).count(),
             "edge_tail_warnings": vd.edge_tail.iter().filter(|e| **e).count(),
+            "pixel_noise_median": vd.median_pixel_noise(),
             "seconds": { "mean": vd.seconds[0], "correlate": vd.seconds[1], "deconvolve": vd.seconds[2] },
             "warnings": vd.warnings,
         }));

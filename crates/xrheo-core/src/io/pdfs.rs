@@ -7,8 +7,9 @@
 //!     largest support of the view (rows, then columns, displacement in pixels per lag);
 //!   - `displacement_rows`, `displacement_cols`: the displacement of each PDF bin in lab
 //!     length per lag along the view's `rows` and `columns` directions;
-//!   - `window_centers`: `[windows, 2]` pixel (row, column); `quality`, `edge_mass`,
-//!     `edge_peak` (the edge's highest density over the PDF's peak): `[windows]`;
+//!   - `window_centers`: `[windows, 2]` pixel (row, column); `quality`, `pixel_noise` (the
+//!     share of A(0) removed as pixel noise), `edge_mass`, `edge_peak` (the edge's highest
+//!     density over the PDF's peak): `[windows]`;
 //!   - attribute `meta` (JSON): the view, its windows (grid index, pixel ranges, exclusion),
 //!     which windows are usable, solver statuses, pixel size, dt and lag.
 
@@ -97,6 +98,7 @@ pub fn write_pdfs(path: &Path, exp: &Experiment, views: &[ViewDeconvolution]) ->
                 );
             write("window_centers", centers.view().into_dyn())?;
             write("quality", Array1::from(vd.quality.clone()).view().into_dyn())?;
+            write("pixel_noise", Array1::from(vd.pixel_noise.clone()).view().into_dyn())?;
             let edge = Array1::from_iter(vd.results.iter().map(|r| r.as_ref().map_or(0.0, |d| d.edge_mass)));
             write("edge_mass", edge.view().into_dyn())?;
             let peak = Array1::from_iter(vd.results.iter().map(|r| r.as_ref().map_or(0.0, |d| d.edge_peak)));

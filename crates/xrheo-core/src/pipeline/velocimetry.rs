@@ -37,6 +37,9 @@ pub struct ViewDeconvolution {
     pub results: Vec<Option<Deconvolution>>,
     /// Per-window correlation quality (peak of C).
     pub quality: Vec<f64>,
+    /// Per-window share of A(0) removed as the pixel-noise spike
+    /// ([`crate::correlate::WindowCorrelation::pixel_noise`]; 0 where none was removed).
+    pub pixel_noise: Vec<f64>,
     /// Per-window share of texture that stays put over the stack (see
     /// [`crate::correlate::WindowCorrelation::static_fraction`]).
     pub static_fraction: Vec<Option<f64>>,
@@ -52,6 +55,21 @@ pub struct ViewDeconvolution {
     pub warnings: Vec<String>,
     /// Seconds spent normalising (the temporal-mean pass), correlating, deconvolving.
     pub seconds: [f64; 3],
+}
+
+impl ViewDeconvolution {
+    /// Median over the solved windows of the share of A(0) removed as pixel noise: a
+    /// noise figure of the view for summaries. `None` when no window was solved.
+    pub fn median_pixel_noise(&self) -> Option<f64> {
+        let mut v: Vec<f64> =
+            self.results.iter().zip(&self.pixel_noise).filter_map(|(r, &n)| r.as_ref().map(|_| n)).collect();
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        let k = v.len() / 2;
+        Some(if v.len().is_multiple_of(2) { 0.5 * (v[k - 1] + v[k]) } else { v[k] })
+    }
 }
 
 /// Where the stage is, for progress bars.
@@ -209,6 +227,7 @@ pub fn deconvolve_view(
         pdfs: ViewPdfs { view: view.clone(), windows, pdfs },
         results,
         quality: corrs.iter().map(|c| c.quality).collect(),
+        pixel_noise: corrs.iter().map(|c| c.pixel_noise).collect(),
         static_fraction: corrs.iter().map(|c| c.static_fraction).collect(),
         flags,
         edge,
