@@ -42,6 +42,9 @@ pub struct Args {
     /// High-pass σ in pixels applied to A and C, or `off`.
     #[arg(long)]
     pub highpass: Option<String>,
+    /// Pixel-noise spike at zero shift of A: remove (default) or keep.
+    #[arg(long, value_parser = ["remove", "keep"])]
+    pub pixel_noise: Option<String>,
     /// Normalisation: mean-intensity (thesis), mean-log, or log (flat-fielded stacks).
     #[arg(long, value_parser = ["mean-intensity", "mean-log", "log"])]
     pub normalisation: Option<String>,
@@ -75,6 +78,9 @@ pub fn settings(
         } else {
             Some(h.parse().map_err(|_| super::UsageError(format!("--highpass `{h}`: expected σ in pixels or `off`")))?)
         };
+    }
+    if let Some(n) = &a.pixel_noise {
+        c.pixel_noise = n == "remove";
     }
     if let Some(n) = &a.normalisation {
         c.normalisation = match n.as_str() {

@@ -1,0 +1,36 @@
+//! The pixel-noise spike removal through the binary: on by default, `--pixel-noise keep`
+//! turns it off, and the share removed reaches the `--json` summary and `<view>.vti`.
+
+use std::path::Path;
+use std::process::Command;
+
+fn xrheo(dir: &Path, args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_xrheo")).current_dir(dir).args(args).arg("-q").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn pixel_noise_is_removed_by_default_and_reported() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/example_scene.toml");
+    xrheo(d.path(), &["project", "--scene", scene.to_str().unwrap(), "--out", "ex"]);
+    let ex = d.path().join("ex");
+    let dec = ["deconvolve", "--experiment", "experiment.toml", "--window", "60", "--pairs", "10", "--max-shift", "12"];
+    let run = |extra: &[&str], out: &str| -> serde_json::Value {
+        let j = xrheo(&ex, &[&dec[..], extra, &["--out", out, "--json"]].concat());
+        serde_json::from_str(&j).unwrap()
+    };
+    // Measured on this scene (noise-free renders of sharp-edged spheres): 0.019–0.020.
+    let removed = run(&[], "removed.h5");
+    let kept = run(&["--pixel-noise", "keep"], "kept.h5");
+    assert_eq!(removed["correlation"]["pixel_noise"], true);
+    assert_eq!(kept["correlation"]["pixel_noise"], false);
+    for (r, k) in removed["views"].as_array().unwrap().iter().zip(kept["views"].as_array().unwrap()) {
+        let (r, k) = (r["pixel_noise_median"].as_f64().unwrap(), k["pixel_noise_median"].as_f64().unwrap());
+        assert!(r > 0.0 && r < 0.1, "removed share {r}");
+        assert_eq!(k, 0.0);
+    }
+    let vti = std::fs::read_to_string(ex.join("x.vti")).unwrap();
+    assert!(vti.contains("Name=\"pixel_noise\""), "no pixel_noise array in x.vti");
+}
