@@ -65,7 +65,7 @@ fn projection(rows: &mut Vec<String>) -> Vec<TradePoint> {
     [1usize, 2, 4, 8]
         .into_iter()
         .map(|k| {
-            let set = ProjectionSettings { i0: 1.0, supersample: k };
+            let set = ProjectionSettings { i0: 1.0, supersample: k, photons: None };
             let (t, a) = median_time(5, || attenuation(&ps, &v, &set).unwrap());
             let e = ((a.sum() - exact) / exact).abs();
             rows.push(format!("projection,supersample,{k},{t:.6},{e:.3e}"));

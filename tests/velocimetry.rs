@@ -15,9 +15,20 @@ fn run(
     hp: Option<f64>,
     dec: DeconvolveSettings,
 ) -> (SceneSpec, xrheo_core::geom::View, ViewDeconvolution) {
+    run_noisy(scene, hp, dec, None, true)
+}
+
+fn run_noisy(
+    scene: Scene,
+    hp: Option<f64>,
+    dec: DeconvolveSettings,
+    photons: Option<f64>,
+    pixel_noise: bool,
+) -> (SceneSpec, xrheo_core::geom::View, ViewDeconvolution) {
     let (scene, v, grid) = scene;
-    let mut st = render(&scene, &v);
+    let mut st = render_noisy(&scene, &v, photons);
     let corr = CorrelationSettings {
+        pixel_noise,
         window: 180,
         pairs: 20,
         max_shift: None,
@@ -116,6 +127,31 @@ fn rigid_sub_pixel_translation_meets_the_mean_and_spread_bar() {
     assert!(wm < 0.05 && ws < 0.1, "mean {wm}, std {ws}");
 }
 
+/// The same rigid translation under photon shot noise, 1000 photons per unattenuated pixel
+/// (a relative noise of 3–6 % where the grains attenuate): the pixel-noise spike removal
+/// keeps issue 3's bar; without it the noise widens every PDF. Measured (2026-12-13): worst
+/// |mean error| 0.004 px and |std error| 0.065 px with the removal, 0.006 / 0.382 px without
+/// (at 300 photons 0.129 against 0.726, at 10⁴ 0.044 against 0.090).
+#[test]
+fn rigid_translation_under_shot_noise_meets_the_bar_with_the_noise_spike_removed() {
+    let worst = |pixel_noise: bool| {
+        let dec = DeconvolveSettings { support: Support::Fixed(12), ..Default::default() };
+        let (scene, v, r) = run_noisy(translation(4.3, 201), Some(2.0), dec, Some(1e3), pixel_noise);
+        let starts = pair_starts(scene.frames, 1, 20).unwrap();
+        let centers: Vec<_> = r.pdfs.windows.iter().map(|w| w.center).collect();
+        let truth = grain_pdfs(&scene, &v, &centers, 180.0, 12, scene.dt, &starts).unwrap();
+        (worst_errors(&r, &truth), r.median_pixel_noise().unwrap_or(0.0))
+    };
+    let (([wm, ws, _], share), ([km, ks, _], _)) = (worst(true), worst(false));
+    eprintln!(
+        "shot noise, 1000 photons: removed ({:.1} % of A(0)) mean {wm:.3} / std {ws:.3} px; kept {km:.3} / {ks:.3} px",
+        100.0 * share
+    );
+    assert!(wm < 0.05 && ws < 0.1, "with the spike removed: mean {wm}, std {ws}");
+    assert!(ks > 2.0 * ws && ks > 0.2, "without the removal the std error should grow: {ks} against {ws}");
+    assert!(km < 0.05, "the noise biases no mean: {km}");
+}
+
 /// Issue 3's layered shear in the fully mixed limit: each of 800 pairs is rendered from its
 /// own packing, so no two pairs share a grain configuration, and the truth is the grains' PDF
 /// of each pair's packing, averaged. Why: in the streamed scene the grains never rearrange
@@ -132,7 +168,7 @@ fn layered_shear_over_independent_configurations_meets_the_bar() {
     use xrheo_core::scene::{advance, pack};
     let pairs = 800;
     let (base, v, grid) = layered_shear(8.0, 2);
-    let settings = ProjectionSettings { i0: 1.0, supersample: 1 };
+    let settings = ProjectionSettings { i0: 1.0, supersample: 1, photons: None };
     let mut frames = Vec::with_capacity(2 * pairs);
     let specs: Vec<SceneSpec> = (0..pairs).map(|k| SceneSpec { seed: 1000 + k as u64, ..base.clone() }).collect();
     for s in &specs {

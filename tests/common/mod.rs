@@ -66,13 +66,26 @@ pub fn translation(px_per_lag: f64, frames: usize) -> (SceneSpec, xrheo_core::ge
 }
 
 pub fn render(scene: &SceneSpec, v: &xrheo_core::geom::View) -> MemoryStack {
+    render_noisy(scene, v, None)
+}
+
+/// As [`render`], with photon shot noise of `photons` per unattenuated pixel when given.
+pub fn render_noisy(scene: &SceneSpec, v: &xrheo_core::geom::View, photons: Option<f64>) -> MemoryStack {
     let mut ps = pack(scene).unwrap();
     let mut frames = Vec::new();
     for t in 0..scene.frames {
         if t > 0 {
             advance(scene, &mut ps, scene.dt);
         }
-        let img: Array2<f32> = radiograph(&ps, v, &ProjectionSettings { i0: 1.0, supersample: 1 }).unwrap();
+        let mut img: Array2<f32> = radiograph(&ps, v, &ProjectionSettings::default()).unwrap();
+        if let Some(n) = photons {
+            xrheo_core::project::shot_noise(
+                &mut img,
+                1.0,
+                n,
+                xrheo_core::pipeline::project::noise_seed(scene.seed, &v.name, t),
+            );
+        }
         frames.push(img);
     }
     MemoryStack::new(frames, "rendered").unwrap()

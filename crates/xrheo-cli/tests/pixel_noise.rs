@@ -34,3 +34,41 @@ fn pixel_noise_is_removed_by_default_and_reported() {
     let vti = std::fs::read_to_string(ex.join("x.vti")).unwrap();
     assert!(vti.contains("Name=\"pixel_noise\""), "no pixel_noise array in x.vti");
 }
+
+#[test]
+fn shot_noise_renders_and_its_share_is_reported() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/example_scene.toml");
+    let scene = scene.to_str().unwrap();
+    xrheo(d.path(), &["project", "--scene", scene, "--out", "clean"]);
+    xrheo(d.path(), &["project", "--scene", scene, "--out", "noisy", "--photons", "300"]);
+    let dec = ["deconvolve", "--experiment", "experiment.toml", "--window", "60", "--pairs", "10", "--max-shift", "12"];
+    let share = |dir: &str| -> Vec<f64> {
+        let j: serde_json::Value =
+            serde_json::from_str(&xrheo(&d.path().join(dir), &[&dec[..], &["--out", "p.h5", "--json"]].concat()))
+                .unwrap();
+        j["views"].as_array().unwrap().iter().map(|v| v["pixel_noise_median"].as_f64().unwrap()).collect()
+    };
+    // Measured: 0.019–0.020 noise-free (sharp sphere edges), 0.15 at 300 photons.
+    for (c, n) in share("clean").into_iter().zip(share("noisy")) {
+        assert!(n > c + 0.02, "noise share {n} against {c} without noise");
+    }
+    // The same scene renders the same noise twice.
+    xrheo(d.path(), &["project", "--scene", scene, "--out", "again", "--photons", "300"]);
+    for f in ["x.tif", "y.tif"] {
+        assert_eq!(
+            std::fs::read(d.path().join("noisy").join(f)).ok(),
+            std::fs::read(d.path().join("again").join(f)).ok()
+        );
+    }
+    // A bad photon count is refused by name, and nothing is rendered.
+    let out = Command::new(env!("CARGO_BIN_EXE_xrheo"))
+        .current_dir(d.path())
+        .args(["project", "--scene", scene, "--out", "bad", "--photons=-3", "-q"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("photons"), "{}", String::from_utf8_lossy(&out.stderr));
+    let bad = d.path().join("bad");
+    assert!(!bad.join("x.tif").exists() && !bad.join("experiment.toml").exists());
+}

@@ -27,16 +27,20 @@ pub struct ProjectionSettings {
     pub i0: f64,
     /// k×k rays per pixel, averaged (anti-aliasing); 1 = one ray through the pixel centre.
     pub supersample: usize,
+    /// Photons per pixel of the unattenuated beam, for shot noise on rendered stacks
+    /// ([`shot_noise`]); `None` renders noise-free radiographs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub photons: Option<f64>,
 }
 
 impl Default for ProjectionSettings {
     fn default() -> Self {
-        ProjectionSettings { i0: 1.0, supersample: 1 }
+        ProjectionSettings { i0: 1.0, supersample: 1, photons: None }
     }
 }
 
 impl ProjectionSettings {
-    /// Checks `i0 > 0` and `1 ≤ supersample ≤ 16`.
+    /// Checks `i0 > 0`, `1 ≤ supersample ≤ 16` and `photons > 0`.
     ///
     /// # Errors
     /// [`Error::Invalid`] naming the parameter.
@@ -50,8 +54,45 @@ impl ProjectionSettings {
                 format!("expected 1 to 16 rays per pixel side, got {}", self.supersample),
             ));
         }
+        if let Some(n) = self.photons
+            && !(n.is_finite() && n > 0.0 && n <= MAX_PHOTONS)
+        {
+            return Err(Error::invalid(
+                "photons",
+                format!("expected a photon count per pixel in (0, {MAX_PHOTONS:e}], got {n}"),
+            ));
+        }
         Ok(())
     }
+}
+
+/// Largest `photons` accepted: the Poisson sampler's own limit is far above, and beyond this
+/// shot noise is below the f32 radiograph's rounding anyway.
+pub const MAX_PHOTONS: f64 = 1e12;
+
+/// Photon shot noise on a radiograph, in place: each pixel of intensity `I` becomes
+/// `I0 · max(k, 1) / N` with `k ~ Poisson(N · I / I0)` and `N = photons`.
+///
+/// Why: a detector counts photons, so a pixel that receives a fraction `T = I/I0` of the
+/// beam reads `N T` on average with variance `N T` (relative noise `1/√(N T)`), independent
+/// from pixel to pixel and from frame to frame. This is the noise the correlation's
+/// pixel-noise spike removal targets ([`crate::correlate::pixel_noise_spike`]), and what a
+/// noise sweep on rendered scenes needs. A count of 0 is read as 1, so that the log of
+/// every pixel exists (the normaliser rejects zero intensities, as it should for measured
+/// data). Deterministic: row `r` draws from its own generator seeded with `seed` and `r`,
+/// so the result does not depend on the thread count.
+pub fn shot_noise(image: &mut Array2<f32>, i0: f64, photons: f64, seed: u64) {
+    use rand::SeedableRng;
+    use rand_distr::Distribution;
+    image.axis_iter_mut(Axis(0)).into_par_iter().enumerate().for_each(|(r, mut row)| {
+        let mut rng =
+            rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed ^ (r as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        for v in row.iter_mut() {
+            let lambda = photons * (*v as f64 / i0).max(0.0);
+            let k = rand_distr::Poisson::new(lambda).map_or(0.0, |p| p.sample(&mut rng));
+            *v = (i0 * k.max(1.0) / photons) as f32;
+        }
+    });
 }
 
 /// How a particle's chord is evaluated at an in-plane offset (du, dv) from its centre,
@@ -536,6 +577,43 @@ mod tests {
     use crate::particle::{Particle, quaternion_from_axis_angle};
     use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 
+    #[test]
+    fn shot_noise_is_poisson_and_reproducible() {
+        // Three transmissions at N = 400 photons: mean N·T and variance N·T per pixel, to
+        // within 4 standard errors of 40 000 pixels each.
+        let n = 400.0;
+        for t in [1.0f32, 0.5, 0.05] {
+            let mut img = Array2::from_elem((200, 200), 2.0 * t);
+            shot_noise(&mut img, 2.0, n, 7);
+            let counts: Vec<f64> = img.iter().map(|&v| v as f64 / 2.0 * n).collect();
+            let m = counts.iter().sum::<f64>() / counts.len() as f64;
+            let var = counts.iter().map(|c| (c - m).powi(2)).sum::<f64>() / (counts.len() - 1) as f64;
+            let lambda = n * t as f64;
+            let se = (lambda / counts.len() as f64).sqrt();
+            assert!((m - lambda).abs() < 4.0 * se, "T {t}: mean count {m} against {lambda}");
+            assert!((var / lambda - 1.0).abs() < 0.04, "T {t}: variance {var} against {lambda}");
+            assert!(counts.iter().all(|c| (c - c.round()).abs() < 1e-3 && *c >= 1.0 - 1e-3), "T {t}: not whole counts");
+        }
+        // The same seed gives the same noise; another seed, other noise; zero intensity reads
+        // one photon, never 0.
+        let base = Array2::from_elem((64, 64), 0.3f32);
+        let noisy = |seed: u64| {
+            let mut x = base.clone();
+            shot_noise(&mut x, 1.0, 100.0, seed);
+            x
+        };
+        assert_eq!(noisy(3), noisy(3));
+        assert_ne!(noisy(3), noisy(4));
+        let mut dark = Array2::zeros((4, 4));
+        shot_noise(&mut dark, 1.0, 100.0, 1);
+        assert!(dark.iter().all(|&v| v == 0.01f32), "{dark:?}");
+        // Bad photon counts are refused by name.
+        for bad in [0.0, -5.0, f64::NAN, 1e13] {
+            let e = ProjectionSettings { photons: Some(bad), ..Default::default() }.validate().unwrap_err();
+            assert!(e.to_string().contains("photons"), "{e}");
+        }
+    }
+
     fn view(beam: &str, cols: &str, rows: &str, n: usize, ps: f64) -> View {
         let half = (n as f64 - 1.0) / 2.0 * ps;
         let mut v = View {
@@ -560,7 +638,7 @@ mod tests {
         for _ in 0..5 {
             let r = rng.random_range(5.0..12.0);
             let p = Particle::sphere([0.0, rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5)], r, 0.02);
-            let a = attenuation(&[p], &v, &ProjectionSettings { i0: 1.0, supersample: 4 }).unwrap();
+            let a = attenuation(&[p], &v, &ProjectionSettings { i0: 1.0, supersample: 4, photons: None }).unwrap();
             let vol = a.sum() / 0.02;
             let exact = p.shape.volume();
             assert!(((vol - exact) / exact).abs() < 1e-3, "r={r}: {vol} vs {exact}");

@@ -143,7 +143,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         lag: 1,
         grid: Grid { lower: [-r, -r, 0.0], upper: [r, r, 2.0 * r], cells: [ng, ng, ng] },
         mask: None,
-        projection: ProjectionSettings { i0: 1.0, supersample: 1 },
+        projection: ProjectionSettings { i0: 1.0, supersample: 1, photons: None },
         views: {
             let c = [0.0, 0.0, r];
             vec![

@@ -37,6 +37,9 @@ pub struct Args {
     /// Rays per pixel side (overrides the file).
     #[arg(long)]
     supersample: Option<usize>,
+    /// Photons per unattenuated pixel: renders photon shot noise (overrides the file).
+    #[arg(long)]
+    photons: Option<f64>,
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
@@ -59,6 +62,9 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         }
         if let Some(k) = a.supersample {
             sf.projection.supersample = k;
+        }
+        if a.photons.is_some() {
+            sf.projection.photons = a.photons;
         }
         sf.validate().with_context(|| format!("{}", scene.display()))?;
         render_scene(&sf, &a.out, a.format, p)?
@@ -151,6 +157,9 @@ fn render_dumps(pattern: &str, views_path: &Path, a: &Args, p: &Progress) -> any
     if let Some(k) = a.supersample {
         settings.supersample = k;
     }
+    if a.photons.is_some() {
+        settings.photons = a.photons;
+    }
     settings.validate()?;
     for v in &vf.views {
         v.validate().map_err(|e| xrheo_core::Error::file(views_path, e.to_string()))?;
@@ -160,7 +169,11 @@ fn render_dumps(pattern: &str, views_path: &Path, a: &Args, p: &Progress) -> any
     let mut views = vf.views.clone();
     for view in views.iter_mut() {
         let bar = p.bar(frames.len() as u64, &format!("view {}", view.name));
-        let it = frames.iter().map(|ps| xrheo_core::project::radiograph(ps, view, &settings)).inspect(|_| bar.inc(1));
+        let it = frames
+            .iter()
+            .enumerate()
+            .map(|(t, ps)| pp::render_frame(ps, view, &settings, 0, t))
+            .inspect(|_| bar.inc(1));
         let name = write_view(&a.out, view, a.format, frames.len(), it)?;
         bar.finish_and_clear();
         view.stack = Some(name);
