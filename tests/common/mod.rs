@@ -4,7 +4,7 @@
 use ndarray::Array2;
 use xrheo_core::geom::{Axis, Grid, View};
 use xrheo_core::particle::Shape;
-use xrheo_core::project::{ProjectionSettings, radiograph};
+use xrheo_core::project::ProjectionSettings;
 use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec, advance, pack};
 use xrheo_core::stack::MemoryStack;
 
@@ -77,15 +77,8 @@ pub fn render_noisy(scene: &SceneSpec, v: &xrheo_core::geom::View, photons: Opti
         if t > 0 {
             advance(scene, &mut ps, scene.dt);
         }
-        let mut img: Array2<f32> = radiograph(&ps, v, &ProjectionSettings::default()).unwrap();
-        if let Some(n) = photons {
-            xrheo_core::project::shot_noise(
-                &mut img,
-                1.0,
-                n,
-                xrheo_core::pipeline::project::noise_seed(scene.seed, &v.name, t),
-            );
-        }
+        let settings = ProjectionSettings { photons, ..Default::default() };
+        let img: Array2<f32> = xrheo_core::pipeline::project::render_frame(&ps, v, &settings, scene.seed, t).unwrap();
         frames.push(img);
     }
     MemoryStack::new(frames, "rendered").unwrap()
