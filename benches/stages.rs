@@ -92,9 +92,13 @@ fn bench_correlation(c: &mut Criterion) {
     let l2 = l1.clone();
     let wins = regular_windows([1536, 1920], 180, 90);
     assert_eq!(wins.len(), 320);
-    g.bench_function("pair 1536x1920, 320 windows of 180 px, S = 20", |b| {
-        b.iter(|| black_box(correlate_pair(l1.view(), l2.view(), &wins, 20)))
-    });
+    // One way is the work OpenPIV does (one cross-correlation per window, plus A here);
+    // symmetric, the default, adds the reversed pair's window spectrum.
+    for (name, symmetric) in [("one way", false), ("symmetric", true)] {
+        g.bench_function(format!("pair 1536x1920, 320 windows of 180 px, S = 20, {name}"), |b| {
+            b.iter(|| black_box(correlate_pair(l1.view(), l2.view(), &wins, 20, symmetric)))
+        });
+    }
     g.finish();
 }
 

@@ -33,12 +33,12 @@ proptest! {
     #[test]
     fn correlation_is_finite_for_constant_and_any_scale(
         value in -1.0e6f32..1.0e6, window in 16usize..48, max_shift in 2usize..8,
-        exp in -20i32..15, seed in 0u64..1000,
+        exp in -20i32..15, seed in 0u64..1000, symmetric in any::<bool>(),
     ) {
         let (h, w) = (window + 17, window + 9);
         let windows = regular_windows([h, w], window, window / 2);
         let flat = Array2::from_elem((h, w), value);
-        for wc in correlate_pair(flat.view(), flat.view(), &windows, max_shift) {
+        for wc in correlate_pair(flat.view(), flat.view(), &windows, max_shift, symmetric) {
             prop_assert!(all_finite(&wc.auto) && all_finite(&wc.cross));
             prop_assert_eq!((wc.pairs, wc.flat_pairs), (0, 1), "a constant window is one flat pair, none used");
             prop_assert!(wc.quality.is_finite() && wc.static_fraction.is_none());
@@ -46,7 +46,7 @@ proptest! {
         let scale = 10f32.powi(exp);
         let a = texture(h, w, seed).mapv(|v| v * scale + value);
         let b = texture(h, w, seed + 1).mapv(|v| v * scale + value);
-        for wc in correlate_pair(a.view(), b.view(), &windows, max_shift) {
+        for wc in correlate_pair(a.view(), b.view(), &windows, max_shift, symmetric) {
             prop_assert!(all_finite(&wc.auto) && all_finite(&wc.cross), "scale {scale}, offset {value}");
             prop_assert!(wc.auto.iter().chain(&wc.cross).all(|v| v.abs() <= 1.0 + 1e-6));
             prop_assert!(wc.quality.is_finite() && wc.static_fraction.is_none_or(f64::is_finite));

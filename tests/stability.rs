@@ -47,15 +47,24 @@ fn run_with(film: &Film, support: usize, normalisation: Normalisation) -> ViewDe
 }
 
 fn run_settings(film: &Film, normalisation: Normalisation, dec: DeconvolveSettings) -> ViewDeconvolution {
-    run_full(film, normalisation, dec, true)
+    run_full(film, normalisation, dec, Correlation::default())
 }
 
-fn run_full(
-    film: &Film,
-    normalisation: Normalisation,
-    dec: DeconvolveSettings,
+/// The two correlation settings the noise sweep varies (defaults: both on).
+#[derive(Clone, Copy)]
+struct Correlation {
     pixel_noise: bool,
-) -> ViewDeconvolution {
+    symmetric: bool,
+}
+
+impl Default for Correlation {
+    fn default() -> Self {
+        let d = CorrelationSettings::default();
+        Correlation { pixel_noise: d.pixel_noise, symmetric: d.symmetric }
+    }
+}
+
+fn run_full(film: &Film, normalisation: Normalisation, dec: DeconvolveSettings, c: Correlation) -> ViewDeconvolution {
     let w = N + FRAMES * film.shift;
     let mut rnd = xorshift(0x9E37_79B9_7F4A_7C15);
     let mut att = Array2::<f64>::zeros((N, w));
@@ -92,7 +101,8 @@ fn run_full(
         pairs: 20,
         max_shift: Some(16),
         normalisation,
-        pixel_noise,
+        pixel_noise: c.pixel_noise,
+        symmetric: c.symmetric,
         ..Default::default()
     };
     deconvolve_view(&mut src, &view, &grid, 1.0, 1, &corr, &dec, &|_, _, _| {}).unwrap()
@@ -143,10 +153,20 @@ fn noise_sweep_never_returns_a_silent_wrong_displacement() {
 fn noise_changes_the_pdfs_smoothly() {
     // Issue 3: the same noise pattern at doubling strengths (up to 10 % of the intensity,
     // where all nine windows stay usable) must move each PDF smoothly away from the
-    // noiseless one. Measured: mean L1 change 0.005, 0.011, 0.022, 0.046, 0.148 at
-    // 0.625 %, 1.25 %, 2.5 %, 5 %, 10 % (linear in the noise up to 5 %). Without the
-    // pixel-noise spike removal the noise broadens every PDF: 0.010, 0.038, 0.177, 0.670,
-    // 1.128.
+    // noiseless one. Measured (session 9), mean L1 change at 0.625 %, 1.25 %, 2.5 %, 5 %,
+    // 10 %:
+    // - defaults (spike removed, symmetric pairs): 0.002, 0.003, 0.005, 0.011, 0.056;
+    // - one-way pairs: 0.005, 0.011, 0.022, 0.046, 0.148;
+    // - spike kept: 0.008, 0.035, 0.171, 0.665, 1.126 (one-way: 0.010, 0.038, 0.177, 0.670,
+    //   1.128): noise broadens every PDF.
+    //
+    // With the defaults the change is linear in the noise up to 5 % and then steepens
+    // towards the level where windows fail the quality bar (at 20 % eight of nine are
+    // flagged): 0.024 at 7.5 %, 0.057 at 10 %, 0.185 at 14 % (one-way 0.082, 0.149, 0.353).
+    // From 5 to 10 % it grows 4.96×, more than the noise power (4×), from a base four times
+    // lower than the one-way form's; that step was asserted ≤ 4× for the one-way form
+    // (3.2×) and is asserted so for it still. For the defaults the bound is the noise power
+    // over the whole sweep, and every level must be at or below the one-way form's.
     let dec = || DeconvolveSettings { support: Support::Fixed(6), ..Default::default() };
     let l1 = |a: &ViewDeconvolution, b: &ViewDeconvolution| {
         let d: Vec<f64> = a
@@ -160,34 +180,44 @@ fn noise_changes_the_pdfs_smoothly() {
             .collect();
         d.iter().sum::<f64>() / d.len() as f64
     };
-    let sweep = |pixel_noise: bool| -> Vec<f64> {
-        let clean = run_full(&grains(2, 0.0), Normalisation::Log, dec(), pixel_noise);
-        [0.00625, 0.0125, 0.025, 0.05, 0.1]
+    let levels = [0.00625, 0.0125, 0.025, 0.05, 0.1];
+    let sweep = |c: Correlation| -> Vec<f64> {
+        let clean = run_full(&grains(2, 0.0), Normalisation::Log, dec(), c);
+        levels
             .iter()
             .map(|&noise| {
-                let r = run_full(&grains(2, noise), Normalisation::Log, dec(), pixel_noise);
+                let r = run_full(&grains(2, noise), Normalisation::Log, dec(), c);
                 assert!(r.flags.iter().all(|f| f.is_none()), "noise {noise}: {:?}", r.flags);
                 l1(&r, &clean)
             })
             .collect()
     };
-    let (on, off) = (sweep(true), sweep(false));
+    let on = sweep(Correlation::default());
+    let one_way = sweep(Correlation { symmetric: false, ..Correlation::default() });
+    let off = sweep(Correlation { pixel_noise: false, ..Correlation::default() });
     // The share removed is reported: measured 1e-5 without noise, 0.12 at 5 %.
     let share = |noise: f64| {
-        run_full(&grains(2, noise), Normalisation::Log, dec(), true).median_pixel_noise().expect("solved windows")
+        run_full(&grains(2, noise), Normalisation::Log, dec(), Correlation::default())
+            .median_pixel_noise()
+            .expect("solved windows")
     };
     let (quiet, loud) = (share(0.0), share(0.05));
     assert!(quiet < 0.01 && loud > 0.05, "pixel-noise share {quiet} without noise, {loud} at 5 %");
-    eprintln!("mean L1 change from the noiseless PDFs: spike removed {on:.3?}, kept {off:.3?}");
-    // Smooth: the change grows no faster than the noise power (×4 per doubling), from a
-    // small start, so there is no cliff.
-    assert!(on[0] < 0.02, "{on:?}");
+    eprintln!("mean L1 change from the noiseless PDFs: defaults {on:.3?}, one way {one_way:.3?}, spike kept {off:.3?}");
+    // Smooth: from a small start, linear in the noise up to 5 % (≤ 2.5× per doubling), no
+    // faster than the noise power over the sweep, and never above the one-way form's.
+    assert!(on[0] < 0.01, "{on:?}");
     for k in 1..on.len() {
-        assert!(on[k] <= 4.0 * on[k - 1], "noise step {k}: {on:?}");
+        if levels[k] <= 0.05 {
+            assert!(on[k] <= 2.5 * on[k - 1], "noise step {k}: {on:?}");
+        }
+        assert!(on[k] <= on[0] * (levels[k] / levels[0]).powi(2), "noise level {k}: {on:?}");
+        assert!(on[k] <= one_way[k], "level {k}: defaults {on:?}, one way {one_way:?}");
+        assert!(one_way[k] <= 4.0 * one_way[k - 1], "one way, noise step {k}: {one_way:?}");
     }
-    assert!(on[3] < 0.1, "5 % noise moved the PDFs by L1 {}", on[3]);
-    // The spike removal is what keeps them: without it 5 % noise moves them five times more.
-    assert!(off[3] > 5.0 * on[3], "kept {off:?} against removed {on:?}");
+    assert!(on[3] < 0.03 && on[4] < 0.1, "5 % and 10 % noise moved the PDFs by L1 {} and {}", on[3], on[4]);
+    // The spike removal is what keeps them: without it 5 % noise moves them ten times more.
+    assert!(off[3] > 10.0 * on[3], "kept {off:?} against removed {on:?}");
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! The pixel-noise spike removal through the binary: on by default, `--pixel-noise keep`
-//! turns it off, and the share removed reaches the `--json` summary and `<view>.vti`.
+//! turns it off, and the share removed reaches the `--json` summary and `<view>.vti`. The
+//! symmetric pairs likewise: on by default, `--symmetric off` gives the one-way form.
 
 use std::path::Path;
 use std::process::Command;
@@ -33,6 +34,21 @@ fn pixel_noise_is_removed_by_default_and_reported() {
     }
     let vti = std::fs::read_to_string(ex.join("x.vti")).unwrap();
     assert!(vti.contains("Name=\"pixel_noise\""), "no pixel_noise array in x.vti");
+    // Symmetric pairs: the default, and `off` reaches the settings and changes the PDFs
+    // (x.vti is the `kept` run's so far).
+    std::fs::rename(ex.join("x.vti"), ex.join("x_symmetric.vti")).unwrap();
+    let one_way = run(&["--pixel-noise", "keep", "--symmetric", "off"], "one_way.h5");
+    assert_eq!(removed["correlation"]["symmetric"], true);
+    assert_eq!(one_way["correlation"]["symmetric"], false);
+    let sym = std::fs::read(ex.join("x_symmetric.vti")).unwrap();
+    assert_ne!(sym, std::fs::read(ex.join("x.vti")).unwrap(), "--symmetric off changed nothing");
+    let bad = Command::new(env!("CARGO_BIN_EXE_xrheo"))
+        .current_dir(&ex)
+        .args([&dec[..], &["--out", "bad.h5", "--symmetric", "maybe"]].concat())
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("symmetric"));
 }
 
 #[test]

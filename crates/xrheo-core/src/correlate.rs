@@ -55,6 +55,20 @@ pub struct CorrelationSettings {
     /// PDFs (`tests/stability.rs`: at 5 % intensity noise the PDFs moved by L1 0.49–0.76
     /// from the noiseless ones, 0.02–0.07 with the spike removed).
     pub pixel_noise: bool,
+    /// Adds each pair's time-reversed correlations, flipped, to A and C: the window of frame
+    /// t + lag against the search region of frame t, `Σ_W L₂(x) L₂(x−s) / σ₂²` and
+    /// `Σ_W L₂(x) L₁(x−s) / σ₂²` beside eqs. 4.6/4.7's `Σ_W L₁(x) L₁(x+s) / σ₁²` and
+    /// `Σ_W L₁(x) L₂(x+s) / σ₁²` (L₁ = frame t, L₂ = frame t + lag). Each half satisfies
+    /// `C = A * f` in expectation, so the PDF's expectation is unchanged; `false` is the
+    /// one-way form of eqs. 4.6/4.7. Why: relative to frame t's A alone, the cross term of
+    /// two grains i, j in C sits at the displacement of one of them, `d_j`; relative to the
+    /// mean of the two frames' auto-correlations it sits at their mean `(d_i + d_j)/2`.
+    /// Where grains at one spot move differently (shear through the depth) the one-way
+    /// form's cross terms scatter the fitted spread. On issue 3's layered shear (20 pairs)
+    /// the worst std error against the grains fell from 0.400 to 0.094 px and the L1 from
+    /// 0.52 to 0.38, more than the √2 of twice the samples (`tests/velocimetry.rs`). Cost:
+    /// a fourth window spectrum per pair.
+    pub symmetric: bool,
 }
 
 impl Default for CorrelationSettings {
@@ -67,6 +81,7 @@ impl Default for CorrelationSettings {
             highpass: Some(2.0),
             normalisation: crate::stack::Normalisation::MeanIntensity,
             pixel_noise: true,
+            symmetric: true,
         }
     }
 }
@@ -227,7 +242,7 @@ pub(crate) struct Scratch {
     fft: Vec<Complex32>,
     out_row: Vec<f32>,
     tmp: Vec<Complex32>,
-    spec: [Vec<Complex32>; 3],
+    spec: [Vec<Complex32>; 4],
 }
 
 impl CorrelationPlan {
@@ -265,7 +280,7 @@ impl CorrelationPlan {
             fft: vec![Complex32::default(); n],
             out_row: vec![0.0; self.pw],
             tmp: vec![Complex32::default(); self.ph],
-            spec: [z(), z(), z()],
+            spec: [z(), z(), z(), z()],
         }
     }
 
@@ -398,11 +413,18 @@ fn region(win: &Window, s: usize, shape: (usize, usize)) -> ((usize, usize), (us
     ((r0, r1), (c0, c1), (r0 + s - win.rows.0, c0 + s - win.cols.0))
 }
 
+/// Adds one pair (`l1` = frame t, `l2` = frame t + lag) to a window's sums. One way (eqs.
+/// 4.6/4.7): `A(s) = Σ_W L₁(x) L₁(x+s) / σ₁²` and `C(s) = Σ_W L₁(x) L₂(x+s) / σ₁²`, the
+/// window W on frame t and the shifts reaching into its search region. With `symmetric`,
+/// also the time-reversed pair flipped, `Σ_W L₂(x) L₂(x−s) / σ₂²` and
+/// `Σ_W L₂(x) L₁(x−s) / σ₂²`: in spectra `F_W,₂·conj(F₂)` and `F_W,₂·conj(F₁)` (a flip of
+/// the shift is a conjugate spectrum, the window and regions sharing one origin).
 fn accumulate(
     plan: &CorrelationPlan,
     l1: ArrayView2<f32>,
     l2: ArrayView2<f32>,
     win: &Window,
+    symmetric: bool,
     acc: &mut Accumulator,
     sc: &mut Scratch,
 ) {
@@ -416,7 +438,7 @@ fn accumulate(
     }
     let ((er0, er1), (ec0, ec1), at) = region(win, plan.s, l1.dim());
     let e = s![er0..er1, ec0..ec1];
-    let [mut fa, mut f1, mut f2] = std::mem::take(&mut sc.spec);
+    let [mut fa, mut f1, mut f2, mut fb] = std::mem::take(&mut sc.spec);
     plan.spectrum_with_scratch(a, m1 as f32, (plan.s, plan.s), &mut fa, sc);
     plan.spectrum_with_scratch(l1.slice(e), m1 as f32, at, &mut f1, sc);
     plan.spectrum_with_scratch(l2.slice(e), m2 as f32, at, &mut f2, sc);
@@ -428,11 +450,21 @@ fn accumulate(
         *au += xc * y1 * k;
         *cr += xc * y2 * k;
     }
+    if symmetric {
+        plan.spectrum_with_scratch(b, m2 as f32, (plan.s, plan.s), &mut fb, sc);
+        let k = (1.0 / sb) as f32;
+        for (((au, cr), x), (y1, y2)) in
+            acc.auto.iter_mut().zip(acc.cross.iter_mut()).zip(fb.iter()).zip(f1.iter().zip(f2.iter()))
+        {
+            *au += x * y2.conj() * k;
+            *cr += x * y1.conj() * k;
+        }
+    }
     for ((st, pw), x) in acc.still.iter_mut().zip(acc.power.iter_mut()).zip(fa.iter()) {
         *st += x;
         *pw += x.norm_sqr();
     }
-    sc.spec = [fa, f1, f2];
+    sc.spec = [fa, f1, f2, fb];
     acc.pairs += 1;
 }
 
@@ -558,13 +590,15 @@ fn plan_for(windows: &[Window], s: usize) -> CorrelationPlan {
 }
 
 /// Correlations of the windows of one pair of frames (no averaging, no high-pass, no
-/// pixel-noise spike removal): the building block.
-/// `l1`, `l2` are whole frames, so each window sees its search region.
+/// pixel-noise spike removal): the building block; `symmetric` as in
+/// [`CorrelationSettings::symmetric`]. `l1`, `l2` are whole frames, so each window sees its
+/// search region.
 pub fn correlate_pair(
     l1: ArrayView2<f32>,
     l2: ArrayView2<f32>,
     windows: &[Window],
     max_shift: usize,
+    symmetric: bool,
 ) -> Vec<WindowCorrelation> {
     let plan = plan_for(windows, max_shift);
     windows
@@ -573,7 +607,7 @@ pub fn correlate_pair(
             || plan.scratch(),
             |sc, win| {
                 let mut acc = Accumulator::new(plan.spectrum_len());
-                accumulate(&plan, l1, l2, win, &mut acc, sc);
+                accumulate(&plan, l1, l2, win, symmetric, &mut acc, sc);
                 finish(&plan, &mut acc, sc, None, None)
             },
         )
@@ -598,6 +632,14 @@ pub fn pair_starts(n: usize, lag: usize, pairs: usize) -> Result<Vec<usize>> {
     Ok((0..pairs).map(|i| if pairs == 1 { 0 } else { (i * last + (pairs - 1) / 2) / (pairs - 1) }).collect())
 }
 
+/// The frames whose windows a correlation over the pairs `starts` (t, t + lag) reads: each
+/// t, and with [`CorrelationSettings::symmetric`] also each t + lag, a frame listed as often
+/// as it is read. What [`crate::scene::grain_pdfs`] weights the grains by.
+pub fn window_frames(starts: &[usize], lag: usize, symmetric: bool) -> Vec<usize> {
+    let second = starts.iter().filter(|_| symmetric).map(|t| t + lag);
+    starts.iter().copied().chain(second).collect()
+}
+
 /// Averaged correlations of every window over `settings.pairs` pairs of a normalised stack,
 /// streaming two frames at a time. Excluded windows get zero correlations and quality 0.
 /// `progress(done, total)` after each pair.
@@ -618,10 +660,10 @@ pub fn correlate_stack(
     for (i, &t) in starts.iter().enumerate() {
         let l1 = norm.frame(t)?;
         let l2 = norm.frame(t + lag)?;
-        accs.par_iter_mut()
-            .zip(windows.par_iter())
-            .filter(|(_, w)| w.excluded.is_none())
-            .for_each_init(|| plan.scratch(), |sc, (acc, win)| accumulate(&plan, l1.view(), l2.view(), win, acc, sc));
+        accs.par_iter_mut().zip(windows.par_iter()).filter(|(_, w)| w.excluded.is_none()).for_each_init(
+            || plan.scratch(),
+            |sc, (acc, win)| accumulate(&plan, l1.view(), l2.view(), win, settings.symmetric, acc, sc),
+        );
         progress(i + 1, starts.len());
     }
     let spike = settings.pixel_noise.then(|| spike_image(&plan, settings.highpass, &mut plan.scratch()));
@@ -673,10 +715,11 @@ mod tests {
     use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 
     #[test]
-    fn pixel_noise_removal_is_a_setting_on_by_default() {
+    fn pixel_noise_removal_and_symmetric_pairs_are_settings_on_by_default() {
         let on: CorrelationSettings = toml::from_str("window = 64").unwrap();
-        let off: CorrelationSettings = toml::from_str("window = 64\npixel_noise = false").unwrap();
+        let off: CorrelationSettings = toml::from_str("window = 64\npixel_noise = false\nsymmetric = false").unwrap();
         assert!(on.pixel_noise && !off.pixel_noise);
+        assert!(on.symmetric && !off.symmetric);
         assert!(toml::from_str::<CorrelationSettings>("pixel_noize = false").is_err());
     }
 
@@ -729,13 +772,22 @@ mod tests {
     fn fft_matches_direct_correlation_inside_and_at_the_border() {
         let a = noise(40, 36, 1);
         let b = noise(40, 36, 2);
+        let flip = |x: &Array2<f64>| x.slice(s![..;-1, ..;-1]).to_owned();
         for w in [win((8, 31), (6, 25)), win((0, 17), (20, 36))] {
-            let r = &correlate_pair(a.view(), b.view(), std::slice::from_ref(&w), 5)[0];
+            // One way: the oracle itself. Symmetric: the mean of the one-way pair and the
+            // reversed pair (window on b, region of a) flipped in the shift.
             let (da, dc) = correlate_direct(a.view(), b.view(), &w, 5);
-            for (x, y) in r.auto.iter().zip(da.iter()).chain(r.cross.iter().zip(dc.iter())) {
-                assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+            let (ra, rc) = correlate_direct(b.view(), a.view(), &w, 5);
+            let sym = ((&da + &flip(&ra)) / 2.0, (&dc + &flip(&rc)) / 2.0);
+            for (symmetric, (ea, ec)) in [(false, (da.clone(), dc.clone())), (true, sym)] {
+                let r = &correlate_pair(a.view(), b.view(), std::slice::from_ref(&w), 5, symmetric)[0];
+                for (x, y) in r.auto.iter().zip(ea.iter()).chain(r.cross.iter().zip(ec.iter())) {
+                    assert!((x - y).abs() < 1e-5, "symmetric {symmetric}: {x} vs {y}");
+                }
+                assert!((r.auto[[5, 5]] - 1.0).abs() < 1e-6);
             }
-            assert!((r.auto[[5, 5]] - 1.0).abs() < 1e-6);
+            // The reversed pair is new information: it differs from the one-way pair.
+            assert!((&dc - &flip(&rc)).iter().any(|v| v.abs() > 0.05));
         }
     }
 
@@ -746,22 +798,24 @@ mod tests {
         let l1 = big.slice(s![10..80, 10..80]).to_owned();
         let l2 = big.slice(s![8..78, 13..83]).to_owned();
         let w = win((20, 50), (20, 50));
-        let r = &correlate_pair(l1.view(), l2.view(), &[w], 8)[0];
-        for i in 0..17usize {
-            for j in 0..17usize {
-                let (ii, jj) = (i as isize - 2, j as isize + 3);
-                if (0..17).contains(&ii) && (0..17).contains(&jj) {
-                    assert!((r.cross[[i, j]] - r.auto[[ii as usize, jj as usize]]).abs() < 1e-5);
+        for symmetric in [false, true] {
+            let r = &correlate_pair(l1.view(), l2.view(), std::slice::from_ref(&w), 8, symmetric)[0];
+            for i in 0..17usize {
+                for j in 0..17usize {
+                    let (ii, jj) = (i as isize - 2, j as isize + 3);
+                    if (0..17).contains(&ii) && (0..17).contains(&jj) {
+                        assert!((r.cross[[i, j]] - r.auto[[ii as usize, jj as usize]]).abs() < 1e-5);
+                    }
                 }
             }
+            assert!((r.cross[[8 + 2, 8 - 3]] - 1.0).abs() < 1e-5);
         }
-        assert!((r.cross[[8 + 2, 8 - 3]] - 1.0).abs() < 1e-5);
     }
 
     #[test]
     fn flat_window_is_excluded_not_nan() {
         let a = Array2::<f32>::from_elem((16, 16), 0.5);
-        let r = &correlate_pair(a.view(), a.view(), &[win((0, 16), (0, 16))], 3)[0];
+        let r = &correlate_pair(a.view(), a.view(), &[win((0, 16), (0, 16))], 3, true)[0];
         assert_eq!(r.pairs, 0);
         assert_eq!(r.flat_pairs, 1);
         assert!(r.auto.iter().chain(r.cross.iter()).all(|v| v.is_finite()));
@@ -770,6 +824,8 @@ mod tests {
     #[test]
     fn pair_starts_are_spread_and_checked() {
         assert_eq!(pair_starts(100, 1, 3).unwrap(), vec![0, 49, 98]);
+        assert_eq!(window_frames(&[0, 1, 5], 1, false), vec![0, 1, 5]);
+        assert_eq!(window_frames(&[0, 1, 5], 1, true), vec![0, 1, 5, 1, 2, 6]);
         assert!(pair_starts(10, 5, 6).is_err());
     }
 }

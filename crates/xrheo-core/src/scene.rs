@@ -575,14 +575,17 @@ fn spread(f: &mut Array2<f64>, dr: f64, dc: f64, weight: f64) {
 /// uses: the truth the deconvolution can reach, where [`exact_pdf`] is the continuum truth
 /// of the thesis (Fig. 3.8b) that a finite packing only samples.
 ///
-/// The scene is replayed once to each frame `t` of `starts` (the pairs' first frames, as
-/// [`crate::correlate::pair_starts`] gives them). Under `C = A * f` each grain enters a
+/// The scene is replayed once to each frame `t` of `frames`: the frames whose windows the
+/// correlation reads, as [`crate::correlate::window_frames`] gives them (the pairs' first
+/// frames, and with symmetric pairs their second frames too; a frame listed twice counts
+/// twice). Under `C = A * f` each grain enters a
 /// window's f with the weight of its own term in the window's auto-correlation at zero
 /// shift, `∫_W p_i(x)² dx` with `p_i` its projected chord (the cross terms between grains are
 /// what the model leaves out). A grain's chord is that of the sphere of equal volume,
 /// sampled on a 24 × 24 grid over its projected disc; its displacement is its velocity times
-/// `lag_time`. Each pair's distribution is normalised before the pairs are averaged, as the
-/// correlations are. Displacements outside the `(2m+1)²` support are dropped; each result
+/// `lag_time`, at its position in that frame (forward in time for a pair's second frame
+/// too: the reversed correlation is flipped back). Each frame's distribution is normalised before the frames are averaged,
+/// as the correlations are. Displacements outside the `(2m+1)²` support are dropped; each result
 /// sums to 1, or is all zero when no grain touches its window (`window` pixels square
 /// around each of `centers`).
 ///
@@ -595,7 +598,7 @@ pub fn grain_pdfs(
     window: f64,
     m: usize,
     lag_time: f64,
-    starts: &[usize],
+    frames: &[usize],
 ) -> Result<Vec<Array2<f64>>> {
     const G: usize = 24;
     let n = 2 * m + 1;
@@ -603,7 +606,7 @@ pub fn grain_pdfs(
     let (cu, ru) = view.in_plane();
     let ps = view.pixel_size;
     let mut particles = pack(spec)?;
-    let last = starts.iter().copied().max().unwrap_or(0);
+    let last = frames.iter().copied().max().unwrap_or(0);
     // Offsets (in radii) and chord² (in radii²) of the disc samples.
     let samples: Vec<(f64, f64, f64)> = (0..G * G)
         .map(|k| {
@@ -617,7 +620,9 @@ pub fn grain_pdfs(
         if t > 0 {
             advance(spec, &mut particles, spec.dt);
         }
-        if !starts.contains(&t) {
+        // A frame listed twice (a pair's second frame that starts another pair) counts twice.
+        let times = frames.iter().filter(|&&s| s == t).count();
+        if times == 0 {
             continue;
         }
         let mut fs = vec![Array2::<f64>::zeros((n, n)); centers.len()];
@@ -645,7 +650,7 @@ pub fn grain_pdfs(
         for (o, f) in out.iter_mut().zip(&fs) {
             let s = f.sum();
             if s > 0.0 {
-                o.scaled_add(1.0 / (s * starts.len() as f64), f);
+                o.scaled_add(times as f64 / (s * frames.len() as f64), f);
             }
         }
     }
@@ -757,5 +762,13 @@ mod tests {
         assert_eq!(fs[0].sum(), 0.0);
         let one = grain_pdfs(&s, &far, &[(100.0, 100.0)], 40.0, 6, 0.1, &[0]).unwrap();
         assert_eq!(fs[1], one[0]);
+        // Frames average with their multiplicity (symmetric pairs read a pair's second frame,
+        // which may also start the next pair).
+        let at = |frames: &[usize]| grain_pdfs(&s, &far, &[(100.0, 100.0)], 40.0, 6, 0.1, frames).unwrap().remove(0);
+        let (f0, f2) = (at(&[0]), at(&[2]));
+        assert!((&at(&[0, 0]) - &f0).iter().all(|v| v.abs() < 1e-15));
+        let mix = (&f0 + &(&f2 * 2.0)) / 3.0;
+        assert!((&at(&[2, 0, 2]) - &mix).iter().all(|v| v.abs() < 1e-12));
+        assert!((&f0 - &f2).iter().any(|v| v.abs() > 1e-3), "the frames differ");
     }
 }

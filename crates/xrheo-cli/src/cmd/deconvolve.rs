@@ -45,6 +45,10 @@ pub struct Args {
     /// Pixel-noise spike at zero shift of A: remove (default) or keep.
     #[arg(long, value_parser = ["remove", "keep"])]
     pub pixel_noise: Option<String>,
+    /// Each pair also time-reversed (window on the second frame), flipped and added: on
+    /// (default) or off (the thesis' one-way eqs. 4.6/4.7).
+    #[arg(long, value_parser = ["on", "off"])]
+    pub symmetric: Option<String>,
     /// Normalisation: mean-intensity (thesis), mean-log, or log (flat-fielded stacks).
     #[arg(long, value_parser = ["mean-intensity", "mean-log", "log"])]
     pub normalisation: Option<String>,
@@ -81,6 +85,9 @@ pub fn settings(
     }
     if let Some(n) = &a.pixel_noise {
         c.pixel_noise = n == "remove";
+    }
+    if let Some(n) = &a.symmetric {
+        c.symmetric = n == "on";
     }
     if let Some(n) = &a.normalisation {
         c.normalisation = match n.as_str() {

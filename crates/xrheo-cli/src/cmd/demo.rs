@@ -170,6 +170,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         support: None,
         highpass: None,
         pixel_noise: None,
+        symmetric: None,
         // Eq. 3.7's mean-intensity normalisation. Flat-field `log` keeps what does not move
         // over the stack: slow grains near the axis then correlate at zero shift, and the
         // matched rotation came out at m/m_RBM 0.448 (against 0.729 with this).
@@ -178,7 +179,8 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         json: false,
     };
     let t0 = Instant::now();
-    let (_, dec) = deconvolve::execute(&dargs, p)?;
+    let (exp, dec) = deconvolve::execute(&dargs, p)?;
+    let (corr, _, _) = deconvolve::settings(&dargs, &exp)?;
     let t_dec = t0.elapsed().as_secs_f64();
     let margs = matching::Args {
         experiment: exp_path,
@@ -208,9 +210,10 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
             let lag_time = lag as f64 * sf.scene.dt;
             // A support that holds the fastest motion over one lag, plus 2 px.
             let m = (vmax * lag_time / ps).ceil() as usize + 2;
-            let starts = xrheo_core::correlate::pair_starts(sf.scene.frames, lag, dargs.pairs.unwrap_or(20))?;
+            let starts = xrheo_core::correlate::pair_starts(sf.scene.frames, lag, corr.pairs)?;
+            let frames = xrheo_core::correlate::window_frames(&starts, lag, corr.symmetric);
             let centers: Vec<_> = d.pdfs.windows.iter().map(|w| w.center).collect();
-            let grains = xrheo_core::scene::grain_pdfs(&sf.scene, &d.pdfs.view, &centers, 60.0, m, lag_time, &starts)?;
+            let grains = xrheo_core::scene::grain_pdfs(&sf.scene, &d.pdfs.view, &centers, 60.0, m, lag_time, &frames)?;
             for ((w, pdf), gf) in d.pdfs.windows.iter().zip(&d.pdfs.pdfs).zip(grains) {
                 if let Some(pdf) = pdf {
                     let ex = xrheo_core::scene::exact_pdf(&sf.scene, &d.pdfs.view, w.center, 60.0, m, lag_time);
