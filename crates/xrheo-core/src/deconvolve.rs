@@ -1213,6 +1213,13 @@ const NEWTON_EVERY: usize = 50;
 const NEWTON_STALL: f64 = 1e-7;
 /// See [`NEWTON_STALL`].
 const NEWTON_STALLS: usize = 2;
+/// A single Newton step that lowers `F` by less than this fraction ends the solve too: the
+/// step solves the face QP, so the iterate is already at the face's optimum to about this
+/// much. On issue 3's bench case (session 9) at α = 0.01 the steps at iterations 400 and
+/// 450 gained 2.1e-9 and 1.6e-9: the solve now ends at 400 (1134 instead of 1405 FFT
+/// products, objective 4.95e-7 below Clarabel's instead of 5.32e-7). At α = 1e-3 and 1e-4
+/// no step gains less than 2.6e-8, so nothing changes there.
+const NEWTON_SETTLED: f64 = 1e-8;
 
 /// [`solve_fast`] from a given estimate of ‖K‖² (tests start it far too low).
 fn solve_fast_from(
@@ -1291,7 +1298,14 @@ fn solve_fast_from(
             if newton && it >= NEWTON_START && it % NEWTON_EVERY == 0 && fval <= best.0 {
                 // `grad` holds ∇F(f)/2 = H f − b after `certify`.
                 if let Some((fnew, fnv)) = newton_step(p, op, &f, &grad, (&ktc, cc, fval)) {
-                    stalls = if fval - fnv < NEWTON_STALL * fval { stalls + 1 } else { 0 };
+                    let gain = fval - fnv;
+                    stalls = if gain < NEWTON_SETTLED * fval {
+                        NEWTON_STALLS
+                    } else if gain < NEWTON_STALL * fval {
+                        stalls + 1
+                    } else {
+                        0
+                    };
                     f.assign(&fnew);
                     y.assign(&fnew);
                     t = 1.0;
