@@ -52,8 +52,8 @@ pub struct CorrelationSettings {
     /// Removes the spike that pixel noise adds to A at zero shift ([`pixel_noise_spike`]).
     /// Noise independent between pixels and frames adds its variance to `A(0)` alone and
     /// nothing to C, so `C = A * f` fails by exactly that spike; left in, it broadens the
-    /// PDFs (`tests/stability.rs`: at 5 % intensity noise the PDFs moved by L1 0.49–0.76
-    /// from the noiseless ones, 0.02–0.07 with the spike removed).
+    /// PDFs (`tests/stability.rs`: at 5 % intensity noise the nine PDFs moved by a mean L1
+    /// of 0.665 from the noiseless ones with the spike kept, 0.011 with it removed).
     pub pixel_noise: bool,
     /// Adds each pair's time-reversed correlations, flipped, to A and C: the window of frame
     /// t + lag against the search region of frame t, `Σ_W L₂(x) L₂(x−s) / σ₂²` and
