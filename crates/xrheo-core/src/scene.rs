@@ -578,16 +578,15 @@ fn spread(f: &mut Array2<f64>, dr: f64, dc: f64, weight: f64) {
 /// The scene is replayed once to each frame `t` of `frames`: the frames whose windows the
 /// correlation reads, as [`crate::correlate::window_frames`] gives them (the pairs' first
 /// frames, and with symmetric pairs their second frames too; a frame listed twice counts
-/// twice). Under `C = A * f` each grain enters a
-/// window's f with the weight of its own term in the window's auto-correlation at zero
-/// shift, `∫_W p_i(x)² dx` with `p_i` its projected chord (the cross terms between grains are
-/// what the model leaves out). A grain's chord is that of the sphere of equal volume,
+/// twice). Under `C = A * f` each grain enters a window's f with the weight of its own term
+/// in the window's auto-correlation at zero shift, `∫_W p_i(x)² dx` with `p_i` its projected
+/// chord (the cross terms between grains are what the model leaves out). A grain's chord is that of the sphere of equal volume,
 /// sampled on a 24 × 24 grid over its projected disc; its displacement is its velocity times
 /// `lag_time`, at its position in that frame (forward in time for a pair's second frame
-/// too: the reversed correlation is flipped back). Each frame's distribution is normalised before the frames are averaged,
-/// as the correlations are. Displacements outside the `(2m+1)²` support are dropped; each result
-/// sums to 1, or is all zero when no grain touches its window (`window` pixels square
-/// around each of `centers`).
+/// too: the reversed correlation is flipped back). Each frame's distribution is normalised
+/// before the frames are averaged, as the correlations are. Displacements outside the
+/// `(2m+1)²` support are dropped; each result sums to 1, or is all zero when no grain
+/// touches its window (`window` pixels square around each of `centers`).
 ///
 /// # Errors
 /// As [`pack`].
