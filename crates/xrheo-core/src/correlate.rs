@@ -295,20 +295,28 @@ impl CorrelationPlan {
         sc: &mut Scratch,
     ) {
         let nf = self.pw / 2 + 1;
-        out.iter_mut().for_each(|v| *v = Complex32::default());
+        let (nr, nc) = x.dim();
         for (r, row) in x.outer_iter().enumerate() {
-            sc.row.iter_mut().for_each(|v| *v = 0.0);
-            for (d, &v) in sc.row[at.1..].iter_mut().zip(row.iter()) {
-                *d = v - mean;
+            // The transform uses its input as scratch, so the padding is cleared each row.
+            sc.row.fill(0.0);
+            let dst = &mut sc.row[at.1..at.1 + nc];
+            // A contiguous row is copied as a slice, which vectorises.
+            match row.as_slice() {
+                Some(src) => dst.iter_mut().zip(src).for_each(|(d, &v)| *d = v - mean),
+                None => dst.iter_mut().zip(row.iter()).for_each(|(d, &v)| *d = v - mean),
             }
             let _ = self.r2c.process_with_scratch(&mut sc.row, &mut sc.row_out, &mut sc.fft);
             for (f, v) in sc.row_out.iter().enumerate() {
                 out[f * self.ph + at.0 + r] = *v;
             }
         }
-        for f in 0..nf {
-            self.col_fwd.process_with_scratch(&mut out[f * self.ph..(f + 1) * self.ph], &mut sc.fft);
+        for col in out.chunks_exact_mut(self.ph).take(nf) {
+            // Only the rows outside the image's rows are left to clear.
+            col[..at.0].fill(Complex32::default());
+            col[at.0 + nr..].fill(Complex32::default());
         }
+        // One call transforms every column (the buffer holds them back to back).
+        self.col_fwd.process_with_scratch(&mut out[..nf * self.ph], &mut sc.fft);
     }
 
     /// The correlation for shifts `|m| ≤ S` from a (cross-)power spectrum
@@ -378,20 +386,22 @@ struct Accumulator {
     cross: Vec<Complex32>,
     pairs: usize,
     flat: usize,
-    /// Σ over pairs of the first frame's window spectrum, and of its power.
+    /// Σ over pairs of the first frame's window spectrum, and of its power; empty (and
+    /// skipped) where no static fraction is wanted.
     still: Vec<Complex32>,
     power: Vec<f32>,
 }
 
 impl Accumulator {
-    fn new(len: usize) -> Self {
+    fn new(len: usize, track_static: bool) -> Self {
+        let kept = if track_static { len } else { 0 };
         Accumulator {
             auto: vec![Complex32::default(); len],
             cross: vec![Complex32::default(); len],
             pairs: 0,
             flat: 0,
-            still: vec![Complex32::default(); len],
-            power: vec![0.0; len],
+            still: vec![Complex32::default(); kept],
+            power: vec![0.0; kept],
         }
     }
 }
@@ -399,10 +409,31 @@ impl Accumulator {
 /// A window's variance (per pixel) below this counts as flat.
 const FLAT: f64 = 1e-10;
 
+/// `Σ f(x)` over a view in f64, row by row in eight lanes: independent lanes let the loop
+/// vectorise, where one running sum is a chain of dependent additions (that chain was a
+/// fifth of the correlation's time).
+fn lane_sum(x: ArrayView2<f32>, f: impl Fn(f32) -> f64) -> f64 {
+    let mut lanes = [0.0f64; 8];
+    for row in x.outer_iter() {
+        match row.as_slice() {
+            Some(s) => {
+                let mut chunks = s.chunks_exact(8);
+                for c in &mut chunks {
+                    lanes.iter_mut().zip(c).for_each(|(l, &v)| *l += f(v));
+                }
+                lanes.iter_mut().zip(chunks.remainder()).for_each(|(l, &v)| *l += f(v));
+            }
+            None => row.iter().enumerate().for_each(|(i, &v)| lanes[i % 8] += f(v)),
+        }
+    }
+    lanes.iter().sum()
+}
+
+/// A window's mean and sum of squared deviations (two passes, for accuracy).
 fn mean_ss(x: ArrayView2<f32>) -> (f64, f64) {
     let n = x.len().max(1) as f64;
-    let mean = x.iter().map(|&v| v as f64).sum::<f64>() / n;
-    (mean, x.iter().map(|&v| (v as f64 - mean).powi(2)).sum())
+    let mean = lane_sum(x, |v| v as f64) / n;
+    (mean, lane_sum(x, |v| (v as f64 - mean).powi(2)))
 }
 
 /// The search region of a window: W grown by S, clipped to the image, and its top-left in
@@ -468,25 +499,27 @@ fn accumulate(
     acc.pairs += 1;
 }
 
-/// The high-pass `G(k) = 1 − exp(−2π²σ²|k|²)` at the plan's frequency `(r, f)` (row index,
-/// half-spectrum column), 1 without a filter.
-fn highpass_gain(plan: &CorrelationPlan, highpass: Option<f64>, r: usize, f: usize) -> f64 {
-    let c = highpass.map(|sigma| -2.0 * (std::f64::consts::PI * sigma).powi(2));
-    let kc = f as f64 / plan.pw as f64;
-    let kr = if r <= plan.ph / 2 { r as f64 } else { r as f64 - plan.ph as f64 } / plan.ph as f64;
-    c.map_or(1.0, |c| 1.0 - (c * (kr * kr + kc * kc)).exp())
+/// The high-pass `G(k) = 1 − exp(−2π²σ²|k|²)` of width `sigma` px on the plan's spectrum
+/// layout (`[column frequency][row frequency]`), computed once per stack.
+fn highpass_gains(plan: &CorrelationPlan, sigma: f64) -> Vec<f32> {
+    let c = -2.0 * (std::f64::consts::PI * sigma).powi(2);
+    let kr = |r: usize| if r <= plan.ph / 2 { r as f64 } else { r as f64 - plan.ph as f64 } / plan.ph as f64;
+    (0..plan.pw / 2 + 1)
+        .flat_map(|f| {
+            let kc = f as f64 / plan.pw as f64;
+            (0..plan.ph).map(move |r| (1.0 - (c * (kr(r).powi(2) + kc * kc)).exp()) as f32)
+        })
+        .collect()
 }
 
-/// A unit spike at zero shift after the high-pass: what [`finish`] subtracts, times the
-/// spike's height, from the filtered A. A spike's spectrum is constant, so this is the
-/// filter's own impulse response on the shifts.
-fn spike_image(plan: &CorrelationPlan, highpass: Option<f64>, sc: &mut Scratch) -> Array2<f64> {
-    let mut spec = vec![Complex32::default(); plan.spectrum_len()];
-    for f in 0..plan.pw / 2 + 1 {
-        for r in 0..plan.ph {
-            spec[f * plan.ph + r] = Complex32::new(highpass_gain(plan, highpass, r, f) as f32, 0.0);
-        }
-    }
+/// A unit spike at zero shift after the high-pass `gains` (none: no filter): what
+/// [`finish`] subtracts, times the spike's height, from the filtered A. A spike's spectrum
+/// is constant, so this is the filter's own impulse response on the shifts.
+fn spike_image(plan: &CorrelationPlan, gains: Option<&[f32]>, sc: &mut Scratch) -> Array2<f64> {
+    let spec: Vec<Complex32> = match gains {
+        Some(g) => g.iter().map(|&g| Complex32::new(g, 0.0)).collect(),
+        None => vec![Complex32::new(1.0, 0.0); plan.spectrum_len()],
+    };
     plan.shifts_with_scratch(&spec, sc)
 }
 
@@ -522,13 +555,14 @@ pub fn pixel_noise_spike(raw: ArrayView2<f64>) -> f64 {
     }
 }
 
-/// The averaged, filtered and normalised correlations of one window. `spike` is the
-/// filtered unit spike of [`spike_image`] when the pixel-noise spike is to be removed.
+/// The averaged, filtered and normalised correlations of one window. `gains` is the
+/// high-pass of [`highpass_gains`] (none: no filter); `spike` the filtered unit spike of
+/// [`spike_image`] when the pixel-noise spike is to be removed.
 fn finish(
     plan: &CorrelationPlan,
     acc: &mut Accumulator,
     sc: &mut Scratch,
-    highpass: Option<f64>,
+    gains: Option<&[f32]>,
     spike: Option<&Array2<f64>>,
 ) -> WindowCorrelation {
     let n = 2 * plan.s + 1;
@@ -548,20 +582,20 @@ fn finish(
         let raw = plan.shifts_with_scratch(&acc.auto, sc);
         (pixel_noise_spike(raw.view()), raw[[plan.s, plan.s]])
     });
-    let (mut still, mut total) = (0.0f64, 0.0f64);
-    let p = acc.pairs as f64;
-    for f in 0..plan.pw / 2 + 1 {
-        for r in 0..plan.ph {
-            let g = highpass_gain(plan, highpass, r, f);
-            let i = f * plan.ph + r;
-            if highpass.is_some() {
-                acc.auto[i] *= g as f32;
-                acc.cross[i] *= g as f32;
-            }
-            still += g * g * acc.still[i].norm_sqr() as f64 / (p * p);
-            total += g * g * acc.power[i] as f64 / p;
+    if let Some(g) = gains {
+        for ((a, c), &g) in acc.auto.iter_mut().zip(acc.cross.iter_mut()).zip(g) {
+            *a *= g;
+            *c *= g;
         }
     }
+    let (mut still, mut total) = (0.0f64, 0.0f64);
+    for (i, (st, &pw)) in acc.still.iter().zip(&acc.power).enumerate() {
+        let g2 = gains.map_or(1.0, |g| (g[i] as f64).powi(2));
+        still += g2 * st.norm_sqr() as f64;
+        total += g2 * pw as f64;
+    }
+    let p = acc.pairs as f64;
+    let (still, total) = (still / (p * p), total / p);
     let mut auto = plan.shifts_with_scratch(&acc.auto, sc);
     let mut cross = plan.shifts_with_scratch(&acc.cross, sc);
     // The quality is C's peak relative to A(0) as measured, noise included.
@@ -606,7 +640,7 @@ pub fn correlate_pair(
         .map_init(
             || plan.scratch(),
             |sc, win| {
-                let mut acc = Accumulator::new(plan.spectrum_len());
+                let mut acc = Accumulator::new(plan.spectrum_len(), false);
                 accumulate(&plan, l1, l2, win, symmetric, &mut acc, sc);
                 finish(&plan, &mut acc, sc, None, None)
             },
@@ -656,7 +690,8 @@ pub fn correlate_stack(
     settings.validate()?;
     let starts = pair_starts(norm.len(), lag, settings.pairs)?;
     let plan = plan_for(windows, settings.shift());
-    let mut accs: Vec<Accumulator> = windows.iter().map(|_| Accumulator::new(plan.spectrum_len())).collect();
+    let mut accs: Vec<Accumulator> =
+        windows.iter().map(|_| Accumulator::new(plan.spectrum_len(), starts.len() > 1)).collect();
     for (i, &t) in starts.iter().enumerate() {
         let l1 = norm.frame(t)?;
         let l2 = norm.frame(t + lag)?;
@@ -666,10 +701,11 @@ pub fn correlate_stack(
         );
         progress(i + 1, starts.len());
     }
-    let spike = settings.pixel_noise.then(|| spike_image(&plan, settings.highpass, &mut plan.scratch()));
+    let gains = settings.highpass.map(|sigma| highpass_gains(&plan, sigma));
+    let spike = settings.pixel_noise.then(|| spike_image(&plan, gains.as_deref(), &mut plan.scratch()));
     Ok(accs
         .par_iter_mut()
-        .map_init(|| plan.scratch(), |sc, acc| finish(&plan, acc, sc, settings.highpass, spike.as_ref()))
+        .map_init(|| plan.scratch(), |sc, acc| finish(&plan, acc, sc, gains.as_deref(), spike.as_ref()))
         .collect())
 }
 

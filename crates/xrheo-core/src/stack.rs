@@ -283,7 +283,9 @@ impl<'a> Normalised<'a> {
         check_shape(&name, k, &f.view(), self.src.shape())?;
         check_positive(&name, k, &f.view())?;
         let mut out = Array2::<f32>::zeros(f.dim());
-        Zip::from(&mut out).and(&f).and(&self.ln_mean).for_each(|o, &i, &m| *o = ((i as f64).ln() - m) as f32);
+        // In parallel: one logarithm per pixel is a sizeable part of the correlation stage
+        // (20 pairs on the trade-off chart's 600² layered shear: 0.245 → 0.213 s).
+        Zip::from(&mut out).and(&f).and(&self.ln_mean).par_for_each(|o, &i, &m| *o = ((i as f64).ln() - m) as f32);
         Ok(out)
     }
 }

@@ -258,12 +258,17 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     )?;
     md.push_str(&format!(
         "## (b) Rendered three views: rotation ω = {omega} rad/s about Z plus vertical shear dw/dx = {shear} 1/s\n\n\
-         Cylinder R = {r} mm, {} grains of 1.5 mm, {frames} frames of {npx}² px at {ps} mm/px per view, {ng}³ grid, 60 px windows, 20 pairs.\n\n\
+         Cylinder R = {r} mm, {} grains of 1.5 mm, {frames} frames of {npx}² px at {ps} mm/px per view, {ng}³ grid, {win} px windows, {pairs} pairs.\n\n\
          | stage | result | seconds |\n|---|---|---|\n\
          | project | 3 stacks of {frames} frames | {t_project:.1} |\n\
-         | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max; vs the grains' PDF (the window's own grains in the frames the 20 pairs read): {pdf_grain_err:.3} | {t_dec:.1} |\n\
+         | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max; vs the grains' PDF (the window's own grains in the frames the {pairs} pairs read): {pdf_grain_err:.3} | {t_dec:.1} |\n\
          | match | RMS error / v_max: u {:.3}, v {:.3}, w {:.3} | {t_match:.1} |\n\n![velocity slices](three_view/velocity_mid_height.png)\n\n![velocity errors](three_view/velocity_error_mid_height.png)\n\n",
-        sf.scene.grains.count, errs[0], errs[1], errs[2]
+        sf.scene.grains.count,
+        errs[0],
+        errs[1],
+        errs[2],
+        win = corr.window,
+        pairs = corr.pairs,
     ));
     p.say(&format!(
         "(b) rendered three-view scene: RMS/v_max u {:.3} v {:.3} w {:.3}; {usable}/{windows} windows usable",
