@@ -849,6 +849,22 @@ mod tests {
     }
 
     #[test]
+    fn window_sums_match_a_plain_sum_on_contiguous_and_strided_views() {
+        // Rows of 35: four chunks of 8 lanes and a remainder; an offset mean to stress the
+        // second pass. The transposed view has no contiguous rows (the fallback path).
+        let x = noise(29, 37, 5).mapv(|v| v + 3.0);
+        for v in [x.slice(s![2..27, 1..36]), x.t().slice(s![1..36, 2..27])] {
+            let n = v.len() as f64;
+            let mean = v.iter().map(|&a| a as f64).sum::<f64>() / n;
+            let ss: f64 = v.iter().map(|&a| (a as f64 - mean).powi(2)).sum();
+            let (m, q) = mean_ss(v);
+            assert!((m - mean).abs() < 1e-12 && (q - ss).abs() < 1e-9 * ss, "{m} {mean} {q} {ss}");
+        }
+        let flat = Array2::<f32>::from_elem((9, 11), 0.25);
+        assert_eq!(mean_ss(flat.view()), (0.25, 0.0));
+    }
+
+    #[test]
     fn flat_window_is_excluded_not_nan() {
         let a = Array2::<f32>::from_elem((16, 16), 0.5);
         let r = &correlate_pair(a.view(), a.view(), &[win((0, 16), (0, 16))], 3, true)[0];
