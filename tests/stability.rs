@@ -128,21 +128,31 @@ fn clean_texture_is_measured_everywhere() {
 #[test]
 fn noise_sweep_never_returns_a_silent_wrong_displacement() {
     // Noise relative to the intensity; the grains' own contrast is ~1 − e^−0.4 ≈ 0.33.
-    let mut report = Vec::new();
+    let (mut report, mut estimates) = (Vec::new(), Vec::new());
     for noise in [0.0, 0.05, 0.1, 0.2, 0.4, 0.8] {
         let r = run(&grains(2, noise), 6);
         let m = means(&r);
         let usable: Vec<f64> = m.iter().flatten().copied().collect();
         let worst = usable.iter().map(|m| (m - 2.0).abs()).fold(0.0, f64::max);
         let q = r.quality.iter().sum::<f64>() / r.quality.len() as f64;
-        report
-            .push(format!("noise {noise}: quality {q:.3}, {}/9 usable, worst |mean − 2| {worst:.3} px", usable.len()));
+        let sampling = r.sampling_error_rms().map(|e| e.0);
+        report.push(format!(
+            "noise {noise}: quality {q:.3}, {}/9 usable, worst |mean − 2| {worst:.3} px, sampling error {sampling:.4?} px",
+            usable.len(),
+        ));
         // The promise: flagged (with a warning naming it) or right.
         assert!(worst < 0.5, "noise {noise}: a usable window is off by {worst:.3} px ({m:?})");
         if usable.len() < 9 {
             assert!(r.warnings.iter().any(|w| w.contains("texture-poor")), "noise {noise}: {:?}", r.warnings);
+        } else {
+            estimates.push(sampling.expect("an estimate where all windows are usable"));
         }
     }
+    // Where every window is usable (0, 5 and 10 % noise) the split-half sampling error
+    // grows with the noise (measured 2026-12-14: 0.0001, 0.006, 0.012 px, against worst
+    // mean errors of 0.000, 0.010, 0.020 px) and stays below its warning level.
+    assert!(estimates.len() == 3 && estimates.windows(2).all(|w| w[1] > 1.5 * w[0]), "{estimates:?}");
+    assert!(estimates.iter().all(|&e| e < xrheo_core::pipeline::velocimetry::SAMPLING_WARNING), "{estimates:?}");
     eprintln!("{}", report.join("\n"));
     // Quality falls with noise, and the noisiest film is rejected, not measured.
     let last = run(&grains(2, 0.8), 6);

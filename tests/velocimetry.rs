@@ -2,6 +2,7 @@
 
 mod common;
 use common::*;
+use rayon::prelude::*;
 use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::correlate::{pair_starts, window_frames};
 use xrheo_core::deconvolve::{DeconvolveSettings, Support};
@@ -65,8 +66,12 @@ fn grain_truth(
 /// - continuum: 0.205 against 0.185 px, 0.200 against 0.307 px, L1 0.392 against 0.523.
 ///
 /// The std bar (0.1 px) is met against the grains; the mean bar (0.05 px) is not, against
-/// either truth. The assertions guard those figures and that the symmetric pairs are what
-/// lowers the spread error.
+/// either truth: at 20 pairs it is the sampling of the cross terms, and
+/// [`layered_shear_meets_the_bar_from_200_decorrelated_pairs_and_not_from_20`] meets it from
+/// 200 decorrelated pairs. The deconvolution says so itself: its split-half sampling error
+/// is 0.072 px (RMS) against a measured RMS mean error of 0.042 px (2026-12-14; one way 0.079 against 0.050 px). The
+/// assertions guard those figures and that the symmetric pairs are what lowers the spread
+/// error.
 #[test]
 fn layered_shear_mean_and_spread_match_the_exact_pdf() {
     // Worst |mean error|, |std error| and L1 against [continuum, grains].
@@ -97,10 +102,16 @@ fn layered_shear_mean_and_spread_match_the_exact_pdf() {
                 corr.symmetric
             );
         }
-        worst
+        let (rms, se) = (rms_mean_error(&r, &grain_truth), r.sampling_error_rms().unwrap().0);
+        eprintln!("RMS mean error {rms:.3} px, sampling error estimated {se:.3} px; warnings {:?}", r.warnings);
+        (worst, rms, se, r.warnings)
     };
-    let [[cm, cs, cl], [gm, gs, gl]] = measure(&corr());
-    let [_, [_, one_way_std, one_way_l1]] = measure(&CorrelationSettings { symmetric: false, ..corr() });
+    let ([[cm, cs, cl], [gm, gs, gl]], rms, se, warnings) = measure(&corr());
+    let ([_, [_, one_way_std, one_way_l1]], ..) = measure(&CorrelationSettings { symmetric: false, ..corr() });
+    // The split-half sampling error tracks the measured RMS error, and stays below the
+    // warning level (0.1 px) at 20 pairs.
+    assert!(se > 0.5 * rms && se < 2.0 * rms, "sampling error {se} against a measured {rms}");
+    assert!(warnings.iter().all(|w| !w.contains("sampling error")), "{warnings:?}");
     // Regression guards at the accuracy measured (see above).
     assert!(cm < 0.25 && cs < 0.25 && cl < 0.45, "continuum: {cm} {cs} {cl}");
     assert!(gm < 0.09 && gs < 0.1 && gl < 0.45, "grains: {gm} {gs} {gl}");
@@ -123,6 +134,49 @@ fn worst_errors(r: &ViewDeconvolution, truth: &[ndarray::Array2<f64>]) -> [f64; 
         worst = [worst[0].max((mc - tm).abs()), worst[1].max((sc - ts).abs()), worst[2].max(mr.abs())];
     }
     worst
+}
+
+/// Too few pairs: 4 pairs over 21 frames of the layered shear leave the per-window means
+/// uncertain by more than 0.1 px (measured 2026-12-14: a split-half RMS of 0.126 px), and the
+/// deconvolution says so, with the pairs it would take; with the halves off there is no
+/// estimate and no warning. (At 20 pairs the same scene stays silent:
+/// [`layered_shear_mean_and_spread_match_the_exact_pdf`].)
+#[test]
+fn too_few_pairs_raise_the_sampling_warning() {
+    let (scene, v, grid) = layered_shear(8.0, 21);
+    let st = render(&scene, &v);
+    let run = |sampling_error: bool| {
+        let corr = CorrelationSettings { pairs: 4, sampling_error, ..corr() };
+        deconvolve_view(&mut st.clone(), &v, &grid, scene.dt, 1, &corr, &dec(), &|_, _, _| {}).unwrap()
+    };
+    let r = run(true);
+    let (rms, k) = r.sampling_error_rms().expect("an estimate");
+    let w = r.warnings.iter().find(|w| w.contains("sampling error")).expect("a sampling warning");
+    eprintln!("4 pairs: sampling error {rms:.3} px over {k} windows; {w}");
+    assert!(rms > 0.1 && k == 9, "{rms} over {k} windows");
+    assert!(w.contains("the 4 pairs") && w.contains("1/√pairs"), "{w}");
+    let off = run(false);
+    assert!(off.sampling_error.iter().all(Option::is_none) && off.sampling_error_rms().is_none());
+    assert!(off.warnings.iter().all(|w| !w.contains("sampling error")), "{:?}", off.warnings);
+    // The halves change nothing else: the same PDFs with and without them, up to the f32
+    // rounding of summing the two halves' correlations instead of all pairs' spectra.
+    for (a, b) in r.pdfs.pdfs.iter().zip(&off.pdfs.pdfs) {
+        let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
+        let d = (&a.f - &b.f).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(d < 1e-4, "PDFs differ by {d} with the halves on");
+    }
+}
+
+/// RMS over the windows and both image axes of the error of the PDFs' means against the
+/// grain truth `truth`, px per lag: what [`ViewDeconvolution::sampling_error_rms`] estimates.
+fn rms_mean_error(r: &ViewDeconvolution, truth: &[ndarray::Array2<f64>]) -> f64 {
+    let mut sq = Vec::new();
+    for (pdf, t) in r.pdfs.pdfs.iter().zip(truth) {
+        let pdf = pdf.as_ref().unwrap();
+        let tm = xrheo_core::pdf::Pdf { f: t.clone(), ..pdf.clone() }.moments_px();
+        sq.extend(pdf.moments_px().iter().zip(tm).map(|(a, b)| (a.0 - b.0).powi(2)));
+    }
+    (sq.iter().sum::<f64>() / sq.len() as f64).sqrt()
 }
 
 /// The same grains, window and settings in a nearly rigid sub-pixel translation (4.3 px per
@@ -165,32 +219,62 @@ fn rigid_translation_under_shot_noise_meets_the_bar_with_the_noise_spike_removed
     assert!(km < 0.05, "the noise biases no mean: {km}");
 }
 
-/// Issue 3's layered shear in the fully mixed limit: each of 800 pairs is rendered from its
-/// own packing, so no two pairs share a grain configuration, and the truth is the grains' PDF
+/// Issue 3's layered shear in the fully mixed limit: each pair is rendered from its own
+/// packing, so no two pairs share a grain configuration, and the truth is the grains' PDF
 /// of each pair's packing, averaged. Why: in the streamed scene the grains never rearrange
 /// (pure advection, no diffusion), so the pair structure of co-moving neighbours never
 /// averages out; the errors of [`layered_shear_mean_and_spread_match_the_exact_pdf`] stall
 /// near 0.055 px with more frames. Here they fall as the pairs grow (worst mean / std with
-/// symmetric pairs: 0.109 / 0.073 px at 20 pairs, 0.072 / 0.049 at 50, 0.035 / 0.048 at 200;
-/// one way 0.153 / 0.560, 0.059 / 0.290, 0.036 / 0.164) and meet the 0.05 / 0.1 px bar at
-/// 800. Measured (2026-12-13, about 5 minutes on 2 cores, so not in CI): worst |mean error|
-/// 0.016 px, |std error| 0.030 px (one way, session 8: 0.016 / 0.050 px).
+/// symmetric pairs: 0.109 / 0.073 px at 20 pairs, 0.072 / 0.049 at 50, 0.035 / 0.048 at 200,
+/// 0.016 / 0.030 at 800; one way 0.153 / 0.560, 0.059 / 0.290, 0.036 / 0.164, 0.016 / 0.050).
+/// Issue 3's bar (0.05 px mean, 0.1 px std per window) is met from 200 decorrelated pairs:
+/// this test asserts it there and that 20 such pairs, the thesis' count, miss it by the
+/// sampling of the cross terms (the error at 20 pairs at least 1.5× that at 200; √10 ≈ 3.2
+/// for pure 1/√pairs). Measured 2026-12-14: 0.035 / 0.048 px at 200 pairs, about 70 s on
+/// 2 cores. The RMS mean errors (windows × both image axes) are 0.014 px at 200 pairs and
+/// 0.053 px at 20, and the deconvolution's own split-half estimate of them
+/// ([`ViewDeconvolution::sampling_error_rms`]) 0.015 and 0.035 px.
+#[test]
+fn layered_shear_meets_the_bar_from_200_decorrelated_pairs_and_not_from_20() {
+    let [wm, ws, rms, se] = independent_layered_shear(200);
+    assert!(wm < 0.05 && ws < 0.1, "200 pairs: mean {wm}, std {ws}");
+    let [wm20, ws20, rms20, se20] = independent_layered_shear(20);
+    assert!(wm20 > 1.5 * wm && wm20 > 0.05, "20 pairs: mean {wm20} against {wm} at 200 (std {ws20})");
+    // The split-half estimate tells the user so: it tracks the measured RMS error within
+    // a factor of 2 at both counts, and falls with the pairs.
+    for (pairs, rms, se) in [(200, rms, se), (20, rms20, se20)] {
+        assert!(se > 0.5 * rms && se < 2.0 * rms, "{pairs} pairs: sampling error {se} against a measured {rms}");
+    }
+    assert!(se20 > 1.5 * se, "estimated sampling error {se20} at 20 pairs, {se} at 200");
+}
+
+/// [`layered_shear_meets_the_bar_from_200_decorrelated_pairs_and_not_from_20`] at 800 pairs.
 #[test]
 #[ignore = "about 5 minutes; run by hand: cargo test --release --test velocimetry -- --ignored"]
-fn layered_shear_over_independent_configurations_meets_the_bar() {
+fn layered_shear_over_800_independent_configurations_meets_the_bar() {
+    let [wm, ws, _, _] = independent_layered_shear(800);
+    assert!(wm < 0.05 && ws < 0.1, "mean {wm}, std {ws}");
+}
+
+/// Worst |mean error| and |std error|, RMS mean error ([`rms_mean_error`]) and the
+/// estimated sampling error (RMS), all px, of issue 3's layered shear over `pairs` pairs,
+/// each from its own packing (seeds 1000, 1001, …), against the averaged grain truth.
+fn independent_layered_shear(pairs: usize) -> [f64; 4] {
     use xrheo_core::project::{ProjectionSettings, radiograph};
     use xrheo_core::scene::{advance, pack};
-    let pairs = 800;
     let (base, v, grid) = layered_shear(8.0, 2);
     let settings = ProjectionSettings { i0: 1.0, supersample: 1, photons: None };
-    let mut frames = Vec::with_capacity(2 * pairs);
     let specs: Vec<SceneSpec> = (0..pairs).map(|k| SceneSpec { seed: 1000 + k as u64, ..base.clone() }).collect();
-    for s in &specs {
-        let mut ps = pack(s).unwrap();
-        frames.push(radiograph(&ps, &v, &settings).unwrap());
-        advance(s, &mut ps, s.dt);
-        frames.push(radiograph(&ps, &v, &settings).unwrap());
-    }
+    // Packing and rendering dominate: one packing per task, frames kept in order.
+    let frames: Vec<_> = specs
+        .par_iter()
+        .flat_map_iter(|s| {
+            let mut ps = pack(s).unwrap();
+            let first = radiograph(&ps, &v, &settings).unwrap();
+            advance(s, &mut ps, s.dt);
+            [first, radiograph(&ps, &v, &settings).unwrap()]
+        })
+        .collect();
     // With 2·pairs frames at lag 1, `pair_starts` picks frames 0, 2, 4, …: each pair is one
     // packing's two frames.
     assert_eq!(pair_starts(2 * pairs, 1, pairs).unwrap(), (0..pairs).map(|k| 2 * k).collect::<Vec<_>>());
@@ -198,14 +282,20 @@ fn layered_shear_over_independent_configurations_meets_the_bar() {
     let corr = CorrelationSettings { pairs, ..corr() };
     let r = deconvolve_view(&mut st, &v, &grid, base.dt, 1, &corr, &dec(), &|_, _, _| {}).unwrap();
     let centers: Vec<_> = r.pdfs.windows.iter().map(|w| w.center).collect();
-    let mut truth = vec![ndarray::Array2::<f64>::zeros((25, 25)); centers.len()];
-    for s in &specs {
-        let frames = window_frames(&[0], 1, corr.symmetric);
-        for (t, g) in truth.iter_mut().zip(grain_pdfs(s, &v, &centers, 180.0, 12, s.dt, &frames).unwrap()) {
-            t.scaled_add(1.0 / pairs as f64, &g);
-        }
-    }
+    let frames = window_frames(&[0], 1, corr.symmetric);
+    let zero = || vec![ndarray::Array2::<f64>::zeros((25, 25)); centers.len()];
+    let truth = specs.par_iter().map(|s| grain_pdfs(s, &v, &centers, 180.0, 12, s.dt, &frames).unwrap()).reduce(
+        zero,
+        |mut acc, g| {
+            acc.iter_mut().zip(g).for_each(|(a, g)| *a += &g);
+            acc
+        },
+    );
+    let truth: Vec<_> = truth.into_iter().map(|t| t / pairs as f64).collect();
     let [wm, ws, _] = worst_errors(&r, &truth);
-    eprintln!("{pairs} independent pairs: worst |mean error| {wm:.3} px, |std error| {ws:.3} px");
-    assert!(wm < 0.05 && ws < 0.1, "mean {wm}, std {ws}");
+    let (rms, se) = (rms_mean_error(&r, &truth), r.sampling_error_rms().unwrap().0);
+    eprintln!(
+        "{pairs} independent pairs: worst |mean error| {wm:.3} px, |std error| {ws:.3} px; RMS mean error {rms:.3} px, sampling error estimated {se:.3} px"
+    );
+    [wm, ws, rms, se]
 }

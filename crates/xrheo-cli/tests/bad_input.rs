@@ -107,6 +107,20 @@ fn missing_stack_and_short_stack_and_grid_mismatch() {
         let peak: Vec<f64> = v.dataset("edge_peak").unwrap().read_raw().unwrap();
         assert_eq!(mass.len(), peak.len());
         assert!(peak.iter().chain(&mass).all(|x| (0.0..=1.0).contains(x)), "{mass:?} {peak:?}");
+        // The sampling error of each usable window's mean, (rows, columns) in px per lag:
+        // finite and below a pixel where the PDF is usable, NaN (not estimated) elsewhere.
+        let se = v.dataset("sampling_error").unwrap().read_2d::<f64>().unwrap();
+        assert_eq!(se.dim(), (mass.len(), 2));
+        let meta: serde_json::Value =
+            serde_json::from_str(v.attr("meta").unwrap().read_scalar::<hdf5::types::VarLenUnicode>().unwrap().as_str())
+                .unwrap();
+        for (row, usable) in se.outer_iter().zip(meta["usable"].as_array().unwrap()) {
+            if usable.as_bool().unwrap() {
+                assert!(row.iter().all(|e| (0.0..1.0).contains(e)), "{se:?}");
+            } else {
+                assert!(row.iter().all(|e| e.is_nan()), "{se:?}");
+            }
+        }
     }
     let other = std::fs::read_to_string(ex.join("experiment.toml")).unwrap().replacen(
         "    9,\n    9,\n    9,\n",

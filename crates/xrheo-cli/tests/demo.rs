@@ -26,6 +26,11 @@ fn quick_demo_reports_errors_within_the_goals() {
     let b = &j["three_view"];
     assert_eq!(b["usable"], b["windows"], "every window usable");
     assert!(b["pdf_mean_error_over_vmax"].as_f64().unwrap() < 0.06, "{}", b["pdf_mean_error_over_vmax"]);
+    // The deconvolution's split-half sampling error tracks the per-window mean error it
+    // cannot see (measured 2026-12-14, quick: 0.071 px estimated, 0.091 px against the grains).
+    let px = &b["pdf_grain_error_px"];
+    let (est, meas) = (px["sampling_error_estimate_rms"].as_f64().unwrap(), px["mean_rms"].as_f64().unwrap());
+    assert!(est > 0.5 * meas && est < 2.0 * meas, "sampling error {est} px against a measured {meas} px");
     for c in ["u", "v", "w"] {
         let e = b["rms_over_vmax"][c].as_f64().unwrap();
         assert!(e < 0.15, "{c}: RMS/v_max {e}");

@@ -69,6 +69,15 @@ pub struct CorrelationSettings {
     /// 0.52 to 0.38, more than the √2 of twice the samples (`tests/velocimetry.rs`). Cost:
     /// a fourth window spectrum per pair.
     pub symmetric: bool,
+    /// Also correlates the first and the second half of the pairs on their own
+    /// ([`WindowCorrelation::halves`]), so that the deconvolution can estimate each window's
+    /// sampling error from the two halves' PDFs. Why: with 20 pairs the sampled cross terms
+    /// between grains move a PDF's mean by ~0.1 px (issue 3's layered shear: 0.109 px worst
+    /// over 20 decorrelated pairs, 0.035 over 200), and nothing else in the output shows it.
+    /// The halves are the two ends of the stack, the most decorrelated split the pairs
+    /// allow. Cost: two more (2S+1)² inverse transforms per window, none per pair; the
+    /// deconvolution solves each usable window twice more.
+    pub sampling_error: bool,
 }
 
 impl Default for CorrelationSettings {
@@ -82,6 +91,7 @@ impl Default for CorrelationSettings {
             normalisation: crate::stack::Normalisation::MeanIntensity,
             pixel_noise: true,
             symmetric: true,
+            sampling_error: true,
         }
     }
 }
@@ -378,6 +388,46 @@ pub struct WindowCorrelation {
     /// the stack is long. `None` where it is undetermined rather than a NaN: from
     /// [`correlate_pair`] (one frame says nothing) and for windows with no textured pair.
     pub static_fraction: Option<f64>,
+    /// A and C of the first and of the second half of the pairs, normalised alike
+    /// (`A[S, S] = 1`), when [`CorrelationSettings::sampling_error`] asks and each half has
+    /// a textured pair.
+    #[serde(default)]
+    pub halves: Option<Box<[HalfCorrelation; 2]>>,
+}
+
+/// The correlations of one half of a window's pairs ([`CorrelationSettings::sampling_error`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HalfCorrelation {
+    /// `A`, `(2S+1)²`, `A[S, S] = 1`.
+    pub auto: Array2<f64>,
+    /// `C`, `(2S+1)²`.
+    pub cross: Array2<f64>,
+    /// Pairs averaged.
+    pub pairs: usize,
+}
+
+/// A window's correlations summed over some pairs, filtered, back at the shifts `|m| ≤ S`
+/// but not yet normalised: sums over disjoint pairs add ([`Sums::plus`]), which is how the
+/// first half of the pairs is kept while the accumulator goes on with the second.
+struct Sums {
+    /// Σ A before the high-pass, where the pixel-noise spike is measured.
+    raw_auto: Option<Array2<f64>>,
+    /// Σ A, Σ C after the high-pass.
+    auto: Array2<f64>,
+    cross: Array2<f64>,
+    pairs: usize,
+}
+
+impl Sums {
+    /// The sums over both sets of pairs.
+    fn plus(&self, o: &Sums) -> Sums {
+        Sums {
+            raw_auto: self.raw_auto.as_ref().zip(o.raw_auto.as_ref()).map(|(a, b)| a + b),
+            auto: &self.auto + &o.auto,
+            cross: &self.cross + &o.cross,
+            pairs: self.pairs + o.pairs,
+        }
+    }
 }
 
 /// Accumulates spectra of one window over pairs.
@@ -390,9 +440,21 @@ struct Accumulator {
     /// skipped) where no static fraction is wanted.
     still: Vec<Complex32>,
     power: Vec<f32>,
+    /// Pairs counted before the last [`Accumulator::split`] (their A and C sums were handed
+    /// out and cleared).
+    before: usize,
 }
 
 impl Accumulator {
+    /// Hands out the A and C sums so far ([`sums`]) and clears them, so that the rest of the
+    /// pairs sum on their own; the pair count and the static sums go on.
+    fn split(&mut self, plan: &CorrelationPlan, sc: &mut Scratch, gains: Option<&[f32]>, raw: bool) -> Sums {
+        let out = sums(plan, self, sc, gains, raw);
+        self.auto.fill(Complex32::default());
+        self.cross.fill(Complex32::default());
+        self.before = self.pairs;
+        out
+    }
     fn new(len: usize, track_static: bool) -> Self {
         let kept = if track_static { len } else { 0 };
         Accumulator {
@@ -402,6 +464,7 @@ impl Accumulator {
             flat: 0,
             still: vec![Complex32::default(); kept],
             power: vec![0.0; kept],
+            before: 0,
         }
     }
 }
@@ -555,15 +618,57 @@ pub fn pixel_noise_spike(raw: ArrayView2<f64>) -> f64 {
     }
 }
 
+/// The spectra of `acc` since its last reset back at the shifts: filtered by `gains` (the
+/// high-pass of [`highpass_gains`]; none: no filter), and unfiltered too when `raw` (the
+/// pixel-noise spike is measured there, before the high-pass spreads it over the shifts).
+fn sums(plan: &CorrelationPlan, acc: &Accumulator, sc: &mut Scratch, gains: Option<&[f32]>, raw: bool) -> Sums {
+    let raw_auto = raw.then(|| plan.shifts_with_scratch(&acc.auto, sc));
+    let filtered = |x: &[Complex32], sc: &mut Scratch| match gains {
+        Some(g) => {
+            let y: Vec<Complex32> = x.iter().zip(g).map(|(v, &g)| v * g).collect();
+            plan.shifts_with_scratch(&y, sc)
+        }
+        None => plan.shifts_with_scratch(x, sc),
+    };
+    Sums { raw_auto, auto: filtered(&acc.auto, sc), cross: filtered(&acc.cross, sc), pairs: acc.pairs - acc.before }
+}
+
+/// Normalised A and C of `sums` (`A[S, S] = 1`, C scaled alike), with the pixel-noise spike
+/// removed when `spike` (the filtered unit spike of [`spike_image`]) is given; also C's peak
+/// over A(0) as measured (the quality) and the share of A(0) removed as the spike.
+fn normalise(plan: &CorrelationPlan, sums: Sums, spike: Option<&Array2<f64>>) -> (Array2<f64>, Array2<f64>, f64, f64) {
+    let c0 = (plan.s, plan.s);
+    let noise = sums.raw_auto.as_ref().map(|raw| (pixel_noise_spike(raw.view()), raw[c0]));
+    let (mut auto, mut cross) = (sums.auto, sums.cross);
+    // The quality is C's peak relative to A(0) as measured, noise included.
+    let a0 = auto[c0].max(1e-300);
+    let quality = cross.iter().cloned().fold(f64::NEG_INFINITY, f64::max) / a0;
+    let mut pixel_noise = 0.0;
+    if let (Some(h), Some((height, raw0))) = (spike, noise)
+        && height > 0.0
+        && auto[c0] - height * h[c0] > 0.0
+    {
+        auto.scaled_add(-height, h);
+        pixel_noise = height / raw0;
+    }
+    // Keep A(0) = 1 after averaging and filtering (C scaled alike).
+    let k = 1.0 / auto[c0].max(1e-300);
+    auto *= k;
+    cross *= k;
+    (auto, cross, quality, pixel_noise)
+}
+
 /// The averaged, filtered and normalised correlations of one window. `gains` is the
 /// high-pass of [`highpass_gains`] (none: no filter); `spike` the filtered unit spike of
-/// [`spike_image`] when the pixel-noise spike is to be removed.
+/// [`spike_image`] when the pixel-noise spike is to be removed; `first` the sums of the
+/// first half of the pairs when `acc` was reset after them ([`Accumulator::split`]).
 fn finish(
     plan: &CorrelationPlan,
-    acc: &mut Accumulator,
+    acc: &Accumulator,
     sc: &mut Scratch,
     gains: Option<&[f32]>,
     spike: Option<&Array2<f64>>,
+    first: Option<Sums>,
 ) -> WindowCorrelation {
     let n = 2 * plan.s + 1;
     if acc.pairs == 0 {
@@ -575,18 +680,8 @@ fn finish(
             quality: 0.0,
             pixel_noise: 0.0,
             static_fraction: None,
+            halves: None,
         };
-    }
-    // The spike's height, from A before the high-pass (which spreads it over the shifts).
-    let noise = spike.map(|_| {
-        let raw = plan.shifts_with_scratch(&acc.auto, sc);
-        (pixel_noise_spike(raw.view()), raw[[plan.s, plan.s]])
-    });
-    if let Some(g) = gains {
-        for ((a, c), &g) in acc.auto.iter_mut().zip(acc.cross.iter_mut()).zip(g) {
-            *a *= g;
-            *c *= g;
-        }
     }
     let (mut still, mut total) = (0.0f64, 0.0f64);
     for (i, (st, &pw)) in acc.still.iter().zip(&acc.power).enumerate() {
@@ -596,25 +691,33 @@ fn finish(
     }
     let p = acc.pairs as f64;
     let (still, total) = (still / (p * p), total / p);
-    let mut auto = plan.shifts_with_scratch(&acc.auto, sc);
-    let mut cross = plan.shifts_with_scratch(&acc.cross, sc);
-    // The quality is C's peak relative to A(0) as measured, noise included.
-    let a0 = auto[[plan.s, plan.s]].max(1e-300);
-    let quality = cross.iter().cloned().fold(f64::NEG_INFINITY, f64::max) / a0;
-    let mut pixel_noise = 0.0;
-    if let (Some(h), Some((height, raw0))) = (spike, noise)
-        && height > 0.0
-        && auto[[plan.s, plan.s]] - height * h[[plan.s, plan.s]] > 0.0
-    {
-        auto.scaled_add(-height, h);
-        pixel_noise = height / raw0;
-    }
-    // Keep A(0) = 1 after averaging and filtering (C scaled alike).
-    let k = 1.0 / auto[[plan.s, plan.s]].max(1e-300);
-    auto *= k;
-    cross *= k;
+    let second = sums(plan, acc, sc, gains, spike.is_some());
+    let (all, halves) = match first {
+        Some(first) => {
+            let all = first.plus(&second);
+            let halves = (first.pairs > 0 && second.pairs > 0).then(|| {
+                Box::new([first, second].map(|h| {
+                    let pairs = h.pairs;
+                    let (auto, cross, _, _) = normalise(plan, h, spike);
+                    HalfCorrelation { auto, cross, pairs }
+                }))
+            });
+            (all, halves)
+        }
+        None => (second, None),
+    };
+    let (auto, cross, quality, pixel_noise) = normalise(plan, all, spike);
     let static_fraction = (acc.pairs > 1 && total > 0.0).then(|| still / total);
-    WindowCorrelation { auto, cross, pairs: acc.pairs, flat_pairs: acc.flat, quality, pixel_noise, static_fraction }
+    WindowCorrelation {
+        auto,
+        cross,
+        pairs: acc.pairs,
+        flat_pairs: acc.flat,
+        quality,
+        pixel_noise,
+        static_fraction,
+        halves,
+    }
 }
 
 fn plan_for(windows: &[Window], s: usize) -> CorrelationPlan {
@@ -642,7 +745,7 @@ pub fn correlate_pair(
             |sc, win| {
                 let mut acc = Accumulator::new(plan.spectrum_len(), false);
                 accumulate(&plan, l1, l2, win, symmetric, &mut acc, sc);
-                finish(&plan, &mut acc, sc, None, None)
+                finish(&plan, &acc, sc, None, None, None)
             },
         )
         .collect()
@@ -692,20 +795,36 @@ pub fn correlate_stack(
     let plan = plan_for(windows, settings.shift());
     let mut accs: Vec<Accumulator> =
         windows.iter().map(|_| Accumulator::new(plan.spectrum_len(), starts.len() > 1)).collect();
+    let gains = settings.highpass.map(|sigma| highpass_gains(&plan, sigma));
+    let spike = settings.pixel_noise.then(|| spike_image(&plan, gains.as_deref(), &mut plan.scratch()));
+    // The first half of the pairs: the first ⌊P/2⌋ starts, the early end of the stack.
+    let split = (settings.sampling_error && starts.len() >= 2).then_some(starts.len() / 2);
+    let mut first: Vec<Option<Sums>> = windows.iter().map(|_| None).collect();
+    let active = |w: &Window| w.excluded.is_none();
     for (i, &t) in starts.iter().enumerate() {
+        if split == Some(i) {
+            first
+                .par_iter_mut()
+                .zip(accs.par_iter_mut())
+                .zip(windows.par_iter())
+                .filter(|(_, w)| active(w))
+                .for_each_init(
+                    || plan.scratch(),
+                    |sc, ((h, acc), _)| *h = Some(acc.split(&plan, sc, gains.as_deref(), spike.is_some())),
+                );
+        }
         let l1 = norm.frame(t)?;
         let l2 = norm.frame(t + lag)?;
-        accs.par_iter_mut().zip(windows.par_iter()).filter(|(_, w)| w.excluded.is_none()).for_each_init(
+        accs.par_iter_mut().zip(windows.par_iter()).filter(|(_, w)| active(w)).for_each_init(
             || plan.scratch(),
             |sc, (acc, win)| accumulate(&plan, l1.view(), l2.view(), win, settings.symmetric, acc, sc),
         );
         progress(i + 1, starts.len());
     }
-    let gains = settings.highpass.map(|sigma| highpass_gains(&plan, sigma));
-    let spike = settings.pixel_noise.then(|| spike_image(&plan, gains.as_deref(), &mut plan.scratch()));
     Ok(accs
-        .par_iter_mut()
-        .map_init(|| plan.scratch(), |sc, acc| finish(&plan, acc, sc, gains.as_deref(), spike.as_ref()))
+        .par_iter()
+        .zip(first.into_par_iter())
+        .map_init(|| plan.scratch(), |sc, (acc, h)| finish(&plan, acc, sc, gains.as_deref(), spike.as_ref(), h))
         .collect())
 }
 
@@ -871,6 +990,44 @@ mod tests {
         assert_eq!(r.pairs, 0);
         assert_eq!(r.flat_pairs, 1);
         assert!(r.auto.iter().chain(r.cross.iter()).all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn halves_are_the_correlations_of_the_two_ends_of_the_stack() {
+        // 7 pairs at lag 2 on 9 frames start at 0…6: the halves are pairs 0–2 and 3–6. With
+        // `log` normalisation a frame does not depend on the others, so each half must equal
+        // the same stack cut to its own frames (bit for bit: the same sums in the same
+        // order), and the whole must equal the run without halves (to f32 rounding).
+        use crate::stack::{MemoryStack, Normalisation};
+        let frames: Vec<Array2<f32>> = (0..9).map(|k| noise(40, 48, 10 + k).mapv(|v| (v + 2.0).exp())).collect();
+        let windows = regular_windows([40, 48], 24, 12);
+        let set = CorrelationSettings {
+            window: 24,
+            pairs: 7,
+            max_shift: Some(5),
+            normalisation: Normalisation::Log,
+            ..Default::default()
+        };
+        let run = |fr: &[Array2<f32>], pairs: usize, sampling_error: bool| {
+            let mut st = MemoryStack::new(fr.to_vec(), "t").unwrap();
+            let mut norm = Normalised::with(&mut st, Normalisation::Log, &|_, _| {}).unwrap();
+            correlate_stack(&mut norm, &windows, &CorrelationSettings { pairs, sampling_error, ..set }, 2, &|_, _| {})
+                .unwrap()
+        };
+        let (whole, plain) = (run(&frames, 7, true), run(&frames, 7, false));
+        let (first, second) = (run(&frames[..5], 3, false), run(&frames[3..], 4, false));
+        assert!(plain.iter().all(|w| w.halves.is_none()));
+        for (i, w) in whole.iter().enumerate() {
+            let h = w.halves.as_ref().unwrap();
+            for (half, alone) in h.iter().zip([&first[i], &second[i]]) {
+                assert_eq!((&half.auto, &half.cross, half.pairs), (&alone.auto, &alone.cross, alone.pairs));
+            }
+            let close = |a: &Array2<f64>, b: &Array2<f64>| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-5);
+            assert!(close(&w.auto, &plain[i].auto) && close(&w.cross, &plain[i].cross), "window {i}");
+            assert_eq!((w.pairs, w.static_fraction), (plain[i].pairs, plain[i].static_fraction));
+        }
+        // One pair has no halves.
+        assert!(run(&frames[..3], 1, true).iter().all(|w| w.halves.is_none()));
     }
 
     #[test]

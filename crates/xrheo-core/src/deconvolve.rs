@@ -229,6 +229,16 @@ pub fn auto_support(a: ArrayView2<f64>, c: ArrayView2<f64>) -> [usize; 2] {
 
 /// Builds the problem from A and C on a common `(2S+1)` grid per axis (S may differ by axis).
 fn problem(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettings) -> Result<Problem> {
+    problem_on(a, c, set, None)
+}
+
+/// [`problem`] on the support half-widths `support` when given, else on `set.support`.
+fn problem_on(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    set: &DeconvolveSettings,
+    support: Option<[usize; 2]>,
+) -> Result<Problem> {
     if a.dim() != c.dim() || a.nrows().is_multiple_of(2) || a.ncols().is_multiple_of(2) {
         return Err(Error::invalid(
             "correlations",
@@ -239,10 +249,10 @@ fn problem(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettings) -> 
         return Err(Error::invalid("correlations", "A and C must be finite"));
     }
     let s = [a.nrows() / 2, a.ncols() / 2];
-    let m = match set.support {
+    let m = support.unwrap_or_else(|| match set.support {
         Support::Fixed(m) => [m, m],
         Support::Auto => auto_support(a, c),
-    };
+    });
     // 1-D problems (one axis of size 1) keep radius 0 on that axis.
     let axis = |mm: usize, ss: usize, cap: usize| if ss == 0 { 0 } else { mm.clamp(1, cap.max(1)) };
     match set.kernel {
@@ -369,9 +379,35 @@ impl Problem {
 /// approx::assert_abs_diff_eq!(mean(1), -2.0, epsilon = 0.05);
 /// ```
 pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettings) -> Result<Deconvolution> {
+    deconvolve_with(a, c, set, None)
+}
+
+/// [`deconvolve`] near an earlier solution `near` of a similar problem: on its support
+/// ([`Deconvolution::support`]), whatever `set.support` says, and with the fast solver
+/// started from its PDF. Why: PDFs that are to be compared — the two halves of a window's
+/// pairs against each other, for its sampling error — must share one support, where
+/// [`Support::Auto`] picks each its own; and a half's optimum lies close to the whole's.
+///
+/// # Errors
+/// As [`deconvolve`].
+pub fn deconvolve_near(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    set: &DeconvolveSettings,
+    near: &Deconvolution,
+) -> Result<Deconvolution> {
+    deconvolve_with(a, c, set, Some((near.support, &near.f)))
+}
+
+fn deconvolve_with(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    set: &DeconvolveSettings,
+    near: Option<([usize; 2], &Array2<f64>)>,
+) -> Result<Deconvolution> {
     set.validate()?;
     let t0 = std::time::Instant::now();
-    let p = problem(a, c, set)?;
+    let p = problem_on(a, c, set, near.map(|n| n.0))?;
     let n = p.n();
     if p.c.iter().all(|&v| v == 0.0) && p.a.iter().all(|&v| v == 0.0) {
         return Ok(Deconvolution {
@@ -391,7 +427,7 @@ pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettin
     let mut op = Conv::new(&p);
     let (f, status, iterations) = match set.solver {
         Solver::Clarabel => solve_clarabel(&p, &mut op),
-        Solver::Fast => solve_fast(&p, &mut op, set.max_iter, set.tol, true),
+        Solver::Fast => solve_fast_near(&p, &mut op, set.max_iter, set.tol, true, near.map(|n| n.1)),
     };
     let (objective, residual) = p.objective_by(&mut op, &f);
     let edge_mass = edge(&f);
@@ -1138,8 +1174,21 @@ fn power_norm(p: &Problem, op: &mut Conv, iterations: usize) -> f64 {
 /// (both models, α = 1e-3…0.1, one noisy) 1215 → 665–747 ms in all, every one at or below
 /// Clarabel's objective but α = 1e-3 (within 1.7e-6).
 fn solve_fast(p: &Problem, op: &mut Conv, max_iter: usize, tol: f64, newton: bool) -> (Array2<f64>, Status, usize) {
+    solve_fast_near(p, op, max_iter, tol, newton, None)
+}
+
+/// [`solve_fast`] starting from `init` (a PDF on the same support) instead of the uniform
+/// PDF: a solve near a known one ends as soon as its certificate does.
+fn solve_fast_near(
+    p: &Problem,
+    op: &mut Conv,
+    max_iter: usize,
+    tol: f64,
+    newton: bool,
+    init: Option<&Array2<f64>>,
+) -> (Array2<f64>, Status, usize) {
     let start = POWER_MARGIN * power_norm(p, op, POWER_ITER);
-    solve_fast_from(p, op, max_iter, tol, start, newton)
+    solve_fast_from(p, op, max_iter, tol, start, newton, init)
 }
 
 /// A Newton step on the free set of `f`, safeguarded: the new point and its objective if
@@ -1221,7 +1270,7 @@ const NEWTON_STALLS: usize = 2;
 /// no step gains less than 2.6e-8, so nothing changes there.
 const NEWTON_SETTLED: f64 = 1e-8;
 
-/// [`solve_fast`] from a given estimate of ‖K‖² (tests start it far too low).
+/// [`solve_fast_near`] from a given estimate of ‖K‖² (tests start it far too low).
 fn solve_fast_from(
     p: &Problem,
     op: &mut Conv,
@@ -1229,6 +1278,7 @@ fn solve_fast_from(
     tol: f64,
     start: f64,
     newton: bool,
+    init: Option<&Array2<f64>>,
 ) -> (Array2<f64>, Status, usize) {
     let n = p.n();
     let cc: f64 = p.c.iter().map(|v| v * v).sum();
@@ -1241,7 +1291,10 @@ fn solve_fast_from(
     let lip = |knorm: f64| 2.0 * (knorm + p.alpha * dmax) + 1e-300;
     let mut step = 1.0 / lip(knorm);
     let shape = (n[0], n[1]);
-    let mut f = Array2::from_elem(shape, 1.0 / (n[0] * n[1]) as f64);
+    let mut f = match init {
+        Some(x) if x.dim() == shape => x.clone(),
+        _ => Array2::from_elem(shape, 1.0 / (n[0] * n[1]) as f64),
+    };
     let mut y = f.clone();
     let mut next = f.clone();
     let mut res = Array2::zeros(p.c.dim());
@@ -1478,7 +1531,7 @@ mod tests {
         assert!(exact < 0.9 * op.lmax, "λ_max {exact} against the bound {}", op.lmax);
         let qp = deconvolve(a.view(), c.view(), &DeconvolveSettings { solver: Solver::Clarabel, ..set }).unwrap();
         for start in [POWER_MARGIN * est, 1e-3 * est] {
-            let (f, status, _) = solve_fast_from(&p, &mut Conv::new(&p), set.max_iter, set.tol, start, true);
+            let (f, status, _) = solve_fast_from(&p, &mut Conv::new(&p), set.max_iter, set.tol, start, true, None);
             let (obj, _) = p.objective(&f);
             let rel = (obj - qp.objective) / qp.objective;
             assert!(

@@ -90,6 +90,11 @@ impl Pdf {
     /// Standard deviation of the velocity along each lab axis (length/s).
     pub fn std_velocity(&self) -> [f64; 3] {
         let [(_, sr), (_, sc)] = self.moments_px();
+        self.velocity_spread([sr, sc])
+    }
+    /// A spread or error of `[rows, columns]` pixels per lag (a standard deviation, a
+    /// sampling error) along each lab axis in length/s; the beam component is 0.
+    pub fn velocity_spread(&self, [sr, sc]: [f64; 2]) -> [f64; 3] {
         std::array::from_fn(|a| (sr * self.row_axis[a].abs() + sc * self.col_axis[a].abs()) * self.scale())
     }
     /// The marginal along lab axis `c` and the sign that turns its pixels into `+c`, if the

@@ -49,6 +49,10 @@ pub struct Args {
     /// (default) or off (the thesis' one-way eqs. 4.6/4.7).
     #[arg(long, value_parser = ["on", "off"])]
     pub symmetric: Option<String>,
+    /// Sampling error of each window's mean from the two halves of the pairs: on (default;
+    /// the deconvolution solves each window twice more) or off.
+    #[arg(long, value_parser = ["on", "off"])]
+    pub sampling_error: Option<String>,
     /// Normalisation: mean-intensity (thesis), mean-log, or log (flat-fielded stacks).
     #[arg(long, value_parser = ["mean-intensity", "mean-log", "log"])]
     pub normalisation: Option<String>,
@@ -89,6 +93,9 @@ pub fn settings(
     if let Some(n) = &a.symmetric {
         c.symmetric = n == "on";
     }
+    if let Some(n) = &a.sampling_error {
+        c.sampling_error = n == "on";
+    }
     if let Some(n) = &a.normalisation {
         c.normalisation = match n.as_str() {
             "mean-log" => Normalisation::MeanLog,
@@ -124,6 +131,7 @@ pub fn view_image(exp: &config::Experiment, vd: &ViewDeconvolution) -> ImageData
     let lookup: std::collections::HashMap<[usize; 2], usize> =
         vd.pdfs.windows.iter().enumerate().map(|(i, w)| (w.index, i)).collect();
     let (mut mean, mut std, mut quality, mut noise) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut sampling = Vec::new();
     for k in 0..dims[2] {
         for j in 0..dims[1] {
             for i in 0..dims[0] {
@@ -134,6 +142,8 @@ pub fn view_image(exp: &config::Experiment, vd: &ViewDeconvolution) -> ImageData
                 mean.extend(m);
                 std.extend(s);
                 quality.push(w.map_or(f64::NAN, |w| vd.quality[w]));
+                let se = w.zip(pdf).and_then(|(w, p)| vd.sampling_error[w].map(|e| p.velocity_spread(e)));
+                sampling.extend(se.unwrap_or([f64::NAN; 3]));
                 noise.push(w.map_or(f64::NAN, |w| vd.pixel_noise[w]));
             }
         }
@@ -147,6 +157,7 @@ pub fn view_image(exp: &config::Experiment, vd: &ViewDeconvolution) -> ImageData
             DataArray { name: "std_velocity".into(), components: 3, values: std },
             DataArray { name: "quality".into(), components: 1, values: quality },
             DataArray { name: "pixel_noise".into(), components: 1, values: noise },
+            DataArray { name: "sampling_error".into(), components: 3, values: sampling },
         ],
     }
 }
@@ -189,8 +200,11 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<(config::Experiment, Ve
         let usable = vd.pdfs.pdfs.iter().filter(|p| p.is_some()).count();
         let noise =
             vd.median_pixel_noise().map_or(String::new(), |n| format!(", pixel noise {:.1} % of A(0)", 100.0 * n));
+        let sampling = vd
+            .sampling_error_rms()
+            .map_or(String::new(), |(e, _)| format!(", means ±{e:.3} px per lag (sampling, RMS)"));
         p.say(&format!(
-            "view {name}: {usable}/{} windows usable{noise} ({:.1} s mean, {:.1} s correlate, {:.1} s deconvolve)",
+            "view {name}: {usable}/{} windows usable{noise}{sampling} ({:.1} s mean, {:.1} s correlate, {:.1} s deconvolve)",
             vd.pdfs.windows.len(),
             vd.seconds[0],
             vd.seconds[1],
@@ -202,6 +216,7 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<(config::Experiment, Ve
             "edge_warnings": vd.edge.iter().filter(|e| **e).count(),
             "edge_tail_warnings": vd.edge_tail.iter().filter(|e| **e).count(),
             "pixel_noise_median": vd.median_pixel_noise(),
+            "sampling_error_px_rms": vd.sampling_error_rms().map(|e| e.0),
             "seconds": { "mean": vd.seconds[0], "correlate": vd.seconds[1], "deconvolve": vd.seconds[2] },
             "warnings": vd.warnings,
         }));

@@ -48,6 +48,33 @@ fn slice(a: &ndarray::Array4<f64>, k: usize, c: usize) -> Array2<f64> {
     Array2::from_shape_fn((ny, nx), |(r, col)| v[[col, ny - 1 - r]])
 }
 
+/// Per-window errors of the PDFs' moments in pixels per lag against a truth PDF, over both
+/// image axes: `[mean, standard deviation]` sums of squares, worst values and the count.
+#[derive(Default)]
+struct PixelErrors {
+    sq: [f64; 2],
+    worst: [f64; 2],
+    n: usize,
+}
+
+impl PixelErrors {
+    /// Adds `pdf`'s moments against `truth`'s (same support and axes).
+    fn add(&mut self, pdf: &xrheo_core::pdf::Pdf, truth: &Array2<f64>) {
+        let t = xrheo_core::pdf::Pdf { f: truth.clone(), ..pdf.clone() }.moments_px();
+        for (a, b) in pdf.moments_px().iter().zip(t) {
+            for (k, e) in [(a.0 - b.0).abs(), (a.1 - b.1).abs()].into_iter().enumerate() {
+                self.sq[k] += e * e;
+                self.worst[k] = self.worst[k].max(e);
+            }
+            self.n += 1;
+        }
+    }
+    /// RMS of moment `k` (0 mean, 1 standard deviation).
+    fn rms(&self, k: usize) -> f64 {
+        (self.sq[k] / self.n.max(1) as f64).sqrt()
+    }
+}
+
 /// Runs the demo.
 pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     super::ensure_dir(&a.out)?;
@@ -171,6 +198,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         highpass: None,
         pixel_noise: None,
         symmetric: None,
+        sampling_error: None,
         // Eq. 3.7's mean-intensity normalisation. Flat-field `log` keeps what does not move
         // over the stack: slow grains near the axis then correlate at zero shift, and the
         // matched rotation came out at m/m_RBM 0.448 (against 0.729 with this).
@@ -202,7 +230,10 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     let windows: usize = dec.iter().map(|d| d.pdfs.windows.len()).sum();
     // Per-window mean velocity against two truths: the flow averaged along the beam (the
     // exact PDF of the thesis) and the grains each window holds in the pairs used (what the
-    // correlations can see); the difference between the two is the packing's sampling.
+    // correlations can see); the difference between the two is the packing's sampling. In
+    // pixels per lag too, against the grains, as issue 3 states its bar (0.05 px mean,
+    // 0.1 px standard deviation per window and image axis).
+    let mut px = PixelErrors::default();
     let (pdf_mean_err, pdf_grain_err) = {
         let (mut s, mut g, mut k) = (0.0, 0.0, 0usize);
         for d in &dec {
@@ -218,18 +249,26 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
                 if let Some(pdf) = pdf {
                     let ex = xrheo_core::scene::exact_pdf(&sf.scene, &d.pdfs.view, w.center, 60.0, m, lag_time);
                     let a1 = pdf.mean_velocity();
-                    let sq = |f: Array2<f64>| {
-                        let b1 = xrheo_core::pdf::Pdf { f, ..pdf.clone() }.mean_velocity();
+                    let sq = |f: &Array2<f64>| {
+                        let b1 = xrheo_core::pdf::Pdf { f: f.clone(), ..pdf.clone() }.mean_velocity();
                         (0..3).map(|i| (a1[i] - b1[i]).powi(2)).sum::<f64>()
                     };
-                    s += sq(ex);
-                    g += sq(gf);
+                    s += sq(&ex);
+                    g += sq(&gf);
                     k += 1;
+                    px.add(pdf, &gf);
                 }
             }
         }
         ((s / k.max(1) as f64).sqrt() / vmax, (g / k.max(1) as f64).sqrt() / vmax)
     };
+    // The sampling error the deconvolution estimates from the halves of the pairs, against
+    // the mean error measured above (both RMS over windows and image axes, px per lag).
+    let (se_sum, se_n) = dec
+        .iter()
+        .filter_map(|d| d.sampling_error_rms())
+        .fold((0.0, 0usize), |(s, n), (e, k)| (s + e * e * k as f64, n + k));
+    let sampling_rms = (se_n > 0).then(|| (se_sum / se_n as f64).sqrt());
     let panels_data: Vec<(String, Array2<f64>)> = (0..3)
         .flat_map(|c| {
             let name = ["u", "v", "w"][c];
@@ -261,9 +300,14 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
          Cylinder R = {r} mm, {} grains of 1.5 mm, {frames} frames of {npx}² px at {ps} mm/px per view, {ng}³ grid, {win} px windows, {pairs} pairs.\n\n\
          | stage | result | seconds |\n|---|---|---|\n\
          | project | 3 stacks of {frames} frames | {t_project:.1} |\n\
-         | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max; vs the grains' PDF (the window's own grains in the frames the {pairs} pairs read): {pdf_grain_err:.3} | {t_dec:.1} |\n\
+         | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max; vs the grains' PDF (the window's own grains in the frames the {pairs} pairs read): {pdf_grain_err:.3}; in pixels per lag against the grains, per window and image axis, mean RMS {:.3} / worst {:.3} px, standard deviation RMS {:.3} / worst {:.3} px; sampling error the deconvolution estimates for the means from the two halves of the pairs: {} | {t_dec:.1} |\n\
          | match | RMS error / v_max: u {:.3}, v {:.3}, w {:.3} | {t_match:.1} |\n\n![velocity slices](three_view/velocity_mid_height.png)\n\n![velocity errors](three_view/velocity_error_mid_height.png)\n\n",
         sf.scene.grains.count,
+        px.rms(0),
+        px.worst[0],
+        px.rms(1),
+        px.worst[1],
+        sampling_rms.map_or("not estimated".to_string(), |e| format!("RMS {e:.3} px")),
         errs[0],
         errs[1],
         errs[2],
@@ -306,7 +350,8 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     }
     report.insert(
         "three_view".into(),
-        serde_json::json!({ "rms_over_vmax": { "u": errs[0], "v": errs[1], "w": errs[2] }, "slope_ratio": { "truth": m_truth, "matched": m_rec }, "pdf_mean_error_over_vmax": pdf_mean_err, "pdf_grain_error_over_vmax": pdf_grain_err, "windows": windows, "usable": usable,
+        serde_json::json!({ "rms_over_vmax": { "u": errs[0], "v": errs[1], "w": errs[2] }, "slope_ratio": { "truth": m_truth, "matched": m_rec }, "pdf_mean_error_over_vmax": pdf_mean_err, "pdf_grain_error_over_vmax": pdf_grain_err,
+            "pdf_grain_error_px": { "mean_rms": px.rms(0), "mean_worst": px.worst[0], "std_rms": px.rms(1), "std_worst": px.worst[1], "sampling_error_estimate_rms": sampling_rms }, "windows": windows, "usable": usable,
             "seconds": { "project": t_project, "deconvolve": t_dec, "match": t_match }, "warnings": warnings }),
     );
     fabric_demo(a, p, &mut md, &mut report)?;

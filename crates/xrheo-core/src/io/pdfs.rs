@@ -9,7 +9,9 @@
 //!     length per lag along the view's `rows` and `columns` directions;
 //!   - `window_centers`: `[windows, 2]` pixel (row, column); `quality`, `pixel_noise` (the
 //!     share of A(0) removed as pixel noise), `edge_mass`, `edge_peak` (the edge's highest
-//!     density over the PDF's peak): `[windows]`;
+//!     density over the PDF's peak): `[windows]`; `sampling_error`: `[windows, 2]` the
+//!     sampling error of each PDF's mean along (rows, columns) in pixels per lag, from the
+//!     two halves of the pairs (NaN where not estimated);
 //!   - attribute `meta` (JSON): the view, its windows (grid index, pixel ranges, exclusion),
 //!     which windows are usable, solver statuses, pixel size, dt and lag.
 
@@ -103,6 +105,8 @@ pub fn write_pdfs(path: &Path, exp: &Experiment, views: &[ViewDeconvolution]) ->
             write("edge_mass", edge.view().into_dyn())?;
             let peak = Array1::from_iter(vd.results.iter().map(|r| r.as_ref().map_or(0.0, |d| d.edge_peak)));
             write("edge_peak", peak.view().into_dyn())?;
+            let se = Array2::from_shape_fn((nw, 2), |(i, k)| vd.sampling_error[i].map_or(f64::NAN, |e| e[k]));
+            write("sampling_error", se.view().into_dyn())?;
             let (dt, lag) = v.pdfs.iter().flatten().next().map_or((0.0, 0), |p| (p.dt, p.lag));
             let meta = Meta {
                 view: v.view.clone(),

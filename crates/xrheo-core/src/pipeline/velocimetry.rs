@@ -2,7 +2,7 @@
 //! with the quality flags and warnings of DESIGN.md's failure regimes.
 
 use crate::correlate::{CorrelationSettings, correlate_stack, grid_windows};
-use crate::deconvolve::{Deconvolution, DeconvolveSettings, PILE_UP, Status, deconvolve};
+use crate::deconvolve::{Deconvolution, DeconvolveSettings, PILE_UP, Status, deconvolve, deconvolve_near};
 use crate::error::Result;
 use crate::geom::{Grid, View};
 use crate::pdf::Pdf;
@@ -14,6 +14,10 @@ use serde::{Deserialize, Serialize};
 /// Static fraction above which a window's texture is reported as not moving, when it also
 /// exceeds `3/pairs` (renewing texture averages to about `1/pairs`).
 pub const STATIC_WARNING: f64 = 0.25;
+
+/// RMS sampling error of a view's per-window means (px per lag) above which a warning says
+/// so: the means are then not good to a tenth of a pixel.
+pub const SAMPLING_WARNING: f64 = 0.1;
 
 /// Why a window has no usable PDF.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -43,6 +47,17 @@ pub struct ViewDeconvolution {
     /// Per-window share of texture that stays put over the stack (see
     /// [`crate::correlate::WindowCorrelation::static_fraction`]).
     pub static_fraction: Vec<Option<f64>>,
+    /// Per-window sampling error of the PDF's mean, pixels per lag along (rows, columns):
+    /// half the difference of the means of two PDFs deconvolved from the first and from the
+    /// second half of the pairs on the window's support
+    /// ([`crate::correlate::CorrelationSettings::sampling_error`]). For two halves of
+    /// independent pairs, `var(m₁ − m₂) = 2 var(m_half) = 4 var(m)`, so |m₁ − m₂|/2
+    /// estimates the standard error of the whole-stack mean m — one sample of it per window
+    /// and axis, so read the view's RMS ([`ViewDeconvolution::sampling_error_rms`]) rather
+    /// than single windows. Pairs that share grain configurations (a stack shorter than the
+    /// grains take to rearrange) make it an underestimate. `None` where a PDF is not usable,
+    /// the halves were off or a half had no textured pair or did not converge.
+    pub sampling_error: Vec<Option<[f64; 2]>>,
     /// Per-window flags (empty = usable).
     pub flags: Vec<Option<Flag>>,
     /// Per-window motion beyond the support: probability on the support edge above the
@@ -58,6 +73,22 @@ pub struct ViewDeconvolution {
 }
 
 impl ViewDeconvolution {
+    /// RMS over the usable windows (and their image axes with a support wider than one
+    /// pixel) of [`ViewDeconvolution::sampling_error`], pixels per lag, with the number of
+    /// windows; `None` without estimates.
+    pub fn sampling_error_rms(&self) -> Option<(f64, usize)> {
+        let (mut sum, mut n, mut windows) = (0.0, 0usize, 0usize);
+        for ((e, r), p) in self.sampling_error.iter().zip(&self.results).zip(&self.pdfs.pdfs) {
+            if let (Some(e), Some(r), Some(_)) = (e, r, p) {
+                for (_, e) in e.iter().enumerate().filter(|&(k, _)| r.support[k] > 0) {
+                    sum += e * e;
+                    n += 1;
+                }
+                windows += 1;
+            }
+        }
+        (n > 0).then(|| ((sum / n as f64).sqrt(), windows))
+    }
     /// Median over the solved windows of the share of A(0) removed as pixel noise: a
     /// noise figure of the view for summaries. `None` when no window was solved.
     pub fn median_pixel_noise(&self) -> Option<f64> {
@@ -122,7 +153,7 @@ pub fn deconvolve_view(
     let t2 = std::time::Instant::now();
     let n = windows.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<Option<Deconvolution>> = windows
+    let solved: Vec<(Option<Deconvolution>, Option<[f64; 2]>)> = windows
         .par_iter()
         .zip(corrs.par_iter())
         .map(|(w, c)| {
@@ -131,10 +162,18 @@ pub fn deconvolve_view(
             } else {
                 deconvolve(c.auto.view(), c.cross.view(), dec).ok()
             };
+            // The halves only where the PDF will be used.
+            let half_error = match (&r, &c.halves) {
+                (Some(d), Some(h)) if d.status.usable() && c.quality >= corr.min_quality => {
+                    sampling_error(d, &h[0], &h[1], dec)
+                }
+                _ => None,
+            };
             progress(Stage::Deconvolve, done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, n);
-            r
+            (r, half_error)
         })
         .collect();
+    let (results, sampling_error): (Vec<_>, Vec<_>) = solved.into_iter().unzip();
     let t3 = std::time::Instant::now();
     let (cu, ru) = view.in_plane();
     let mut flags = Vec::with_capacity(n);
@@ -223,16 +262,49 @@ pub fn deconvolve_view(
             100.0 * PILE_UP
         ));
     }
-    Ok(ViewDeconvolution {
+    let mut vd = ViewDeconvolution {
         pdfs: ViewPdfs { view: view.clone(), windows, pdfs },
         results,
         quality: corrs.iter().map(|c| c.quality).collect(),
         pixel_noise: corrs.iter().map(|c| c.pixel_noise).collect(),
         static_fraction: corrs.iter().map(|c| c.static_fraction).collect(),
+        sampling_error,
         flags,
         edge,
         edge_tail,
         warnings,
         seconds: [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64()],
-    })
+    };
+    if let Some((rms, k)) = vd.sampling_error_rms()
+        && rms > SAMPLING_WARNING
+    {
+        // 1/√pairs: the pairs that would bring the RMS down to the warning level.
+        let needed = (corr.pairs as f64 * (rms / SAMPLING_WARNING).powi(2)).ceil();
+        vd.warnings.push(format!(
+            "view {}: the per-window mean displacements carry a sampling error of about {rms:.2} px per lag (RMS over {k} windows, from the two halves of the {} pairs): the sampled cross terms between grains, which averaging over decorrelated pairs lowers as 1/√pairs — about {needed} pairs for {SAMPLING_WARNING} px, spread over a stack long enough for the grains to rearrange between them (pairs that share a configuration do not count); larger windows or finer pixels help too",
+            view.name, corr.pairs
+        ));
+    }
+    Ok(vd)
+}
+
+/// The sampling error of a window's mean from the two halves of its pairs, solved near the
+/// whole's PDF `full` ([`ViewDeconvolution::sampling_error`]); `None` if a half does not
+/// converge.
+fn sampling_error(
+    full: &Deconvolution,
+    first: &crate::correlate::HalfCorrelation,
+    second: &crate::correlate::HalfCorrelation,
+    dec: &DeconvolveSettings,
+) -> Option<[f64; 2]> {
+    let mean = |h: &crate::correlate::HalfCorrelation| {
+        let d = deconvolve_near(h.auto.view(), h.cross.view(), dec, full).ok().filter(|d| d.status.usable())?;
+        let support = d.support;
+        let m = |axis: usize| {
+            d.f.indexed_iter().map(|(ij, v)| ([ij.0, ij.1][axis] as f64 - support[axis] as f64) * v).sum::<f64>()
+        };
+        Some([m(0), m(1)])
+    };
+    let (a, b) = (mean(first)?, mean(second)?);
+    Some([0.5 * (a[0] - b[0]).abs(), 0.5 * (a[1] - b[1]).abs()])
 }
