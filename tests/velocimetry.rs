@@ -230,15 +230,17 @@ fn rigid_translation_under_shot_noise_meets_the_bar_with_the_noise_spike_removed
 /// Issue 3's bar (0.05 px mean, 0.1 px std per window) is met from 200 decorrelated pairs:
 /// this test asserts it there and that 20 such pairs, the thesis' count, miss it by the
 /// sampling of the cross terms (the error at 20 pairs at least 1.5× that at 200; √10 ≈ 3.2
-/// for pure 1/√pairs). Measured 2026-12-14: 0.035 / 0.048 px at 200 pairs, about 70 s on
-/// 2 cores. The RMS mean errors (windows × both image axes) are 0.014 px at 200 pairs and
+/// for pure 1/√pairs). Measured 2026-12-14: 0.035 / 0.048 px at 200 pairs (along the rows,
+/// where nothing moves, the mean within 0.023 px), about 70 s on 2 cores. The standard
+/// deviation along the rows is not asserted: its truth is a single bin, which α = 0.01
+/// widens to 0.49 px at 200 pairs (0.86 px at 20) — the regulariser's own width. The RMS mean errors (windows × both image axes) are 0.014 px at 200 pairs and
 /// 0.053 px at 20, and the deconvolution's own split-half estimate of them
 /// ([`ViewDeconvolution::sampling_error_rms`]) 0.015 and 0.035 px.
 #[test]
 fn layered_shear_meets_the_bar_from_200_decorrelated_pairs_and_not_from_20() {
-    let [wm, ws, rms, se] = independent_layered_shear(200);
-    assert!(wm < 0.05 && ws < 0.1, "200 pairs: mean {wm}, std {ws}");
-    let [wm20, ws20, rms20, se20] = independent_layered_shear(20);
+    let [wm, ws, rows, rms, se] = independent_layered_shear(200);
+    assert!(wm < 0.05 && ws < 0.1 && rows < 0.05, "200 pairs: mean {wm}, std {ws}, rows {rows}");
+    let [wm20, ws20, _, rms20, se20] = independent_layered_shear(20);
     assert!(wm20 > 1.5 * wm && wm20 > 0.05, "20 pairs: mean {wm20} against {wm} at 200 (std {ws20})");
     // The split-half estimate tells the user so: it tracks the measured RMS error within
     // a factor of 2 at both counts, and falls with the pairs.
@@ -252,29 +254,21 @@ fn layered_shear_meets_the_bar_from_200_decorrelated_pairs_and_not_from_20() {
 #[test]
 #[ignore = "about 5 minutes; run by hand: cargo test --release --test velocimetry -- --ignored"]
 fn layered_shear_over_800_independent_configurations_meets_the_bar() {
-    let [wm, ws, _, _] = independent_layered_shear(800);
-    assert!(wm < 0.05 && ws < 0.1, "mean {wm}, std {ws}");
+    let [wm, ws, rows, _, _] = independent_layered_shear(800);
+    assert!(wm < 0.05 && ws < 0.1 && rows < 0.05, "mean {wm}, std {ws}, rows {rows}");
 }
 
-/// Worst |mean error| and |std error|, RMS mean error ([`rms_mean_error`]) and the
-/// estimated sampling error (RMS), all px, of issue 3's layered shear over `pairs` pairs,
+/// Worst |mean error| and |std error| along the motion, worst |mean| along the rows (no
+/// motion), RMS mean error ([`rms_mean_error`]) and the estimated sampling error (RMS), all px, of issue 3's layered shear over `pairs` pairs,
 /// each from its own packing (seeds 1000, 1001, …), against the averaged grain truth.
-fn independent_layered_shear(pairs: usize) -> [f64; 4] {
-    use xrheo_core::project::{ProjectionSettings, radiograph};
-    use xrheo_core::scene::{advance, pack};
+fn independent_layered_shear(pairs: usize) -> [f64; 5] {
+    use xrheo_core::pipeline::ensemble::Ensemble;
     let (base, v, grid) = layered_shear(8.0, 2);
-    let settings = ProjectionSettings { i0: 1.0, supersample: 1, photons: None };
-    let specs: Vec<SceneSpec> = (0..pairs).map(|k| SceneSpec { seed: 1000 + k as u64, ..base.clone() }).collect();
-    // Packing and rendering dominate: one packing per task, frames kept in order.
-    let frames: Vec<_> = specs
-        .par_iter()
-        .flat_map_iter(|s| {
-            let mut ps = pack(s).unwrap();
-            let first = radiograph(&ps, &v, &settings).unwrap();
-            advance(s, &mut ps, s.dt);
-            [first, radiograph(&ps, &v, &settings).unwrap()]
-        })
-        .collect();
+    let base = SceneSpec { seed: 1000, ..base };
+    let settings = xrheo_core::project::ProjectionSettings { i0: 1.0, supersample: 1, photons: None };
+    let ens = Ensemble::new(&base, pairs).unwrap();
+    let frames: Vec<_> =
+        (0..pairs).into_par_iter().flat_map_iter(|k| ens.pair_frames(&v, k, &settings).unwrap()).collect();
     // With 2·pairs frames at lag 1, `pair_starts` picks frames 0, 2, 4, …: each pair is one
     // packing's two frames.
     assert_eq!(pair_starts(2 * pairs, 1, pairs).unwrap(), (0..pairs).map(|k| 2 * k).collect::<Vec<_>>());
@@ -282,20 +276,11 @@ fn independent_layered_shear(pairs: usize) -> [f64; 4] {
     let corr = CorrelationSettings { pairs, ..corr() };
     let r = deconvolve_view(&mut st, &v, &grid, base.dt, 1, &corr, &dec(), &|_, _, _| {}).unwrap();
     let centers: Vec<_> = r.pdfs.windows.iter().map(|w| w.center).collect();
-    let frames = window_frames(&[0], 1, corr.symmetric);
-    let zero = || vec![ndarray::Array2::<f64>::zeros((25, 25)); centers.len()];
-    let truth = specs.par_iter().map(|s| grain_pdfs(s, &v, &centers, 180.0, 12, s.dt, &frames).unwrap()).reduce(
-        zero,
-        |mut acc, g| {
-            acc.iter_mut().zip(g).for_each(|(a, g)| *a += &g);
-            acc
-        },
-    );
-    let truth: Vec<_> = truth.into_iter().map(|t| t / pairs as f64).collect();
-    let [wm, ws, _] = worst_errors(&r, &truth);
+    let truth = ens.truth(&v, &centers, 180.0, 12, corr.symmetric);
+    let [wm, ws, rows] = worst_errors(&r, &truth);
     let (rms, se) = (rms_mean_error(&r, &truth), r.sampling_error_rms().unwrap().0);
     eprintln!(
         "{pairs} independent pairs: worst |mean error| {wm:.3} px, |std error| {ws:.3} px; RMS mean error {rms:.3} px, sampling error estimated {se:.3} px"
     );
-    [wm, ws, rms, se]
+    [wm, ws, rows, rms, se]
 }

@@ -31,6 +31,14 @@ fn quick_demo_reports_errors_within_the_goals() {
     let px = &b["pdf_grain_error_px"];
     let (est, meas) = (px["sampling_error_estimate_rms"].as_f64().unwrap(), px["mean_rms"].as_f64().unwrap());
     assert!(est > 0.5 * meas && est < 2.0 * meas, "sampling error {est} px against a measured {meas} px");
+    // (d) 20 independent pairs of issue 3's layered shear miss the 0.05 px mean bar (the full
+    // demo adds 200, which meet it), and the estimate is there to say so (measured
+    // 2026-12-14: worst 0.109 px, RMS 0.057 px, estimated 0.035 px).
+    let d = &j["pairs"][0];
+    assert_eq!(d["pairs"], 20);
+    let (worst, est) = (d["mean_worst_px"].as_f64().unwrap(), d["sampling_error_estimate_px"].as_f64().unwrap());
+    assert!(worst > 0.05 && worst < 0.2 && !d["bar_met"].as_bool().unwrap(), "{d}");
+    assert!(est > 0.5 * d["mean_rms_px"].as_f64().unwrap() && est < 0.1, "{d}");
     for c in ["u", "v", "w"] {
         let e = b["rms_over_vmax"][c].as_f64().unwrap();
         assert!(e < 0.15, "{c}: RMS/v_max {e}");

@@ -599,12 +599,28 @@ pub fn grain_pdfs(
     lag_time: f64,
     frames: &[usize],
 ) -> Result<Vec<Array2<f64>>> {
+    Ok(grain_pdfs_from(spec, pack(spec)?, view, centers, window, m, lag_time, frames))
+}
+
+/// [`grain_pdfs`] from `particles`, the scene's grains at frame 0 (as [`pack`] gives them):
+/// for callers that hold the packing already (packing near the jamming density is the
+/// expensive part).
+#[allow(clippy::too_many_arguments)]
+pub fn grain_pdfs_from(
+    spec: &SceneSpec,
+    mut particles: Vec<Particle>,
+    view: &View,
+    centers: &[(f64, f64)],
+    window: f64,
+    m: usize,
+    lag_time: f64,
+    frames: &[usize],
+) -> Vec<Array2<f64>> {
     const G: usize = 24;
     let n = 2 * m + 1;
     let mut out = vec![Array2::<f64>::zeros((n, n)); centers.len()];
     let (cu, ru) = view.in_plane();
     let ps = view.pixel_size;
-    let mut particles = pack(spec)?;
     let last = frames.iter().copied().max().unwrap_or(0);
     // Offsets (in radii) and chord² (in radii²) of the disc samples.
     let samples: Vec<(f64, f64, f64)> = (0..G * G)
@@ -659,7 +675,7 @@ pub fn grain_pdfs(
             *o /= s;
         }
     }
-    Ok(out)
+    out
 }
 
 #[cfg(test)]
