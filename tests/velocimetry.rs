@@ -2,7 +2,6 @@
 
 mod common;
 use common::*;
-use rayon::prelude::*;
 use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::correlate::{pair_starts, window_frames};
 use xrheo_core::deconvolve::{DeconvolveSettings, Support};
@@ -231,7 +230,7 @@ fn rigid_translation_under_shot_noise_meets_the_bar_with_the_noise_spike_removed
 /// this test asserts it there and that 20 such pairs, the thesis' count, miss it by the
 /// sampling of the cross terms (the error at 20 pairs at least 1.5× that at 200; √10 ≈ 3.2
 /// for pure 1/√pairs). Measured 2026-12-14: 0.035 / 0.048 px at 200 pairs (along the rows,
-/// where nothing moves, the mean within 0.023 px), about 70 s on 2 cores. The standard
+/// where nothing moves, the mean within 0.023 px), 50–90 s on 2 cores. The standard
 /// deviation along the rows is not asserted: its truth is a single bin, which α = 0.01
 /// widens to 0.49 px at 200 pairs (0.86 px at 20) — the regulariser's own width. The RMS mean errors (windows × both image axes) are 0.014 px at 200 pairs and
 /// 0.053 px at 20, and the deconvolution's own split-half estimate of them
@@ -267,12 +266,10 @@ fn independent_layered_shear(pairs: usize) -> [f64; 5] {
     let base = SceneSpec { seed: 1000, ..base };
     let settings = xrheo_core::project::ProjectionSettings { i0: 1.0, supersample: 1, photons: None };
     let ens = Ensemble::new(&base, pairs).unwrap();
-    let frames: Vec<_> =
-        (0..pairs).into_par_iter().flat_map_iter(|k| ens.pair_frames(&v, k, &settings).unwrap()).collect();
     // With 2·pairs frames at lag 1, `pair_starts` picks frames 0, 2, 4, …: each pair is one
-    // packing's two frames.
+    // packing's two frames, rendered on demand (one pair in memory).
     assert_eq!(pair_starts(2 * pairs, 1, pairs).unwrap(), (0..pairs).map(|k| 2 * k).collect::<Vec<_>>());
-    let mut st = xrheo_core::stack::MemoryStack::new(frames, "independent").unwrap();
+    let mut st = ens.stack(&v, settings);
     let corr = CorrelationSettings { pairs, ..corr() };
     let r = deconvolve_view(&mut st, &v, &grid, base.dt, 1, &corr, &dec(), &|_, _, _| {}).unwrap();
     let centers: Vec<_> = r.pdfs.windows.iter().map(|w| w.center).collect();

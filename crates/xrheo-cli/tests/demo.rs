@@ -26,6 +26,9 @@ fn quick_demo_reports_errors_within_the_goals() {
     let b = &j["three_view"];
     assert_eq!(b["usable"], b["windows"], "every window usable");
     assert!(b["pdf_mean_error_over_vmax"].as_f64().unwrap() < 0.06, "{}", b["pdf_mean_error_over_vmax"]);
+    // Issue 2's projection figure: the solid the radiographs show against the grains'
+    // (measured 2026-12-14: 1.8e-4 relative at one ray per pixel).
+    assert!(b["projected_volume_error"].as_f64().unwrap() < 1e-3, "{}", b["projected_volume_error"]);
     // The deconvolution's split-half sampling error tracks the per-window mean error it
     // cannot see (measured 2026-12-14, quick: 0.071 px estimated, 0.091 px against the grains).
     let px = &b["pdf_grain_error_px"];

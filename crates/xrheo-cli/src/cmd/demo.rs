@@ -191,6 +191,15 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     let t0 = Instant::now();
     project::render_scene(&sf, &dir, project::Format::Tiff, p)?;
     let t_project = t0.elapsed().as_secs_f64();
+    // The projection's accuracy: the solid each view's first frame shows against the grains'.
+    let first = xrheo_core::scene::pack(&sf.scene)?;
+    let mut volume_error = 0.0f64;
+    for v in &sf.views {
+        let img = xrheo_core::project::radiograph(&first, v, &sf.projection)?;
+        let e =
+            xrheo_core::pipeline::project::projected_volume_error(img.view(), sf.projection.i0, v.pixel_size, &first);
+        volume_error = volume_error.max(e.abs());
+    }
     let exp_path = dir.join("experiment.toml");
     let dargs = deconvolve::Args {
         experiment: exp_path.clone(),
@@ -306,10 +315,11 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         "## (b) Rendered three views: rotation ω = {omega} rad/s about Z plus vertical shear dw/dx = {shear} 1/s\n\n\
          Cylinder R = {r} mm, {} grains of 1.5 mm, {frames} frames of {npx}² px at {ps} mm/px per view, {ng}³ grid, {win} px windows, {pairs} pairs.\n\n\
          | stage | result | seconds |\n|---|---|---|\n\
-         | project | 3 stacks of {frames} frames | {t_project:.1} |\n\
+         | project | 3 stacks of {frames} frames; solid volume shown against the grains', worst view: {:.2e} relative (one ray per pixel; issue 2: < 1e-3 at 4×4) | {t_project:.1} |\n\
          | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max; vs the grains' PDF (the window's own grains in the frames the {pairs} pairs read): {pdf_grain_err:.3}; in pixels per lag against the grains, per window and image axis, mean RMS {:.3} / worst {:.3} px, standard deviation RMS {:.3} / worst {:.3} px; sampling error the deconvolution estimates for the means from the two halves of the pairs: {} | {t_dec:.1} |\n\
          | match | RMS error / v_max: u {:.3}, v {:.3}, w {:.3} | {t_match:.1} |\n\n![velocity slices](three_view/velocity_mid_height.png)\n\n![velocity errors](three_view/velocity_error_mid_height.png)\n\n",
         sf.scene.grains.count,
+        volume_error,
         px.rms(0),
         px.worst[0],
         px.rms(1),
@@ -358,7 +368,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     report.insert(
         "three_view".into(),
         serde_json::json!({ "rms_over_vmax": { "u": errs[0], "v": errs[1], "w": errs[2] }, "slope_ratio": { "truth": m_truth, "matched": m_rec }, "pdf_mean_error_over_vmax": pdf_mean_err, "pdf_grain_error_over_vmax": pdf_grain_err,
-            "pdf_grain_error_px": { "mean_rms": px.rms(0), "mean_worst": px.worst[0], "std_rms": px.rms(1), "std_worst": px.worst[1], "sampling_error_estimate_rms": sampling_rms }, "windows": windows, "usable": usable,
+            "projected_volume_error": volume_error, "pdf_grain_error_px": { "mean_rms": px.rms(0), "mean_worst": px.worst[0], "std_rms": px.rms(1), "std_worst": px.worst[1], "sampling_error_estimate_rms": sampling_rms }, "windows": windows, "usable": usable,
             "seconds": { "project": t_project, "deconvolve": t_dec, "match": t_match }, "warnings": warnings }),
     );
     fabric_demo(a, p, &mut md, &mut report)?;

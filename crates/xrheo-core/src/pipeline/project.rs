@@ -46,6 +46,22 @@ pub fn render_frame(
     Ok(img)
 }
 
+/// Relative error of the solid a radiograph shows, `Σ_pixels −ln(I/I0)·a²` (eq. 3.6 summed
+/// over the detector, a the pixel size), against the grains' `Σ μ_i V_i`: the projection's
+/// own accuracy figure (issue 2: within 0.1 % at 4×4 supersampling), for grains wholly
+/// inside the view. Signed; without grains, the solid shown (0 for a blank image).
+pub fn projected_volume_error(
+    image: ndarray::ArrayView2<f32>,
+    i0: f64,
+    pixel_size: f64,
+    particles: &[Particle],
+) -> f64 {
+    let ln = |i: f32| ((i as f64).max(f64::MIN_POSITIVE) / i0).ln();
+    let shown: f64 = image.iter().map(|&i| -ln(i)).sum::<f64>() * pixel_size * pixel_size;
+    let solid: f64 = particles.iter().map(|p| p.mu * p.shape.volume()).sum();
+    if solid > 0.0 { (shown - solid) / solid } else { shown }
+}
+
 /// The shot-noise seed of frame `t` of the view named `view` in a scene seeded `seed`:
 /// every view and frame draws its own noise, the same on every run (FNV-1a over the three).
 pub fn noise_seed(seed: u64, view: &str, t: usize) -> u64 {
@@ -114,4 +130,25 @@ pub fn read_dump_frames(files: &[PathBuf], mu: f64) -> Result<Vec<Vec<Particle>>
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sphere_shows_its_volume() {
+        // r = 5 px at 0.1 mm/px, μ = 0.2 /mm: within 0.1 % with 4×4 rays per pixel, and
+        // the sign shows a missing grain.
+        let view = View::centred("x", "+X", "+Y", "-Z", 0.1, 40, [0.0; 3]).unwrap();
+        let p = [Particle::sphere([0.0, 0.013, -0.021], 0.5, 0.2)];
+        let set = ProjectionSettings { i0: 2.0, supersample: 4, photons: None };
+        let img = radiograph(&p, &view, &set).unwrap();
+        let e = projected_volume_error(img.view(), 2.0, 0.1, &p);
+        assert!(e.abs() < 1e-3, "{e}");
+        let two = [p[0], Particle::sphere([0.0, 0.0, 1.0], 0.5, 0.2)];
+        assert!((projected_volume_error(img.view(), 2.0, 0.1, &two) + 0.5).abs() < 1e-3);
+        let blank = Array2::<f32>::from_elem((8, 8), 2.0);
+        assert_eq!(projected_volume_error(blank.view(), 2.0, 0.1, &[]), 0.0);
+    }
 }

@@ -55,8 +55,9 @@ pub struct ViewDeconvolution {
     /// estimates the standard error of the whole-stack mean m — one sample of it per window
     /// and axis, so read the view's RMS ([`ViewDeconvolution::sampling_error_rms`]) rather
     /// than single windows. Pairs that share grain configurations (a stack shorter than the
-    /// grains take to rearrange) make it an underestimate. `None` where a PDF is not usable,
-    /// the halves were off or a half had no textured pair or did not converge.
+    /// grains take to rearrange) are not independent, and what both halves share it cannot
+    /// see. `None` where a PDF is not usable, the halves were off or a half had no textured
+    /// pair or did not converge.
     pub sampling_error: Vec<Option<[f64; 2]>>,
     /// Per-window flags (empty = usable).
     pub flags: Vec<Option<Flag>>,
@@ -80,7 +81,7 @@ impl ViewDeconvolution {
         let (mut sum, mut n, mut windows) = (0.0, 0usize, 0usize);
         for ((e, r), p) in self.sampling_error.iter().zip(&self.results).zip(&self.pdfs.pdfs) {
             if let (Some(e), Some(r), Some(_)) = (e, r, p) {
-                for (_, e) in e.iter().enumerate().filter(|&(k, _)| r.support[k] > 0) {
+                for (e, _) in e.iter().zip(r.support).filter(|&(_, m)| m > 0) {
                     sum += e * e;
                     n += 1;
                 }
