@@ -3,9 +3,8 @@
 
 use ndarray::Array2;
 use xrheo_core::geom::{Axis, Grid, View};
-use xrheo_core::particle::Shape;
 use xrheo_core::project::ProjectionSettings;
-use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec, advance, pack};
+use xrheo_core::scene::{Flow, SceneSpec, advance, pack};
 use xrheo_core::stack::MemoryStack;
 
 /// An axis-aligned `n × n` view centred on `centre`.
@@ -35,21 +34,11 @@ pub fn rms(a: impl Iterator<Item = (f64, f64)>) -> (f64, usize) {
     ((s / n.max(1) as f64).sqrt(), n)
 }
 
-/// Box 20 (X, depth) × 30 × 30 mm, 3 mm grains, pixels of 1/15 mm; v_y grows linearly with
-/// x from 0 at the front to `px_per_lag` pixels per lag at the back.
+/// [`SceneSpec::layered_shear`] (issue 3's case), seen along +X by a 600 px view at 1/15 mm
+/// per pixel, with a 1 × 3 × 3 grid of 10 mm cells (nine 150 px cells, 180 px windows).
 pub fn layered_shear(px_per_lag: f64, frames: usize) -> (SceneSpec, xrheo_core::geom::View, Grid) {
-    let ps = 1.0 / 15.0;
-    let dt = 0.1;
-    let rate = px_per_lag * ps / dt / 20.0;
-    let scene = SceneSpec {
-        seed: 4,
-        frames,
-        dt,
-        container: Container::Box { lower: [-10.0, -20.0, -20.0], upper: [10.0, 20.0, 20.0] },
-        grains: Grains { count: 700, shape: Shape::Sphere { r: 1.5 }, mu: 0.1, orientation: Orientation::Random },
-        flows: vec![Flow::Shear { rate, flow: Axis::Y, gradient: Axis::X, offset: -10.0 }],
-    };
-    let v = view("x", "+X", "+Y", "-Z", ps, 600, [0.0, 0.0, 0.0]);
+    let scene = SceneSpec::layered_shear(px_per_lag, frames);
+    let v = view("x", "+X", "+Y", "-Z", 1.0 / 15.0, 600, [0.0, 0.0, 0.0]);
     let grid = Grid { lower: [-10.0, -15.0, -15.0], upper: [10.0, 15.0, 15.0], cells: [1, 3, 3] };
     (scene, v, grid)
 }

@@ -236,6 +236,27 @@ impl SceneSpec {
         }
     }
 
+    /// Issue 3's rendered case: a box 20 (X, the depth) × 40 × 40 mm of 700 grains of 3 mm,
+    /// μ = 0.1 per mm, `dt` = 0.1 s, sheared so that v_y grows linearly with x from 0 at the
+    /// front (x = −10) to `px_per_lag` pixels of 1/15 mm per frame at the back. Seen along
+    /// +X at 15 px/mm, the grains are 45 px wide and each window column holds ~64 of them.
+    pub fn layered_shear(px_per_lag: f64, frames: usize) -> SceneSpec {
+        let (ps, dt) = (1.0 / 15.0, 0.1);
+        SceneSpec {
+            seed: 4,
+            frames,
+            dt,
+            container: Container::Box { lower: [-10.0, -20.0, -20.0], upper: [10.0, 20.0, 20.0] },
+            grains: Grains { count: 700, shape: Shape::Sphere { r: 1.5 }, mu: 0.1, orientation: Orientation::Random },
+            flows: vec![Flow::Shear {
+                rate: px_per_lag * ps / dt / 20.0,
+                flow: crate::geom::Axis::Y,
+                gradient: crate::geom::Axis::X,
+                offset: -10.0,
+            }],
+        }
+    }
+
     /// A still slab of grains for fabric tests: a box `side × side × 16` mm (thin along Z,
     /// to be seen along Z) filled to the solid fraction `fill` with `shape`, oriented by
     /// `orientation`, μ = 0.3 per mm, 2 frames.

@@ -398,20 +398,11 @@ fn pairs_demo(
 ) -> anyhow::Result<()> {
     use xrheo_core::correlate::CorrelationSettings;
     use xrheo_core::deconvolve::{DeconvolveSettings, Support};
-    use xrheo_core::geom::Axis;
     use xrheo_core::pipeline::ensemble::Ensemble;
     use xrheo_core::pipeline::velocimetry::deconvolve_view;
-    // Box 20 (X, depth) × 40 × 40 mm, 3 mm grains at 15 px/mm, v_y from 0 at the front to
-    // 8 px per lag at the back: issue 3's case (`tests/velocimetry.rs`).
-    let (ps, dt) = (1.0 / 15.0, 0.1);
-    let scene = SceneSpec {
-        seed: 1000,
-        frames: 2,
-        dt,
-        container: Container::Box { lower: [-10.0, -20.0, -20.0], upper: [10.0, 20.0, 20.0] },
-        grains: Grains { count: 700, shape: Shape::Sphere { r: 1.5 }, mu: 0.1, orientation: Orientation::Random },
-        flows: vec![Flow::Shear { rate: 8.0 * ps / dt / 20.0, flow: Axis::Y, gradient: Axis::X, offset: -10.0 }],
-    };
+    // Issue 3's case, as `tests/velocimetry.rs` runs it; pair k packed with seed 1000 + k.
+    let scene = SceneSpec { seed: 1000, frames: 2, ..SceneSpec::layered_shear(8.0, 2) };
+    let (ps, dt) = (1.0 / 15.0, scene.dt);
     let v = view("x", "+X", "+Y", "-Z", ps, 600, [0.0, 0.0, 0.0])?;
     let grid = Grid { lower: [-10.0, -15.0, -15.0], upper: [10.0, 15.0, 15.0], cells: [1, 3, 3] };
     // Clarabel: on rendered 180 px windows its working set is the faster solver (README);
