@@ -1,4 +1,4 @@
-//! Issue 2: reading one frame of a long stack reads that frame, not the stack. Measured
+//! Reading one frame of a long stack reads that frame, not the stack. Measured
 //! by the bytes this process reads from files (`rchar` in /proc/self/io, Linux), in a test
 //! binary of its own so that no other test reads meanwhile. A multi-page TIFF has one
 //! directory per page, chained, so opening it walks n small directories (≤ 1 KiB read
@@ -16,6 +16,9 @@ fn bytes_read() -> Option<u64> {
 #[test]
 fn one_frame_of_a_1000_frame_stack_reads_about_one_frame() {
     let Some(_) = bytes_read() else {
+        // CI runs on Linux, where /proc/self/io exists: there a missing one fails.
+        let ci = std::env::var("CI").is_ok_and(|v| !matches!(v.trim(), "" | "0" | "false"));
+        assert!(!ci, "under CI the read counter /proc/self/io must exist");
         eprintln!("no /proc/self/io on this system: skipped");
         return;
     };

@@ -513,3 +513,26 @@ fn bad_dumps_name_file_and_line() {
         eprintln!("{name}: {m}");
     }
 }
+
+#[test]
+fn windows_and_patches_larger_than_the_image_name_both_sizes_and_the_stack() {
+    let d = tempfile::tempdir().unwrap();
+    // The example scene seen by two 64×64 px detectors of 0.7 mm pixels.
+    let text = std::fs::read_to_string(example())
+        .unwrap()
+        .replace("frames = 60", "frames = 6")
+        .replace("pixel_size = 0.2", "pixel_size = 0.7")
+        .replace("size = [201, 201]", "size = [64, 64]")
+        .replace("origin = [-20.0, 40.0]", "origin = [-22.05, 42.05]")
+        .replace("origin = [20.0, 40.0]", "origin = [22.05, 42.05]");
+    std::fs::write(d.path().join("small.toml"), text).unwrap();
+    let r = xrheo(d.path(), &["project", "--scene", "small.toml", "--out", "ex"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let ex = d.path().join("ex");
+    let r = xrheo(&ex, &["deconvolve", "--experiment", "experiment.toml", "--out", "pdfs.h5", "--pairs", "2"]);
+    assert_input_error(&r, &["x.tif", "180×180 px interrogation windows are larger than the 64×64 px image"]);
+    assert!(!ex.join("pdfs.h5").exists());
+    let r = xrheo(&ex, &["fabric", "x.tif", "--out", "f.vti", "--patch", "96"]);
+    assert_input_error(&r, &["x.tif", "96 px patches do not fit a 64×64 image"]);
+    assert!(!ex.join("f.vti").exists());
+}

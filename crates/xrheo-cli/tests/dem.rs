@@ -16,7 +16,7 @@ fn ok(o: &Output) -> String {
 }
 
 /// Two dump files of a jittered lattice of 1 mm grains in a 40 mm cylinder turning at
-/// ω = 0.5 rad/s, two timesteps each, and an experiment whose grid covers it.
+/// ω = 0.5 rad/s, two timesteps each, and a DEM-only experiment whose grid covers it.
 fn scene(dir: &Path) {
     let (omega, radius) = (0.5, 20.0);
     let mut state = 7u64;
@@ -49,9 +49,9 @@ fn scene(dir: &Path) {
         }
         std::fs::write(dir.join(format!("dump{file}.liggghts")), text).unwrap();
     }
+    // What a user with DEM dumps only writes: time, grid and mask, no [[views]].
     let exp = "[time]\ndt = 0.1\n\n[grid]\nlower = [-20.0, -20.0, 0.0]\nupper = [20.0, 20.0, 12.0]\ncells = [40, 40, 3]\n\n\
-               [[views]]\nname = \"x\"\nbeam = \"+X\"\ncolumns = \"+Y\"\nrows = \"-Z\"\npixel_size = 0.1\n\
-               origin = [-20.0, 12.0]\nsize = [120, 400]\n";
+               [mask]\nkind = \"cylinder\"\nradius = 20.0\n";
     std::fs::write(dir.join("exp.toml"), exp).unwrap();
 }
 

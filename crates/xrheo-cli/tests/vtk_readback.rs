@@ -1,10 +1,11 @@
-//! Every `.vti` the commands write, read back by the VTK library itself (issue 7).
+//! Every `.vti` the commands write, read back by the VTK library itself.
 //!
 //! xrheo writes VTK XML without linking VTK, so a real reader has to agree with it on
 //! dimensions, origin, spacing, array names, component counts and every value (NaN included).
 //! The reader is Python's `vtk` in a virtual environment that `scripts/vtk_venv.sh` makes and
 //! `.ci/run` points to through `XRHEO_VTK_PYTHON`. Without that variable the test says it is
-//! skipped and why; with it, any disagreement or VTK error fails.
+//! skipped and why on a developer's machine, and fails under `CI=true`, where a missing reader
+//! is a broken install, not a reason to pass; with it, any disagreement or VTK error fails.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -13,6 +14,11 @@ use xrheo_core::io::vtk::read_vti;
 fn xrheo(dir: &Path, args: &[&str]) {
     let out = Command::new(env!("CARGO_BIN_EXE_xrheo")).current_dir(dir).args(args).arg("-q").output().unwrap();
     assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// True under CI (`CI` set to anything but empty, `0` or `false`), where no test may skip.
+fn in_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| !matches!(v.trim(), "" | "0" | "false"))
 }
 
 fn root() -> PathBuf {
@@ -39,10 +45,10 @@ fn write_all(ex: &Path) -> Vec<&'static str> {
 #[test]
 fn vtk_reads_every_vti_as_xrheo_wrote_it() {
     let Some(python) = std::env::var_os("XRHEO_VTK_PYTHON").filter(|p| !p.is_empty()) else {
-        eprintln!(
-            "SKIPPED vtk_reads_every_vti_as_xrheo_wrote_it: XRHEO_VTK_PYTHON is not set \
-             (run `bash scripts/vtk_venv.sh` and export the path it prints; .ci/run does)"
-        );
+        let why = "XRHEO_VTK_PYTHON is not set (run `bash scripts/vtk_venv.sh` and export the path it prints; \
+                   `make test` does)";
+        assert!(!in_ci(), "under CI a missing VTK reader fails: {why}");
+        eprintln!("SKIPPED vtk_reads_every_vti_as_xrheo_wrote_it: {why}");
         return;
     };
     let d = tempfile::tempdir().unwrap();

@@ -176,10 +176,20 @@ pub fn grid_windows(view: &View, grid: &Grid, window: usize) -> Result<Vec<Windo
         }
     }
     if out.iter().all(|w| w.excluded.is_some()) {
-        return Err(Error::config(
-            format!("view `{}`", view.name),
-            "no interrogation window lies inside the image: the grid falls outside the view",
-        ));
+        let name = match &view.stack {
+            Some(stack) => format!("view `{}` (stack {stack})", view.name),
+            None => format!("view `{}`", view.name),
+        };
+        let msg = if window > nr.min(nc) {
+            format!(
+                "the {window}×{window} px interrogation windows are larger than the {nr}×{nc} px image: expected a \
+                 correlation window of at most {} px",
+                nr.min(nc)
+            )
+        } else {
+            "no interrogation window lies inside the image: the grid falls outside the view".to_string()
+        };
+        return Err(Error::config(name, msg));
     }
     Ok(out)
 }

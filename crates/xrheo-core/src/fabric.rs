@@ -545,7 +545,10 @@ pub fn fabric_stack(
         ));
     }
     let shape = src.shape();
-    let grid = PatchGrid::new(shape, settings)?;
+    let grid = PatchGrid::new(shape, settings).map_err(|e| match e {
+        Error::Invalid { what, msg } => Error::config(src.name(), format!("{what}: {msg}")),
+        other => other,
+    })?;
     let plan = FabricPlan::new(grid.patch);
     let mut sum = Array3::<f64>::zeros((grid.rows, grid.columns, 2));
     let mut counts = Array2::<usize>::zeros((grid.rows, grid.columns));

@@ -357,7 +357,8 @@ impl Grid {
 pub enum Mask {
     /// A cylinder about Z (infinite along Z; the grid bounds it).
     Cylinder {
-        /// Axis position `[x, y]`.
+        /// Axis position `[x, y]` (default the Z axis, as for the scene's cylinder).
+        #[serde(default)]
         center: [f64; 2],
         /// Radius.
         radius: f64,

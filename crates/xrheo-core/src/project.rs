@@ -19,9 +19,10 @@ use ndarray::{Array2, Axis};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// Projection parameters.
+/// Projection parameters. Every key may be left out of a `[projection]` table: it then
+/// takes its [`Default`] value.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ProjectionSettings {
     /// Source intensity I0 (eq. 3.4); 1 as in the thesis.
     pub i0: f64,

@@ -13,7 +13,8 @@ pub struct Args {
     /// DEM dump files: a glob such as 'dumps/*.liggghts' (quote it), natural order.
     #[arg(long)]
     pub dump: String,
-    /// Experiment file: its `[grid]` is where the fields are computed.
+    /// Experiment file: its `[grid]` is where the fields are computed (`[time]`, `[grid]` and
+    /// an optional `[mask]` suffice; `[[views]]` may be left out).
     #[arg(long)]
     pub experiment: PathBuf,
     /// Output field (VTK ImageData).
@@ -32,7 +33,7 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
-    let exp = config::read_experiment(&a.experiment)?;
+    let exp = config::read_grid_experiment(&a.experiment)?;
     let files = dump_files(&a.dump)?;
     let range = a.frames.as_deref().map(|f| super::parse_range("--frames", f, usize::MAX)).transpose()?;
     let bar = p.bar(files.len() as u64, "coarse-grain");

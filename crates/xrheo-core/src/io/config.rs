@@ -2,8 +2,13 @@
 //!
 //! The experiment file describes real or virtual acquisitions (DESIGN.md "File contracts"):
 //! `[time]`, `[grid]`, optional `[mask]`, `[[views]]`, and optional tables of settings for
-//! each stage, which command-line flags override. A scene file describes a synthetic scene
-//! for `xrheo project --scene`: `[scene]` plus the same grid and views.
+//! each stage, which command-line flags override. Velocimetry needs at least one view
+//! ([`read_experiment`]); coarse graining DEM data needs only the time, grid and mask
+//! ([`read_grid_experiment`]). A scene file describes a synthetic scene for
+//! `xrheo project --scene`: `[scene]` plus the same grid and views.
+//!
+//! Every key documented with a default may be left out; the tests parse each table with
+//! one key at a time.
 
 use crate::error::{Error, Result};
 use crate::geom::{Grid, Mask, View};
@@ -38,7 +43,8 @@ pub struct Experiment {
     /// Material region.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mask: Option<Mask>,
-    /// The detectors.
+    /// The detectors (none for an experiment that only coarse-grains DEM data).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub views: Vec<View>,
     /// Correlation settings (flags override).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -60,11 +66,23 @@ impl Experiment {
         Experiment { time, grid, mask, views, correlation: None, deconvolution: None, matching: None, fabric: None }
     }
 
-    /// Checks timing, grid, mask and views (names unique, axes orthogonal).
+    /// Checks timing, grid, mask and views (at least one; names unique, axes orthogonal).
     ///
     /// # Errors
     /// [`Error::Config`] naming the key.
     pub fn validate(&self) -> Result<()> {
+        if self.views.is_empty() {
+            return Err(Error::config("views", "expected at least one [[views]] table"));
+        }
+        self.validate_grid()
+    }
+
+    /// Checks timing, grid, mask and whatever views there are: what coarse graining DEM
+    /// data on the grid needs, where the experiment may have no views.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the key.
+    pub fn validate_grid(&self) -> Result<()> {
         if !(self.time.dt.is_finite() && self.time.dt > 0.0) {
             return Err(Error::config(
                 "time.dt",
@@ -87,9 +105,6 @@ impl Experiment {
                     "no grid cell centre lies inside the mask: expected a mask that overlaps the grid",
                 ));
             }
-        }
-        if self.views.is_empty() {
-            return Err(Error::config("views", "expected at least one [[views]] table"));
         }
         for (i, v) in self.views.iter().enumerate() {
             v.validate()?;
@@ -194,14 +209,27 @@ pub fn parse_toml<T: for<'de> Deserialize<'de>>(text: &str, path: &Path) -> Resu
     toml::from_str(text).map_err(|e| Error::file(path, e.to_string().trim_end().replace('\n', " | ")))
 }
 
-/// Reads and validates an experiment file.
+/// Reads and validates an experiment file for velocimetry: it must have views.
 ///
 /// # Errors
 /// [`Error::Io`], [`Error::File`] or [`Error::Config`].
 pub fn read_experiment(path: &Path) -> Result<Experiment> {
+    read_experiment_with(path, Experiment::validate)
+}
+
+/// Reads and validates an experiment file whose grid is all that is used (coarse graining
+/// DEM dumps): `[[views]]` may be left out.
+///
+/// # Errors
+/// [`Error::Io`], [`Error::File`] or [`Error::Config`].
+pub fn read_grid_experiment(path: &Path) -> Result<Experiment> {
+    read_experiment_with(path, Experiment::validate_grid)
+}
+
+fn read_experiment_with(path: &Path, validate: fn(&Experiment) -> Result<()>) -> Result<Experiment> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let e: Experiment = parse_toml(&text, path)?;
-    e.validate().map_err(|err| Error::file(path, err.to_string()))?;
+    validate(&e).map_err(|err| Error::file(path, err.to_string()))?;
     Ok(e)
 }
 
@@ -223,4 +251,134 @@ pub fn read_scene(path: &Path) -> Result<SceneFile> {
 pub fn write_toml<T: Serialize>(path: &Path, value: &T) -> Result<()> {
     let text = toml::to_string_pretty(value).map_err(|e| Error::file(path, format!("cannot serialise: {e}")))?;
     super::atomic_write(path, |tmp| std::fs::write(tmp, text).map_err(|e| Error::io(path, e)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::correlate::CorrelationSettings;
+    use crate::deconvolve::DeconvolveSettings;
+    use crate::fabric::FabricSettings;
+    use crate::matching::MatchSettings;
+    use serde::de::DeserializeOwned;
+    use std::fmt::Debug;
+
+    const GRID: &str = "[grid]\nlower = [-20.0, -20.0, 0.0]\nupper = [20.0, 20.0, 40.0]\ncells = [3, 3, 3]\n";
+    const VIEW: &str = "[[views]]\nname = \"x\"\nbeam = \"+X\"\ncolumns = \"+Y\"\nrows = \"-Z\"\npixel_size = 0.2\n\
+                        origin = [-20.0, 40.0]\nsize = [201, 201]\n";
+    const SCENE: &str = "[scene]\nframes = 4\ndt = 0.1\n[scene.container]\nkind = \"cylinder\"\nradius = 20.0\n\
+                         height = 40.0\n[scene.grains]\ncount = 10\nmu = 0.08\nshape = { kind = \"sphere\", r = 1.0 }\n";
+
+    fn experiment(extra: &str) -> Experiment {
+        let text = format!("[time]\ndt = 0.1\n{GRID}{VIEW}{extra}");
+        let e: Experiment = parse_toml(&text, Path::new("t.toml")).unwrap_or_else(|e| panic!("{extra}: {e}"));
+        e.validate().unwrap();
+        e
+    }
+
+    fn scene(extra: &str) -> SceneFile {
+        let text = format!("{SCENE}{GRID}{VIEW}{extra}");
+        let s: SceneFile = parse_toml(&text, Path::new("s.toml")).unwrap_or_else(|e| panic!("{extra}: {e}"));
+        s.validate().unwrap();
+        s
+    }
+
+    /// Every key of `T`'s default, set alone in `[name]`, gives back `T::default()`: so every
+    /// other key took its default when left out. Returns how many keys were tried.
+    fn one_key_at_a_time<T>(name: &str, read: impl Fn(&str) -> Option<T>) -> usize
+    where
+        T: Default + Serialize + DeserializeOwned + PartialEq + Debug,
+    {
+        assert_eq!(read(&format!("[{name}]\n")), Some(T::default()), "empty [{name}]");
+        let toml::Value::Table(keys) = toml::Value::try_from(T::default()).unwrap() else { panic!("{name}") };
+        for (k, v) in &keys {
+            let text = format!("[{name}]\n{k} = {v}\n");
+            assert_eq!(read(&text), Some(T::default()), "{text}");
+        }
+        keys.len()
+    }
+
+    #[test]
+    fn every_stage_table_of_an_experiment_takes_its_defaults_key_by_key() {
+        let n = one_key_at_a_time::<CorrelationSettings>("correlation", |t| experiment(t).correlation);
+        assert!(n >= 8, "{n} correlation keys (max_shift defaults to none: window/4)");
+        let c = experiment("[correlation]\nmax_shift = 30\n").correlation.unwrap();
+        assert_eq!(c, CorrelationSettings { max_shift: Some(30), ..Default::default() });
+        let n = one_key_at_a_time::<DeconvolveSettings>("deconvolution", |t| experiment(t).deconvolution);
+        assert!(n >= 6, "{n} deconvolution keys");
+        one_key_at_a_time::<MatchSettings>("matching", |t| experiment(t).matching);
+        one_key_at_a_time::<FabricSettings>("fabric", |t| experiment(t).fabric);
+        // A key whose default is "none" set alone leaves the others at their defaults.
+        let d = experiment("[deconvolution]\nkernel = 5\n").deconvolution.unwrap();
+        assert_eq!(d, DeconvolveSettings { kernel: Some(5), ..Default::default() });
+    }
+
+    #[test]
+    fn time_lag_mask_centre_and_stage_tables_default_when_left_out() {
+        let e = experiment("");
+        assert_eq!(e.time.lag, 1);
+        assert_eq!((e.mask, e.correlation, e.deconvolution, e.matching, e.fabric), (None, None, None, None, None));
+        let e = experiment("[mask]\nkind = \"cylinder\"\nradius = 18.0\n");
+        assert_eq!(e.mask, Some(Mask::Cylinder { center: [0.0, 0.0], radius: 18.0 }));
+    }
+
+    #[test]
+    fn every_projection_key_and_the_scene_defaults_hold_when_left_out() {
+        let n = one_key_at_a_time::<ProjectionSettings>("projection", |t| Some(scene(t).projection));
+        assert_eq!(n, 2, "i0 and supersample (photons defaults to none)");
+        let p = scene("[projection]\nphotons = 1000.0\n").projection;
+        assert_eq!(p, ProjectionSettings { photons: Some(1000.0), ..Default::default() });
+        let s = scene("");
+        assert_eq!((s.lag, s.scene.seed, s.projection), (1, 1, ProjectionSettings::default()));
+        assert_eq!(s.scene.grains.orientation, crate::scene::Orientation::Random);
+        assert!(s.scene.flows.is_empty());
+        assert!(s.mask.is_none());
+        assert_eq!(s.experiment().mask, Some(s.scene.container.mask()), "the mask defaults to the container");
+        let crate::scene::Container::Cylinder { center, .. } = s.scene.container else { panic!("cylinder") };
+        assert_eq!(center, [0.0, 0.0]);
+    }
+
+    #[test]
+    fn optional_flow_and_orientation_keys_default_to_zero() {
+        use crate::scene::{Flow, Orientation};
+        let s = scene(
+            "[[scene.flows]]\nkind = \"antisymmetric\"\nu_max = 1.0\nradius = 20.0\n\
+             [[scene.flows]]\nkind = \"rotation\"\nomega = 0.1\n\
+             [[scene.flows]]\nkind = \"shear\"\nrate = 0.1\nflow = \"Y\"\ngradient = \"X\"\n",
+        );
+        assert_eq!(
+            s.scene.flows,
+            vec![
+                Flow::Antisymmetric { u_max: 1.0, radius: 20.0, phi0: 0.0, center: [0.0, 0.0] },
+                Flow::Rotation { omega: 0.1, center: [0.0, 0.0] },
+                Flow::Shear { rate: 0.1, flow: crate::geom::Axis::Y, gradient: crate::geom::Axis::X, offset: 0.0 },
+            ]
+        );
+        let text =
+            format!("{SCENE}orientation = {{ kind = \"director\", normal = \"Z\", angle = 30.0 }}\n{GRID}{VIEW}");
+        let s: SceneFile = parse_toml(&text, Path::new("s.toml")).unwrap();
+        assert_eq!(
+            s.scene.grains.orientation,
+            Orientation::Director { normal: crate::geom::Axis::Z, angle: 30.0, gradient: 0.0, spread: 0.0 }
+        );
+    }
+
+    #[test]
+    fn a_dem_only_experiment_needs_time_grid_and_mask_but_no_views() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("dem.toml");
+        let text = format!("[time]\ndt = 0.1\n{GRID}[mask]\nkind = \"cylinder\"\nradius = 18.0\n");
+        std::fs::write(&path, text).unwrap();
+        let e = read_grid_experiment(&path).unwrap();
+        assert!(e.views.is_empty());
+        assert_eq!(e.grid.cells, [3, 3, 3]);
+        // Velocimetry still needs views, and says so with the file's name.
+        let msg = read_experiment(&path).unwrap_err().to_string();
+        assert!(msg.contains("dem.toml") && msg.contains("[[views]]"), "{msg}");
+        // A DEM-only experiment with a bad grid is still refused.
+        std::fs::write(&path, "[time]\ndt = 0.1\n[grid]\nlower = [0, 0, 0]\nupper = [1, 1, 1]\ncells = [0, 1, 1]\n")
+            .unwrap();
+        let msg = read_grid_experiment(&path).unwrap_err().to_string();
+        assert!(msg.contains("cells[0]"), "{msg}");
+    }
 }
