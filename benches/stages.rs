@@ -1,14 +1,14 @@
-//! Criterion benches of each stage at the sizes the issues quote.
+//! Criterion benches of each stage at the sizes their goals quote.
 //!
-//! - projection: 20 000 spheres of radius 6–14 px on 1536×1920 (issue 2; numpy: 0.32 s);
+//! - projection: 20 000 spheres of radius 6–14 px on 1536×1920 ( numpy: 0.32 s);
 //!   2 000 "jasmine rice" ellipsoids (a = 3.6, b = 1.0, c = 0.85 mm);
-//! - correlation: one 1536×1920 pair, 180² windows at 50 % overlap (320 windows; issue 3);
+//! - correlation: one 1536×1920 pair, 180² windows at 50 % overlap (320 windows);
 //! - deconvolution: one 41×41-support problem with a 17×17 kernel, Clarabel and fast;
 //! - matching: one 21×21 slice with 5000 paths (×63 slices for a 21³ field, 3 components);
 //! - fabric: one 1536×1920 radiograph of 2000 rice grains, 64 px patches every 32 px
-//!   (issue 5; PynamiX 0.35: 0.59 s per frame plus 32 s on first use), planning included;
+//!   ( PynamiX 0.35: 0.59 s per frame plus 32 s on first use), planning included;
 //! - coarse graining: 100 000 grains of d = 2 mm (solid fraction 0.6, random) onto 62 500
-//!   nodes (50 × 50 × 25) with l = 2d, velocities included (issue 8; a scipy cKDTree Lucy
+//!   nodes (50 × 50 × 25) with l = 2d, velocities included ( a scipy cKDTree Lucy
 //!   coarse graining takes 0.48 s here).
 //!
 //! Setup (scenes, plans, frames) stays outside the timed closures.
@@ -128,7 +128,7 @@ fn bench_matching(c: &mut Criterion) {
     };
     let set = MatchSettings::default();
     g.bench_function("one 21x21 slice, 5000 paths", |b| b.iter(|| black_box(match_slice(&prob, &set, 0).unwrap())));
-    // Issue 4: the whole 21³ field, three components, cylinder mask, exact PDFs.
+    // the whole 21³ field, three components, cylinder mask, exact PDFs.
     let scene = SceneSpec {
         flows: vec![
             Flow::Rotation { omega: 0.2, center: [0.0, 0.0] },

@@ -182,7 +182,7 @@ fn fabric(rows: &mut Vec<String>) -> Vec<TradePoint> {
         .collect()
 }
 
-/// RMS error (px) of the per-window mean displacement of the rendered layered shear (issue 3,
+/// RMS error (px) of the per-window mean displacement of the rendered layered shear (the layered shear,
 /// 8 px per lag at the back) against the exact PDF, against the frame pairs averaged; time
 /// of the correlation stage alone (the knob's cost) for the view's 9 windows, one run each.
 fn correlation(rows: &mut Vec<String>, knob: &str) -> Vec<TradePoint> {

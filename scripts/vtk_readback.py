@@ -1,6 +1,6 @@
 """Reads .vti files with the VTK library itself and prints what VTK sees as JSON.
 
-Used by crates/xrheo-cli/tests/vtk_readback.rs (issue 7): xrheo writes its own VTK XML, so a
+Used by crates/xrheo-cli/tests/vtk_readback.rs: xrheo writes its own VTK XML, so a
 real reader must agree on dimensions, origin, spacing, array names, component counts and
 every value. NaN (xrheo's "no value") is printed as null. Exits non-zero if VTK reports an
 error or cannot read a file.

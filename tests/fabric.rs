@@ -1,5 +1,5 @@
 //! Fabric from rendered radiographs of aligned grains with a known director field
-//! (issue 5): time-averaged T̄ over independent packings of a 60 mm slab, 48 px patches.
+//!: time-averaged T̄ over independent packings of a 60 mm slab, 48 px patches.
 //! One frame's patches hold ~30 grains, so a single frame's director scatters by ~4°;
 //! T̄ over 256 configurations brings every patch within 2°.
 

@@ -1,4 +1,4 @@
-//! Numerical hygiene (issue 7): for finite inputs, the core stages never return NaN or Inf
+//! Numerical hygiene: for finite inputs, the core stages never return NaN or Inf
 //! as data. Degenerate inputs (constant windows, zero correlations, identical candidates,
 //! constant patches) are the cases where a division by a variance or a norm would produce
 //! one; the stages must flag them instead. Property tests over random sizes and scales.

@@ -1,4 +1,4 @@
-//! Issue 4: rheography from exact PDFs — the antisymmetric flow at 45° and 0°, and
+//! rheography from exact PDFs — the antisymmetric flow at 45° and 0°, and
 //! rigid-body rotation seen by three views.
 
 mod common;

@@ -1,4 +1,4 @@
-//! Issue 6: where velocimetry fails, xrheo says so instead of returning plausible numbers.
+//! where velocimetry fails, xrheo says so instead of returning plausible numbers.
 //!
 //! A synthetic camera films a texture of Beer–Lambert "grains" sliding along the columns by
 //! a known number of pixels per frame, with optional multiplicative noise. Nine 64 px
@@ -161,9 +161,9 @@ fn noise_sweep_never_returns_a_silent_wrong_displacement() {
 
 #[test]
 fn noise_changes_the_pdfs_smoothly() {
-    // Issue 3: the same noise pattern at doubling strengths (up to 10 % of the intensity,
+    // the same noise pattern at doubling strengths (up to 10 % of the intensity,
     // where all nine windows stay usable) must move each PDF smoothly away from the
-    // noiseless one. Measured (session 9), mean L1 change at 0.625 %, 1.25 %, 2.5 %, 5 %,
+    // noiseless one. Measured, mean L1 change at 0.625 %, 1.25 %, 2.5 %, 5 %,
     // 10 %:
     // - defaults (spike removed, symmetric pairs): 0.002, 0.003, 0.005, 0.011, 0.056;
     // - one-way pairs: 0.005, 0.011, 0.022, 0.046, 0.148;

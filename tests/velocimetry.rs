@@ -1,4 +1,4 @@
-//! Issue 3: deep velocimetry on rendered radiographs against the exact PDF.
+//! deep velocimetry on rendered radiographs against the exact PDF.
 
 mod common;
 use common::*;
@@ -10,7 +10,7 @@ use xrheo_core::scene::{SceneSpec, exact_pdf, grain_pdfs};
 
 type Scene = (SceneSpec, xrheo_core::geom::View, xrheo_core::geom::Grid);
 
-/// Issue 3's correlation settings: 180 px windows, 20 pairs, σ = 2 px high-pass, flat-field
+/// The layered shear's correlation settings: 180 px windows, 20 pairs, σ = 2 px high-pass, flat-field
 /// log; the rest (pixel-noise removal, symmetric pairs) at their defaults.
 fn corr() -> CorrelationSettings {
     CorrelationSettings {
@@ -53,13 +53,13 @@ fn grain_truth(
     grain_pdfs(scene, v, &centers, 180.0, 12, scene.dt, &frames).unwrap()
 }
 
-/// Issue 3's rendered case (fast solver, σ = 2 px high-pass, flat-field normalisation,
+/// The rendered layered-shear case (fast solver, σ = 2 px high-pass, flat-field normalisation,
 /// 20 pairs), against two truths: the continuum PDF of the prescribed flow (thesis Fig.
 /// 3.8b) and the PDF of the grains each window actually holds in the frames the correlation
 /// reads ([`grain_pdfs`]). Their difference is sampling — ~64 grains of 45 px per window
 /// column do not fill the depth uniformly — and no deconvolution can remove it; the
-/// deconvolution's own error is the distance to the grain truth. Measured (2026-12-13,
-/// session 9), symmetric pairs (the default) against the thesis' one-way pairs:
+/// deconvolution's own error is the distance to the grain truth. Measured (2026-12-13),
+/// symmetric pairs (the default) against the thesis' one-way pairs:
 /// - grains: worst |mean error| 0.069 against 0.111 px, |std error| 0.094 against 0.400 px,
 ///   L1 0.376 against 0.521;
 /// - continuum: 0.205 against 0.185 px, 0.200 against 0.307 px, L1 0.392 against 0.523.
@@ -180,7 +180,7 @@ fn rms_mean_error(r: &ViewDeconvolution, truth: &[ndarray::Array2<f64>]) -> f64 
 
 /// The same grains, window and settings in a nearly rigid sub-pixel translation (4.3 px per
 /// lag, ±1 % through the depth): with one displacement per window the per-window mean and
-/// standard deviation meet issue 3's 0.05 px / 0.1 px with 20 pairs. Measured (2026-12-13):
+/// standard deviation meet the 0.05 px / 0.1 px bar with 20 pairs. Measured (2026-12-13):
 /// worst |mean error| 0.003 px, worst |std error| 0.059 px against the grains. What the
 /// layered shear adds is a spread of displacements through the depth; its shortfall comes
 /// with that spread, not with the rendering, correlation or solver. (At a whole-pixel 4.0 px
@@ -197,9 +197,9 @@ fn rigid_sub_pixel_translation_meets_the_mean_and_spread_bar() {
 
 /// The same rigid translation under photon shot noise, 1000 photons per unattenuated pixel
 /// (a relative noise of 3–6 % where the grains attenuate): the pixel-noise spike removal
-/// keeps issue 3's bar; without it the noise widens every PDF. Measured (2026-12-13): worst
+/// keeps the accuracy bar; without it the noise widens every PDF. Measured (2026-12-13): worst
 /// |mean error| 0.003 px and |std error| 0.050 px with the removal, 0.005 / 0.381 px without
-/// (session 8, one-way pairs: 0.004 / 0.065 against 0.006 / 0.382; at 300 photons 0.129
+/// (one-way pairs: 0.004 / 0.065 against 0.006 / 0.382; at 300 photons 0.129
 /// against 0.726, at 10⁴ 0.044 against 0.090).
 #[test]
 fn rigid_translation_under_shot_noise_meets_the_bar_with_the_noise_spike_removed() {
@@ -218,7 +218,7 @@ fn rigid_translation_under_shot_noise_meets_the_bar_with_the_noise_spike_removed
     assert!(km < 0.05, "the noise biases no mean: {km}");
 }
 
-/// Issue 3's layered shear in the fully mixed limit: each pair is rendered from its own
+/// The layered shear in the fully mixed limit: each pair is rendered from its own
 /// packing, so no two pairs share a grain configuration, and the truth is the grains' PDF
 /// of each pair's packing, averaged. Why: in the streamed scene the grains never rearrange
 /// (pure advection, no diffusion), so the pair structure of co-moving neighbours never
@@ -226,7 +226,7 @@ fn rigid_translation_under_shot_noise_meets_the_bar_with_the_noise_spike_removed
 /// near 0.055 px with more frames. Here they fall as the pairs grow (worst mean / std with
 /// symmetric pairs: 0.109 / 0.073 px at 20 pairs, 0.072 / 0.049 at 50, 0.035 / 0.048 at 200,
 /// 0.016 / 0.030 at 800; one way 0.153 / 0.560, 0.059 / 0.290, 0.036 / 0.164, 0.016 / 0.050).
-/// Issue 3's bar (0.05 px mean, 0.1 px std per window) is met from 200 decorrelated pairs:
+/// The accuracy bar (0.05 px mean, 0.1 px std per window) is met from 200 decorrelated pairs:
 /// this test asserts it there and that 20 such pairs, the thesis' count, miss it by the
 /// sampling of the cross terms (the error at 20 pairs at least 1.5× that at 200; √10 ≈ 3.2
 /// for pure 1/√pairs). Measured 2026-12-14: 0.035 / 0.048 px at 200 pairs (along the rows,
@@ -258,7 +258,7 @@ fn layered_shear_over_800_independent_configurations_meets_the_bar() {
 }
 
 /// Worst |mean error| and |std error| along the motion, worst |mean| along the rows (no
-/// motion), RMS mean error ([`rms_mean_error`]) and the estimated sampling error (RMS), all px, of issue 3's layered shear over `pairs` pairs,
+/// motion), RMS mean error ([`rms_mean_error`]) and the estimated sampling error (RMS), all px, of the layered shear over `pairs` pairs,
 /// each from its own packing (seeds 1000, 1001, …), against the averaged grain truth.
 fn independent_layered_shear(pairs: usize) -> [f64; 5] {
     use xrheo_core::pipeline::ensemble::Ensemble;

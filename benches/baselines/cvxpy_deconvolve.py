@@ -1,7 +1,7 @@
-"""The issue-3 deconvolution reference: one 41×41-support QP with a 17×17 kernel (the
+"""The deconvolution reference: one 41×41-support QP with a 17×17 kernel (the
 `deconvolve/` bench's `qp_case`, rebuilt here in numpy), `min ‖C − A*f‖² + α‖Df‖²`,
 `f ≥ 0`, `Σf = 1`, α = 0.01, solved by cvxpy + Clarabel and by Clarabel's own Python
-interface (P = 2(KᵀK + αDᵀD) as a sparse upper triangle). Run it in the same session as
+interface (P = 2(KᵀK + αDᵀD) as a sparse upper triangle). Run it right after, on the same machine as
 `cargo bench --bench stages -- deconvolve/` and compare the medians (README, Results).
 Needs numpy, scipy, cvxpy and clarabel: `pip install numpy scipy cvxpy clarabel`, then
 `python benches/baselines/cvxpy_deconvolve.py`.

@@ -1,5 +1,5 @@
-"""The issue-2 reference: a vectorised numpy chord projection of 20 000 spheres (radius
-6–14 px) on a 1536×1920 detector, I = exp(−Σ μ·chord). Run it in the same session as
+"""The projection reference: a vectorised numpy chord projection of 20 000 spheres (radius
+6–14 px) on a 1536×1920 detector, I = exp(−Σ μ·chord). Run it right after, on the same machine as
 `cargo bench --bench stages -- project/` and compare the medians (README, Results).
 Needs numpy only: `python benches/baselines/numpy_project.py`.
 """

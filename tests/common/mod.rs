@@ -34,7 +34,7 @@ pub fn rms(a: impl Iterator<Item = (f64, f64)>) -> (f64, usize) {
     ((s / n.max(1) as f64).sqrt(), n)
 }
 
-/// [`SceneSpec::layered_shear`] (issue 3's case), seen along +X by a 600 px view at 1/15 mm
+/// [`SceneSpec::layered_shear`] (the layered-shear case), seen along +X by a 600 px view at 1/15 mm
 /// per pixel, with a 1 × 3 × 3 grid of 10 mm cells (nine 150 px cells, 180 px windows).
 pub fn layered_shear(px_per_lag: f64, frames: usize) -> (SceneSpec, xrheo_core::geom::View, Grid) {
     let scene = SceneSpec::layered_shear(px_per_lag, frames);

@@ -189,7 +189,7 @@ fn zero_pixel_names_file_and_frame() {
     assert_input_error(&r, &["x.tif: frame 3", "row 10, column 12", "positive"]);
 }
 
-// ---- The rest of the corpus (issue 7): stacks, pixels, experiments and dumps. ----
+// ---- The rest of the corpus: stacks, pixels, experiments and dumps. ----
 
 use xrheo_core::io::tiff::TiffStack;
 use xrheo_core::stack::FrameSource as _;

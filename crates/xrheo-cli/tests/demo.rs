@@ -1,6 +1,6 @@
 //! `xrheo demo --quick` end to end: the README's main command must finish, say where its
-//! results are, and report per-stage errors that stay within what the issues ask (and what
-//! was measured when the bounds were set: see the README's Results).
+//! results are, and report per-stage errors that stay within what the goals ask (and what
+//! was measured when the bounds were set: see docs/results.md).
 
 use std::process::Command;
 
@@ -14,7 +14,7 @@ fn quick_demo_reports_errors_within_the_goals() {
     assert!(String::from_utf8_lossy(&o.stdout).contains("report.md"), "prints where the report is");
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    // (a) Thesis ch. 3 from exact PDFs: issue 4's bar at 45°, the 0° case clearly worse and warned.
+    // (a) Thesis ch. 3 from exact PDFs: the 0.1 bar at 45°, the 0° case clearly worse and warned.
     let a = j["antisymmetric"].as_array().unwrap();
     let at = |deg: f64| a.iter().find(|c| c["beams_deg"].as_f64() == Some(deg)).unwrap();
     let (e45, e0) = (at(45.0)["rms_w_over_umax"].as_f64().unwrap(), at(0.0)["rms_w_over_umax"].as_f64().unwrap());
@@ -26,7 +26,7 @@ fn quick_demo_reports_errors_within_the_goals() {
     let b = &j["three_view"];
     assert_eq!(b["usable"], b["windows"], "every window usable");
     assert!(b["pdf_mean_error_over_vmax"].as_f64().unwrap() < 0.06, "{}", b["pdf_mean_error_over_vmax"]);
-    // Issue 2's projection figure: the solid the radiographs show against the grains'
+    // The projection's own figure: the solid the radiographs show against the grains'
     // (measured 2026-12-14: 1.8e-4 relative at one ray per pixel).
     assert!(b["projected_volume_error"].as_f64().unwrap() < 1e-3, "{}", b["projected_volume_error"]);
     // The deconvolution's split-half sampling error tracks the per-window mean error it
@@ -34,7 +34,7 @@ fn quick_demo_reports_errors_within_the_goals() {
     let px = &b["pdf_grain_error_px"];
     let (est, meas) = (px["sampling_error_estimate_rms"].as_f64().unwrap(), px["mean_rms"].as_f64().unwrap());
     assert!(est > 0.5 * meas && est < 2.0 * meas, "sampling error {est} px against a measured {meas} px");
-    // (d) 20 independent pairs of issue 3's layered shear miss the 0.05 px mean bar (the full
+    // (d) 20 independent pairs of the layered shear miss the 0.05 px mean bar (the full
     // demo adds 200, which meet it), and the estimate is there to say so (measured
     // 2026-12-14: worst 0.109 px, RMS 0.057 px, estimated 0.035 px).
     let d = &j["pairs"][0];

@@ -1,4 +1,4 @@
-//! Issue 4: the same seed gives a bit-identical `velocity.vti` for any thread count.
+//! the same seed gives a bit-identical `velocity.vti` for any thread count.
 
 use std::path::Path;
 use std::process::Command;

@@ -64,7 +64,7 @@ pub struct CorrelationSettings {
     /// two grains i, j in C sits at the displacement of one of them, `d_j`; relative to the
     /// mean of the two frames' auto-correlations it sits at their mean `(d_i + d_j)/2`.
     /// Where grains at one spot move differently (shear through the depth) the one-way
-    /// form's cross terms scatter the fitted spread. On issue 3's layered shear (20 pairs)
+    /// form's cross terms scatter the fitted spread. On the layered shear (20 pairs)
     /// the worst std error against the grains fell from 0.400 to 0.094 px and the L1 from
     /// 0.52 to 0.38, more than the √2 of twice the samples (`tests/velocimetry.rs`). Cost:
     /// a fourth window spectrum per pair.
@@ -72,7 +72,7 @@ pub struct CorrelationSettings {
     /// Also correlates the first and the second half of the pairs on their own
     /// ([`WindowCorrelation::halves`]), so that the deconvolution can estimate each window's
     /// sampling error from the two halves' PDFs. Why: with 20 pairs the sampled cross terms
-    /// between grains move a PDF's mean by ~0.1 px (issue 3's layered shear: 0.109 px worst
+    /// between grains move a PDF's mean by ~0.1 px (the layered shear: 0.109 px worst
     /// over 20 decorrelated pairs, 0.035 over 200), and nothing else in the output shows it.
     /// The halves are the two ends of the stack, the most decorrelated split the pairs
     /// allow. Cost: two more (2S+1)² inverse transforms per window, none per pair; the
@@ -141,7 +141,7 @@ pub struct Window {
 }
 
 /// The windows of an axis-aligned view centred on the projections of the grid's cell
-/// centres (DESIGN.md). A window with less than half its area inside the image is excluded.
+/// centres (docs/design.md). A window with less than half its area inside the image is excluded.
 ///
 /// # Errors
 /// [`Error::Config`] when the view is not axis-aligned or its image misses the grid.

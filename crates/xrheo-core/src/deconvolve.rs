@@ -335,7 +335,7 @@ impl Problem {
         v
     }
     /// As [`Problem::objective`], with `K f` by the FFT operator: the direct sum costs
-    /// `|C| · |f|` taps, 7.1–7.9 ms on issue 3's bench case against 0.1 ms, the same value
+    /// `|C| · |f|` taps, 7.1–7.9 ms on the bench case against 0.1 ms, the same value
     /// to 12 digits.
     fn objective_by(&self, op: &mut Conv, f: &Array2<f64>) -> (f64, f64) {
         let mut r = Array2::zeros(self.c.dim());
@@ -494,14 +494,14 @@ const ALMOST_GAP: f64 = 2e-3;
 const MAX_SET: usize = 2500;
 /// Certified relative optimality gap a working-set solution must reach, `(F − D)/F`, with
 /// `D` the dual bound of [`dual_bound`]. The full residual-form solve certifies 5.2e-6 on
-/// issue 3's bench case.
+/// the bench case.
 const CERT_GAP: f64 = 1e-5;
 
 /// The QP by Clarabel, on a working set when one can be certified.
 ///
 /// Why: whatever the formulation, `KᵀK` fills Clarabel's factor in densely over the
 /// variables it couples, so the cost is the cube of the variables, ~14 times over. The
-/// optimum is zero on a good part of the support (on issue 3's bench case 608 of 1681
+/// optimum is zero on a good part of the support (on the bench case 608 of 1681
 /// points carry mass after screening, 745 with their neighbours), so: screen with [`SCREEN_ITER`] FISTA
 /// iterations, take the points with mass and their 8 neighbours, and solve the QP on them
 /// with the dense Hessian `H_SS` (built column by column with the FFT operator). The
@@ -516,7 +516,7 @@ const CERT_GAP: f64 = 1e-5;
 /// objective 8.2e-7 above the best seen against the full form's 1.1e-6, certified to 7.4e-6;
 /// the rendered rigid translation (9 windows, 25² support) 1.3 s for the whole view (fast:
 /// 7.9 s; the whole-support QP 152 s), moments equal to 5 decimals, certified to ~1e-10.
-/// Session 7, with `H_SS` cut to the pairs within the kernel's reach: bench case
+/// With `H_SS` cut to the pairs within the kernel's reach: bench case
 /// 0.293–0.345 s (criterion medians of four rounds).
 fn solve_clarabel(p: &Problem, op: &mut Conv) -> (Array2<f64>, Status, usize) {
     let n = p.n();
@@ -574,7 +574,7 @@ fn dilate(set: &Array2<bool>) -> Array2<bool> {
 }
 
 /// Clarabel on the whole support in the residual form: variables `[f, r]`, `K f − r = c`,
-/// `Σ f = 1`, `f ≥ 0`, so P stays diagonal plus the banded `2α DᵀD` (issue 3). The
+/// `Σ f = 1`, `f ≥ 0`, so P stays diagonal plus the banded `2α DᵀD`. The
 /// fallback when the working set cannot be certified, and the reference in tests.
 fn solve_clarabel_full(p: &Problem) -> (Array2<f64>, Status, usize) {
     use clarabel::algebra::CscMatrix;
@@ -667,7 +667,7 @@ fn solve_clarabel_full(p: &Problem) -> (Array2<f64>, Status, usize) {
 /// monotonically and stops, exactly, once the set `{v > τ}` no longer changes. Each step
 /// here is one branch-free pass over all entries (a sum and a count under a mask), with
 /// no index list to filter and no allocation (the index-list version took 18 % of the
-/// fast solver's time on issue 3's bench case).
+/// fast solver's time on the bench case).
 pub(crate) fn project_simplex(v: &mut [f64]) {
     if v.is_empty() {
         return;
@@ -1169,7 +1169,7 @@ fn power_norm(p: &Problem, op: &mut Conv, iterations: usize) -> f64 {
 /// The fast solver: FISTA, with [`newton_step`]s when `newton` (the Clarabel path's
 /// screening runs without them: it wants the support, not the optimum).
 ///
-/// Measured (2026-12-13, one process, medians of 3): issue 3's bench case 99 → 30–36 ms,
+/// Measured (2026-12-13, one process, medians of 3): the bench case 99 → 30–36 ms,
 /// its objective 3.5e-7 above Clarabel's → 5.3e-7 below; over eight bench-like problems
 /// (both models, α = 1e-3…0.1, one noisy) 1215 → 665–747 ms in all, every one at or below
 /// Clarabel's objective but α = 1e-3 (within 1.7e-6).
@@ -1194,7 +1194,7 @@ fn solve_fast_near(
 /// A Newton step on the free set of `f`, safeguarded: the new point and its objective if
 /// it lowers `F(f) = fval`, `None` otherwise.
 ///
-/// Why: FISTA finds the support within a few hundred iterations, then crawls: on issue 3's
+/// Why: FISTA finds the support within a few hundred iterations, then crawls: on the
 /// bench case it needs ~3000 more on the ill-conditioned kernel (α|D̂|² is all that lifts
 /// the smallest eigenvalues of `H`). With the support known the QP is the linear system
 /// `H_SS f_S = b_S + λ 1` on `Σ f = 1`. The free set `S` is `f > 0` plus the points whose
@@ -1249,7 +1249,7 @@ const NEWTON_CG: usize = 100;
 /// Halvings of the step length a [`newton_step`] tries before giving up.
 const NEWTON_PATH: usize = 12;
 /// FISTA iterations before the first [`newton_step`], and between two of them
-/// ([`NEWTON_EVERY`]). Measured on eight problems (issue 3's bench case at α = 1e-3, 1e-2,
+/// ([`NEWTON_EVERY`]). Measured on eight problems (the bench case at α = 1e-3, 1e-2,
 /// 0.1 and bench-like ones of both models, one noisy): 300/50/100 CG iterations was the
 /// best of the tried settings (start 200–400, every 30–100, 30–150 CG iterations).
 const NEWTON_START: usize = 300;
@@ -1264,7 +1264,7 @@ const NEWTON_STALL: f64 = 1e-7;
 const NEWTON_STALLS: usize = 2;
 /// A single Newton step that lowers `F` by less than this fraction ends the solve too: the
 /// step solves the face QP, so the iterate is already at the face's optimum to about this
-/// much. On issue 3's bench case (session 9) at α = 0.01 the steps at iterations 400 and
+/// much. On the bench case at α = 0.01 the steps at iterations 400 and
 /// 450 gained 2.1e-9 and 1.6e-9: the solve now ends at 400 (1134 instead of 1405 FFT
 /// products, objective 4.95e-7 below Clarabel's instead of 5.32e-7). At α = 1e-3 and 1e-4
 /// no step gains less than 2.6e-8, so nothing changes there.

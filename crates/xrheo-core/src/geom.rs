@@ -1,6 +1,6 @@
 //! Lab axes, views (detectors), the reconstruction grid and the material mask.
 //!
-//! Conventions (DESIGN.md): lab frame X, Y, Z right-handed, Z up. A view has a `beam`
+//! Conventions (docs/design.md): lab frame X, Y, Z right-handed, Z up. A view has a `beam`
 //! direction and an image plane spanned by `columns` and `rows`, the lab directions along
 //! which column and row indices grow. `origin` holds the lab coordinates (measured along
 //! the unsigned axes, or along the vector itself for a non-axis direction) of the centre of

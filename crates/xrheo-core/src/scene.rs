@@ -236,7 +236,7 @@ impl SceneSpec {
         }
     }
 
-    /// Issue 3's rendered case: a box 20 (X, the depth) × 40 × 40 mm of 700 grains of 3 mm,
+    /// The rendered layered-shear case: a box 20 (X, the depth) × 40 × 40 mm of 700 grains of 3 mm,
     /// μ = 0.1 per mm, `dt` = 0.1 s, sheared so that v_y grows linearly with x from 0 at the
     /// front (x = −10) to `px_per_lag` pixels of 1/15 mm per frame at the back. Seen along
     /// +X at 15 px/mm, the grains are 45 px wide and each window column holds ~64 of them.

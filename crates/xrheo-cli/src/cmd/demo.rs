@@ -247,7 +247,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     // Per-window mean velocity against two truths: the flow averaged along the beam (the
     // exact PDF of the thesis) and the grains each window holds in the pairs used (what the
     // correlations can see); the difference between the two is the packing's sampling. In
-    // pixels per lag too, against the grains, as issue 3 states its bar (0.05 px mean,
+    // pixels per lag too, against the grains, where the accuracy bar stands (0.05 px mean,
     // 0.1 px standard deviation per window and image axis).
     let mut px = PixelErrors::default();
     let (pdf_mean_err, pdf_grain_err) = {
@@ -315,7 +315,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         "## (b) Rendered three views: rotation ω = {omega} rad/s about Z plus vertical shear dw/dx = {shear} 1/s\n\n\
          Cylinder R = {r} mm, {} grains of 1.5 mm, {frames} frames of {npx}² px at {ps} mm/px per view, {ng}³ grid, {win} px windows, {pairs} pairs.\n\n\
          | stage | result | seconds |\n|---|---|---|\n\
-         | project | 3 stacks of {frames} frames; solid volume shown against the grains', worst view: {:.2e} relative (one ray per pixel; issue 2: < 1e-3 at 4×4) | {t_project:.1} |\n\
+         | project | 3 stacks of {frames} frames; solid volume shown against the grains', worst view: {:.2e} relative (one ray per pixel; goal: < 1e-3 at 4×4) | {t_project:.1} |\n\
          | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max; vs the grains' PDF (the window's own grains in the frames the {pairs} pairs read): {pdf_grain_err:.3}; in pixels per lag against the grains, per window and image axis, mean RMS {:.3} / worst {:.3} px, standard deviation RMS {:.3} / worst {:.3} px; sampling error the deconvolution estimates for the means from the two halves of the pairs: {} | {t_dec:.1} |\n\
          | match | RMS error / v_max: u {:.3}, v {:.3}, w {:.3} | {t_match:.1} |\n\n![velocity slices](three_view/velocity_mid_height.png)\n\n![velocity errors](three_view/velocity_error_mid_height.png)\n\n",
         sf.scene.grains.count,
@@ -387,7 +387,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
 
 /// (c) Fabric: independent packings of 60 mm slabs written as TIFF stacks, measured by
 /// `xrheo fabric` in lab coordinates and compared with the prescribed directors.
-/// (d) Issue 3's rendered layered shear over independent packings: what a number of
+/// (d) The rendered layered shear over independent packings: what a number of
 /// decorrelated pairs buys against its 0.05 px (mean) / 0.1 px (std) bar, and what the
 /// split-half sampling error says about it.
 fn pairs_demo(
@@ -400,12 +400,12 @@ fn pairs_demo(
     use xrheo_core::deconvolve::{DeconvolveSettings, Support};
     use xrheo_core::pipeline::ensemble::Ensemble;
     use xrheo_core::pipeline::velocimetry::deconvolve_view;
-    // Issue 3's case, as `tests/velocimetry.rs` runs it; pair k packed with seed 1000 + k.
+    // The layered-shear case, as `tests/velocimetry.rs` runs it; pair k packed with seed 1000 + k.
     let scene = SceneSpec { seed: 1000, frames: 2, ..SceneSpec::layered_shear(8.0, 2) };
     let (ps, dt) = (1.0 / 15.0, scene.dt);
     let v = view("x", "+X", "+Y", "-Z", ps, 600, [0.0, 0.0, 0.0])?;
     let grid = Grid { lower: [-10.0, -15.0, -15.0], upper: [10.0, 15.0, 15.0], cells: [1, 3, 3] };
-    // Clarabel: on rendered 180 px windows its working set is the faster solver (README);
+    // Clarabel: on rendered 180 px windows its working set is the faster solver (docs/results.md);
     // 4.0 s against 11.6 s for these nine windows and their halves at 20 pairs.
     let dec = DeconvolveSettings {
         support: Support::Fixed(12),
@@ -414,10 +414,10 @@ fn pairs_demo(
     };
     let counts: &[usize] = if a.quick { &[20] } else { &[20, 200] };
     md.push_str(
-        "## (d) How many pairs: issue 3's layered shear over independent packings\n\n\
+        "## (d) How many pairs: the layered shear over independent packings\n\n\
          20 × 40 × 40 mm box, 700 grains of 3 mm at 15 px/mm, displacement growing through the depth from 0 to 8 px per \
          lag, nine 180 px windows; every pair from its own packing (the fully mixed limit). Errors per window and image \
-         axis against the grains' PDF, along the motion (columns) unless marked; issue 3's bar is 0.05 px for the mean and \
+         axis against the grains' PDF, along the motion (columns) unless marked; the accuracy bar is 0.05 px for the mean and \
          0.1 px for the standard deviation.\n\n\
          | pairs | mean error: worst / RMS | std error: worst / RMS | rows (no motion): mean / std error, worst | sampling error estimated (RMS) | seconds |\n\
          |---|---|---|---|---|---|\n",
@@ -470,7 +470,7 @@ fn pairs_demo(
             "(d) {pairs} independent pairs: worst mean error {:.3} px, std {:.3} px ({}); sampling error estimated {}",
             px.worst[0],
             px.worst[1],
-            if met { "issue 3's bar met" } else { "bar not met" },
+            if met { "the 0.05 px bar met" } else { "bar not met" },
             se.map_or("—".into(), |e| format!("{e:.3} px")),
         ));
         table.push(serde_json::json!({ "pairs": pairs, "mean_worst_px": px.worst[0], "mean_rms_px": px.rms(0),

@@ -1,6 +1,6 @@
 //! Experiment and scene files (TOML, unknown keys are errors).
 //!
-//! The experiment file describes real or virtual acquisitions (DESIGN.md "File contracts"):
+//! The experiment file describes real or virtual acquisitions (docs/config.md):
 //! `[time]`, `[grid]`, optional `[mask]`, `[[views]]`, and optional tables of settings for
 //! each stage, which command-line flags override. Velocimetry needs at least one view
 //! ([`read_experiment`]); coarse graining DEM data needs only the time, grid and mask

@@ -4,7 +4,7 @@
 //! of pairs samples the cross terms between grains. A streamed scene whose grains only
 //! advect (no diffusion) never rearranges, so its pairs share that sample however long the
 //! stack; real flows rearrange as they shear. Pairs from independent packings are the
-//! other limit, where the error falls as 1/√pairs (issue 3's layered shear: worst mean
+//! other limit, where the error falls as 1/√pairs (the layered shear: worst mean
 //! error 0.109 px at 20 pairs, 0.035 px at 200, `tests/velocimetry.rs`), so they show
 //! what a number of decorrelated pairs buys.
 
@@ -18,7 +18,7 @@ use ndarray::Array2;
 use rayon::prelude::*;
 
 /// `pairs` packings of one scene (seeds `spec.seed + k`), packed once: packing near the
-/// jamming density is what costs (0.16 s for issue 3's 700 grains), rendering and the
+/// jamming density is what costs (0.16 s for the layered shear's 700 grains), rendering and the
 /// truth then reuse them. About 100 bytes per grain.
 pub struct Ensemble {
     spec: SceneSpec,

@@ -48,7 +48,7 @@ pub fn render_frame(
 
 /// Relative error of the solid a radiograph shows, `Σ_pixels −ln(I/I0)·a²` (eq. 3.6 summed
 /// over the detector, a the pixel size), against the grains' `Σ μ_i V_i`: the projection's
-/// own accuracy figure (issue 2: within 0.1 % at 4×4 supersampling), for grains wholly
+/// own accuracy figure (goal: within 0.1 % at 4×4 supersampling), for grains wholly
 /// inside the view. Signed; without grains, the solid shown (0 for a blank image).
 pub fn projected_volume_error(
     image: ndarray::ArrayView2<f32>,
@@ -73,7 +73,7 @@ pub fn noise_seed(seed: u64, view: &str, t: usize) -> u64 {
 }
 
 /// The scene's truth velocity on its grid as image data (`velocity`, NaN outside the mask),
-/// with Origin = grid lower + half a cell and Spacing = cell size (DESIGN.md).
+/// with Origin = grid lower + half a cell and Spacing = cell size (docs/formats.md).
 pub fn truth_image(sf: &SceneFile) -> ImageData {
     let mask = sf.mask.clone().unwrap_or_else(|| sf.scene.container.mask());
     let t = truth_field(&sf.scene, &sf.grid, Some(&mask));

@@ -1,5 +1,5 @@
 //! Stages 2–4 for one view: stack → normalised frames → window correlations → PDFs,
-//! with the quality flags and warnings of DESIGN.md's failure regimes.
+//! with the quality flags and warnings of the failure regimes in docs/design.md.
 
 use crate::correlate::{CorrelationSettings, correlate_stack, grid_windows};
 use crate::deconvolve::{Deconvolution, DeconvolveSettings, PILE_UP, Status, deconvolve, deconvolve_near};
