@@ -1,13 +1,13 @@
 //! `xrheo deconvolve`: stacks → displacement PDFs per window (`pdfs.h5` + `<view>.vti`).
 
+use super::choice::{NormalisationArg, PixelNoiseArg, SolverArg, Switch};
 use crate::progress::Progress;
 use std::path::{Path, PathBuf};
 use xrheo_core::correlate::CorrelationSettings;
-use xrheo_core::deconvolve::{DeconvolveSettings, Solver, Support};
+use xrheo_core::deconvolve::{DeconvolveSettings, Support};
 use xrheo_core::field::{DataArray, ImageData};
 use xrheo_core::io::{self, StackLocation, config};
 use xrheo_core::pipeline::velocimetry::{Stage, ViewDeconvolution, deconvolve_view};
-use xrheo_core::stack::Normalisation;
 
 /// Arguments of `xrheo deconvolve`.
 #[derive(clap::Args)]
@@ -34,8 +34,8 @@ pub struct Args {
     #[arg(long)]
     pub alpha: Option<f64>,
     /// Solver.
-    #[arg(long, value_parser = ["clarabel", "fast"])]
-    pub solver: Option<String>,
+    #[arg(long, value_enum)]
+    pub solver: Option<SolverArg>,
     /// PDF support half-width in pixels, or `auto`.
     #[arg(long)]
     pub support: Option<Support>,
@@ -43,19 +43,19 @@ pub struct Args {
     #[arg(long)]
     pub highpass: Option<String>,
     /// Pixel-noise spike at zero shift of A: remove (default) or keep.
-    #[arg(long, value_parser = ["remove", "keep"])]
-    pub pixel_noise: Option<String>,
+    #[arg(long, value_enum)]
+    pub pixel_noise: Option<PixelNoiseArg>,
     /// Each pair also time-reversed (window on the second frame), flipped and added: on
     /// (default) or off (the thesis' one-way eqs. 4.6/4.7).
-    #[arg(long, value_parser = ["on", "off"])]
-    pub symmetric: Option<String>,
+    #[arg(long, value_enum)]
+    pub symmetric: Option<Switch>,
     /// Sampling error of each window's mean from the two halves of the pairs: on (default;
     /// the deconvolution solves each window twice more) or off.
-    #[arg(long, value_parser = ["on", "off"])]
-    pub sampling_error: Option<String>,
+    #[arg(long, value_enum)]
+    pub sampling_error: Option<Switch>,
     /// Normalisation: mean-intensity (thesis), mean-log, or log (flat-fielded stacks).
-    #[arg(long, value_parser = ["mean-intensity", "mean-log", "log"])]
-    pub normalisation: Option<String>,
+    #[arg(long, value_enum)]
+    pub normalisation: Option<NormalisationArg>,
     /// Only these views (comma-separated names).
     #[arg(long, value_delimiter = ',')]
     pub views: Option<Vec<String>>,
@@ -87,27 +87,23 @@ pub fn settings(
             Some(h.parse().map_err(|_| super::UsageError(format!("--highpass `{h}`: expected σ in pixels or `off`")))?)
         };
     }
-    if let Some(n) = &a.pixel_noise {
-        c.pixel_noise = n == "remove";
+    if let Some(n) = a.pixel_noise {
+        c.pixel_noise = n.into();
     }
-    if let Some(n) = &a.symmetric {
-        c.symmetric = n == "on";
+    if let Some(n) = a.symmetric {
+        c.symmetric = n.into();
     }
-    if let Some(n) = &a.sampling_error {
-        c.sampling_error = n == "on";
+    if let Some(n) = a.sampling_error {
+        c.sampling_error = n.into();
     }
-    if let Some(n) = &a.normalisation {
-        c.normalisation = match n.as_str() {
-            "mean-log" => Normalisation::MeanLog,
-            "log" => Normalisation::Log,
-            _ => Normalisation::MeanIntensity,
-        };
+    if let Some(n) = a.normalisation {
+        c.normalisation = n.into();
     }
     if let Some(al) = a.alpha {
         d.alpha = al;
     }
-    if let Some(s) = &a.solver {
-        d.solver = if s == "clarabel" { Solver::Clarabel } else { Solver::Fast };
+    if let Some(s) = a.solver {
+        d.solver = s.into();
     }
     if let Some(s) = a.support {
         d.support = s;

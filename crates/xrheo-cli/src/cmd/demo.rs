@@ -218,7 +218,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         // Eq. 3.7's mean-intensity normalisation. Flat-field `log` keeps what does not move
         // over the stack: slow grains near the axis then correlate at zero shift, and the
         // matched rotation came out at m/m_RBM 0.448 (against 0.729 with this).
-        normalisation: Some("mean-intensity".into()),
+        normalisation: Some(super::choice::NormalisationArg::MeanIntensity),
         views: None,
         json: false,
     };

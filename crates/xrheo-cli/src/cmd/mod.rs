@@ -1,5 +1,6 @@
 //! One module per subcommand: `Args` (clap) turned into core settings, then core calls.
 
+pub mod choice;
 pub mod coarse;
 pub mod compare;
 pub mod deconvolve;

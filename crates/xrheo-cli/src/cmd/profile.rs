@@ -1,5 +1,6 @@
 //! `xrheo profile`: cylindrical profiles of a velocity field (`profile.csv`, optional PNG).
 
+use super::choice::AxisArg;
 use crate::progress::Progress;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -20,8 +21,8 @@ pub struct Args {
     #[arg(long, default_value = "velocity")]
     pub array: String,
     /// The cylinder's axis.
-    #[arg(long, default_value = "Z", value_parser = ["X", "Y", "Z"])]
-    pub axis: String,
+    #[arg(long, value_enum, default_value = "Z")]
+    pub axis: AxisArg,
     /// The axis' position `a,b` in the plane normal to it.
     #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [0.0, 0.0])]
     pub center: Vec<f64>,
@@ -48,11 +49,7 @@ pub struct Args {
 /// Runs the command.
 pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     let field = vtk::read_vti(&a.field)?;
-    let axis = match a.axis.as_str() {
-        "X" => Axis::X,
-        "Y" => Axis::Y,
-        _ => Axis::Z,
-    };
+    let axis: Axis = a.axis.into();
     let set = ProfileSettings {
         axis,
         center: [a.center[0], a.center[1]],

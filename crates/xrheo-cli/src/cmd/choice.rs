@@ -1,0 +1,125 @@
+//! The closed choices of the command line, as clap `ValueEnum`s: clap refuses any other
+//! word (exit 2, listing the choices), and each converts into the core's own type, so no
+//! flag is a string compared by hand with a silent fallback.
+
+use clap::ValueEnum;
+use xrheo_core::deconvolve::Solver;
+use xrheo_core::geom::Axis;
+use xrheo_core::stack::Normalisation;
+
+/// `--solver`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SolverArg {
+    /// Clarabel's interior-point QP on a certified working set.
+    Clarabel,
+    /// FISTA with Newton steps on its free set.
+    Fast,
+}
+
+impl From<SolverArg> for Solver {
+    fn from(s: SolverArg) -> Self {
+        match s {
+            SolverArg::Clarabel => Solver::Clarabel,
+            SolverArg::Fast => Solver::Fast,
+        }
+    }
+}
+
+/// `--normalisation`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum NormalisationArg {
+    /// `L = ln(I / mean_t I)` (eq. 3.7).
+    MeanIntensity,
+    /// `L = ln I − mean_t ln I`.
+    MeanLog,
+    /// Flat-field `L = ln(I / I0)`.
+    Log,
+}
+
+impl From<NormalisationArg> for Normalisation {
+    fn from(n: NormalisationArg) -> Self {
+        match n {
+            NormalisationArg::MeanIntensity => Normalisation::MeanIntensity,
+            NormalisationArg::MeanLog => Normalisation::MeanLog,
+            NormalisationArg::Log => Normalisation::Log,
+        }
+    }
+}
+
+/// `--pixel-noise`: what to do with the pixel-noise spike at zero shift of A.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PixelNoiseArg {
+    /// Remove it (the default).
+    Remove,
+    /// Keep it.
+    Keep,
+}
+
+impl From<PixelNoiseArg> for bool {
+    fn from(p: PixelNoiseArg) -> Self {
+        p == PixelNoiseArg::Remove
+    }
+}
+
+/// An `on|off` switch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Switch {
+    /// On.
+    On,
+    /// Off.
+    Off,
+}
+
+impl From<Switch> for bool {
+    fn from(s: Switch) -> Self {
+        s == Switch::On
+    }
+}
+
+/// `--axis`: a lab axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum AxisArg {
+    /// X.
+    #[value(name = "X")]
+    X,
+    /// Y.
+    #[value(name = "Y")]
+    Y,
+    /// Z.
+    #[value(name = "Z")]
+    Z,
+}
+
+impl From<AxisArg> for Axis {
+    fn from(a: AxisArg) -> Self {
+        match a {
+            AxisArg::X => Axis::X,
+            AxisArg::Y => Axis::Y,
+            AxisArg::Z => Axis::Z,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_choice_parses_by_its_documented_word_and_converts() {
+        assert_eq!(Solver::from(SolverArg::from_str("clarabel", false).unwrap()), Solver::Clarabel);
+        assert_eq!(Solver::from(SolverArg::from_str("fast", false).unwrap()), Solver::Fast);
+        for (word, n) in [
+            ("mean-intensity", Normalisation::MeanIntensity),
+            ("mean-log", Normalisation::MeanLog),
+            ("log", Normalisation::Log),
+        ] {
+            assert_eq!(Normalisation::from(NormalisationArg::from_str(word, false).unwrap()), n);
+        }
+        assert!(bool::from(PixelNoiseArg::from_str("remove", false).unwrap()));
+        assert!(!bool::from(PixelNoiseArg::from_str("keep", false).unwrap()));
+        assert!(bool::from(Switch::from_str("on", false).unwrap()));
+        assert!(!bool::from(Switch::from_str("off", false).unwrap()));
+        assert_eq!(Axis::from(AxisArg::from_str("Y", false).unwrap()), Axis::Y);
+        assert!(SolverArg::from_str("clarabell", false).is_err());
+    }
+}
