@@ -27,10 +27,10 @@ use xrheo_core::geom::View;
 use xrheo_core::geom::{Axis, Grid};
 use xrheo_core::matching::{MatchSettings, SliceProblem, match_slice};
 use xrheo_core::particle::{Particle, Shape, quaternion_from_axis_angle};
-use xrheo_core::pipeline::truth::exact_view_pdfs;
 use xrheo_core::project::{ProjectionSettings, radiograph};
 use xrheo_core::rheography::reconstruct;
-use xrheo_core::scene::{Flow, SceneSpec};
+use xrheo_core::synthetic::exact_view_pdfs;
+use xrheo_core::synthetic::{Flow, SceneSpec};
 
 fn detector(ps: f64) -> View {
     View {

@@ -18,10 +18,10 @@ use xrheo_core::geom::{Grid, View};
 use xrheo_core::io::picture::{TradePoint, tradeoff_svg};
 use xrheo_core::matching::MatchSettings;
 use xrheo_core::particle::Particle;
-use xrheo_core::pipeline::truth::exact_view_pdfs;
 use xrheo_core::project::{ProjectionSettings, attenuation};
 use xrheo_core::rheography::reconstruct;
-use xrheo_core::scene::{SceneSpec, truth_field};
+use xrheo_core::synthetic::exact_view_pdfs;
+use xrheo_core::synthetic::{SceneSpec, truth_field};
 
 fn median_time<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
     let mut ts = Vec::new();
@@ -165,7 +165,7 @@ fn best_k(rows: &mut Vec<String>) -> Vec<TradePoint> {
 /// 16 independent packings of a 60 mm slab (200² px); time per frame.
 fn fabric(rows: &mut Vec<String>) -> Vec<TradePoint> {
     use xrheo_core::fabric::{FabricSettings, fabric_stack};
-    use xrheo_core::pipeline::fabric::{angle_errors, director_field, slab_radiographs, slab_view, truth_angles};
+    use xrheo_core::synthetic::{angle_errors, director_field, slab_radiographs, slab_view, truth_angles};
     let o = director_field(10.0, 2.0);
     let view = slab_view(60.0, 200).unwrap();
     let mut src = slab_radiographs(xrheo_core::particle::Shape::rice(), 60.0, &o, &view, 16).unwrap();
@@ -208,7 +208,7 @@ fn correlation(rows: &mut Vec<String>, knob: &str) -> Vec<TradePoint> {
             let (mut sq, mut n) = (0.0, 0);
             for (w, pdf) in r.pdfs.windows.iter().zip(&r.pdfs.pdfs) {
                 let Some(pdf) = pdf else { continue };
-                let exact = xrheo_core::scene::exact_pdf(&scene, &v, w.center, window as f64, 12, scene.dt);
+                let exact = xrheo_core::synthetic::exact_pdf(&scene, &v, w.center, window as f64, 12, scene.dt);
                 let ep = xrheo_core::pdf::Pdf { f: exact, ..pdf.clone() };
                 let (m, e) = (pdf.moments_px(), ep.moments_px());
                 sq += (m[0].0 - e[0].0).powi(2) + (m[1].0 - e[1].0).powi(2);

@@ -5,9 +5,7 @@
 
 use xrheo_core::fabric::{FabricSettings, fabric_stack};
 use xrheo_core::particle::Shape;
-use xrheo_core::pipeline::fabric::{
-    AngleErrors, angle_errors, director_field, slab_radiographs, slab_view, truth_angles,
-};
+use xrheo_core::synthetic::{AngleErrors, angle_errors, director_field, slab_radiographs, slab_view, truth_angles};
 
 fn measure(shape: Shape, angle: f64, gradient: f64, frames: usize) -> AngleErrors {
     let o = director_field(angle, gradient);

@@ -4,11 +4,11 @@
 mod common;
 use common::*;
 use xrheo_core::matching::MatchSettings;
-use xrheo_core::pipeline::truth::exact_view_pdfs;
 use xrheo_core::rheography::reconstruct;
-use xrheo_core::scene::{Container, Flow, truth_field};
+use xrheo_core::synthetic::exact_view_pdfs;
+use xrheo_core::synthetic::{Container, Flow, truth_field};
 
-fn antisymmetric_error(phi0: f64) -> (f64, usize, Vec<String>) {
+fn antisymmetric_error(phi0: f64) -> (f64, usize, Vec<xrheo_core::Warning>) {
     let u_max = 10.0;
     let scene = antisymmetric(phi0, u_max);
     let grid = cylinder_grid(21);

@@ -8,6 +8,7 @@
 mod common;
 
 use ndarray::{Array2, s};
+use xrheo_core::Warning;
 use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::deconvolve::{DeconvolveSettings, Support};
 use xrheo_core::geom::Grid;
@@ -143,7 +144,11 @@ fn noise_sweep_never_returns_a_silent_wrong_displacement() {
         // The promise: flagged (with a warning naming it) or right.
         assert!(worst < 0.5, "noise {noise}: a usable window is off by {worst:.3} px ({m:?})");
         if usable.len() < 9 {
-            assert!(r.warnings.iter().any(|w| w.contains("texture-poor")), "noise {noise}: {:?}", r.warnings);
+            assert!(
+                r.warnings.iter().any(|w| matches!(w, Warning::TexturePoor { .. })),
+                "noise {noise}: {:?}",
+                r.warnings
+            );
         } else {
             estimates.push(sampling.expect("an estimate where all windows are usable"));
         }
@@ -237,7 +242,7 @@ fn texture_poor_fine_grains_are_excluded_with_a_warning() {
     let m = means(&r);
     assert!(low >= 5, "flags {:?}, quality {:?}", r.flags, r.quality);
     assert!(m.iter().flatten().all(|m| (m - 2.0).abs() < 0.5), "{m:?}");
-    assert!(r.warnings.iter().any(|w| w.contains("texture-poor")), "{:?}", r.warnings);
+    assert!(r.warnings.iter().any(|w| matches!(w, Warning::TexturePoor { .. })), "{:?}", r.warnings);
 }
 
 #[test]
@@ -245,13 +250,16 @@ fn motion_beyond_the_support_is_warned_about() {
     // 9 px per frame against a ±4 px support: mass piles on the edge.
     let r = run(&grains(9, 0.0), 4);
     assert!(r.edge.iter().filter(|e| **e).count() >= 7, "{:?}", r.edge);
-    let w = r.warnings.iter().find(|w| w.contains("motion beyond the support")).expect("an edge warning");
-    assert!(w.contains("larger --support"), "{w}");
+    let w = r.warnings.iter().find(|w| matches!(w, Warning::EdgePileUp { .. })).expect("an edge warning");
+    assert!(
+        w.to_string().contains("motion beyond the support") && w.to_string().contains("`deconvolution.support`"),
+        "{w}"
+    );
     assert!(r.edge_tail.iter().all(|e| !e), "a pile-up read as noise: {:?}", r.edge_tail);
     // The same grains moving 2 px, well inside the support: no pile-up anywhere.
     let r = run(&grains(2, 0.0), 4);
     assert!(r.edge.iter().all(|e| !e), "{:?}", r.edge);
-    assert!(!r.warnings.iter().any(|w| w.contains("motion beyond the support")), "{:?}", r.warnings);
+    assert!(!r.warnings.iter().any(|w| matches!(w, Warning::EdgePileUp { .. })), "{:?}", r.warnings);
 }
 
 #[test]
@@ -261,8 +269,9 @@ fn a_solve_stopped_short_is_excluded_with_advice() {
     let r = run_settings(&grains(2, 0.0), Normalisation::Log, dec);
     assert!(r.flags.iter().all(|f| *f == Some(Flag::NotConverged)), "{:?}", r.flags);
     assert!(r.pdfs.pdfs.iter().all(|p| p.is_none()));
-    let w = r.warnings.iter().find(|w| w.contains("did not converge")).expect("a convergence warning");
-    assert!(w.contains("9 windows") && w.contains("--alpha") && w.contains("max_iter"), "{w}");
+    let w = r.warnings.iter().find(|w| matches!(w, Warning::NotConverged { .. })).expect("a convergence warning");
+    let text = w.to_string();
+    assert!(text.contains("9 windows") && text.contains("deconvolution.alpha") && text.contains("max_iter"), "{w}");
 }
 
 #[test]
@@ -271,7 +280,7 @@ fn an_empty_field_of_view_gives_flagged_windows_and_no_nan() {
     assert!(r.flags.iter().all(|f| *f == Some(Flag::Flat)), "{:?}", r.flags);
     assert!(r.pdfs.pdfs.iter().all(|p| p.is_none()));
     assert!(r.quality.iter().all(|q| q.is_finite()));
-    assert!(r.warnings.iter().any(|w| w.contains("flat")), "{:?}", r.warnings);
+    assert!(r.warnings.iter().any(|w| matches!(w, Warning::Flat { .. })), "{:?}", r.warnings);
     // Half and mostly empty (the sample fills the right 60 % or 25 % of the image): only
     // the empty windows are flagged; the others are measured or flagged, never wrong.
     for flat_left in [100, 192] {
@@ -298,16 +307,20 @@ fn a_static_edge_under_flat_field_normalisation_is_reported() {
     let r = run(&film, 6);
     let m = means(&r);
     eprintln!("static edge, log: means {m:?}, static fractions {:?}", r.static_fraction);
-    let w = r.warnings.iter().find(|w| w.contains("does not move")).expect("a static-structure warning");
+    let Some(Warning::StaticTexture { windows: named, .. }) =
+        r.warnings.iter().find(|w| matches!(w, Warning::StaticTexture { .. }))
+    else {
+        panic!("a static-structure warning: {:?}", r.warnings)
+    };
     for (i, win) in r.pdfs.windows.iter().enumerate() {
         if let Some(mean) = m[i]
             && (mean - 2.0).abs() > 0.3
         {
-            assert!(w.contains(&format!("{:?}", win.index)), "window {:?} off by {mean} but not named: {w}", win.index);
+            assert!(named.0.contains(&win.index), "window {:?} off by {mean} but not named: {named:?}", win.index);
         }
     }
     // Renewing texture alone does not trip it.
     let clean = run(&grains(2, 0.0), 6);
     assert!(clean.static_fraction.iter().all(|f| f.is_some_and(|f| f < 0.25)), "{:?}", clean.static_fraction);
-    assert!(!clean.warnings.iter().any(|w| w.contains("does not move")), "{:?}", clean.warnings);
+    assert!(!clean.warnings.iter().any(|w| matches!(w, Warning::StaticTexture { .. })), "{:?}", clean.warnings);
 }

@@ -2,11 +2,12 @@
 
 mod common;
 use common::*;
+use xrheo_core::Warning;
 use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::correlate::{pair_starts, window_frames};
 use xrheo_core::deconvolve::{DeconvolveSettings, Support};
 use xrheo_core::pipeline::velocimetry::{ViewDeconvolution, deconvolve_view};
-use xrheo_core::scene::{SceneSpec, exact_pdf, grain_pdfs};
+use xrheo_core::synthetic::{SceneSpec, exact_pdf, grain_pdfs};
 
 type Scene = (SceneSpec, xrheo_core::geom::View, xrheo_core::geom::Grid);
 
@@ -110,7 +111,7 @@ fn layered_shear_mean_and_spread_match_the_exact_pdf() {
     // The split-half sampling error tracks the measured RMS error, and stays below the
     // warning level (0.1 px) at 20 pairs.
     assert!(se > 0.5 * rms && se < 2.0 * rms, "sampling error {se} against a measured {rms}");
-    assert!(warnings.iter().all(|w| !w.contains("sampling error")), "{warnings:?}");
+    assert!(warnings.iter().all(|w| !matches!(w, Warning::SamplingError { .. })), "{warnings:?}");
     // Regression guards at the accuracy measured (see above).
     assert!(cm < 0.25 && cs < 0.25 && cl < 0.45, "continuum: {cm} {cs} {cl}");
     assert!(gm < 0.09 && gs < 0.1 && gl < 0.45, "grains: {gm} {gs} {gl}");
@@ -150,13 +151,14 @@ fn too_few_pairs_raise_the_sampling_warning() {
     };
     let r = run(true);
     let (rms, k) = r.sampling_error_rms().expect("an estimate");
-    let w = r.warnings.iter().find(|w| w.contains("sampling error")).expect("a sampling warning");
+    let w =
+        r.warnings.iter().find(|w| matches!(w, Warning::SamplingError { .. })).expect("a sampling warning").to_string();
     eprintln!("4 pairs: sampling error {rms:.3} px over {k} windows; {w}");
     assert!(rms > 0.1 && k == 9, "{rms} over {k} windows");
     assert!(w.contains("the 4 pairs") && w.contains("1/√pairs"), "{w}");
     let off = run(false);
     assert!(off.sampling_error.iter().all(Option::is_none) && off.sampling_error_rms().is_none());
-    assert!(off.warnings.iter().all(|w| !w.contains("sampling error")), "{:?}", off.warnings);
+    assert!(off.warnings.iter().all(|w| !matches!(w, Warning::SamplingError { .. })), "{:?}", off.warnings);
     // The halves change nothing else: the same PDFs with and without them, up to the f32
     // rounding of summing the two halves' correlations instead of all pairs' spectra.
     for (a, b) in r.pdfs.pdfs.iter().zip(&off.pdfs.pdfs) {
@@ -261,7 +263,7 @@ fn layered_shear_over_800_independent_configurations_meets_the_bar() {
 /// motion), RMS mean error ([`rms_mean_error`]) and the estimated sampling error (RMS), all px, of the layered shear over `pairs` pairs,
 /// each from its own packing (seeds 1000, 1001, …), against the averaged grain truth.
 fn independent_layered_shear(pairs: usize) -> [f64; 5] {
-    use xrheo_core::pipeline::ensemble::Ensemble;
+    use xrheo_core::synthetic::Ensemble;
     let (base, v, grid) = layered_shear(8.0, 2);
     let base = SceneSpec { seed: 1000, ..base };
     let settings = xrheo_core::project::ProjectionSettings { i0: 1.0, supersample: 1, photons: None };

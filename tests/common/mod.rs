@@ -4,8 +4,8 @@
 use ndarray::Array2;
 use xrheo_core::geom::{Axis, Grid, View};
 use xrheo_core::project::ProjectionSettings;
-use xrheo_core::scene::{Flow, SceneSpec, advance, pack};
 use xrheo_core::stack::MemoryStack;
+use xrheo_core::synthetic::{Flow, SceneSpec, advance, pack};
 
 /// An axis-aligned `n × n` view centred on `centre`.
 pub fn view(name: &str, beam: &str, cols: &str, rows: &str, ps: f64, n: usize, centre: [f64; 3]) -> View {

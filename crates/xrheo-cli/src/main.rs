@@ -3,6 +3,7 @@
 //! A thin shell over `xrheo-core`: parses arguments, draws progress bars and prints
 //! summaries. Exit codes: 0 success, 2 bad input or usage, 1 internal failure.
 
+mod advice;
 mod cmd;
 mod progress;
 
@@ -57,7 +58,11 @@ fn main() -> ExitCode {
             }) {
                 return ExitCode::SUCCESS;
             }
-            eprintln!("error: {e:#}");
+            let text = format!("{e:#}");
+            match advice::flags_named_in(&text).as_slice() {
+                [] => eprintln!("error: {text}"),
+                flags => eprintln!("error: {text} [flags: {}]", flags.join(", ")),
+            }
             let input = e.chain().any(|c| {
                 c.downcast_ref::<xrheo_core::Error>().is_some_and(|x| x.is_input_error())
                     || c.downcast_ref::<cmd::UsageError>().is_some()

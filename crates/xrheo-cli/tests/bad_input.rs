@@ -1,26 +1,10 @@
 //! Bad input through the real binary: non-zero exit (2), a one-line message naming the file
 //! and what was expected, no panic, and no output left behind.
 
+mod util;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-struct Run {
-    code: i32,
-    stderr: String,
-}
-
-fn xrheo(dir: &Path, args: &[&str]) -> Run {
-    let out = Command::new(env!("CARGO_BIN_EXE_xrheo")).current_dir(dir).args(args).arg("-q").output().unwrap();
-    Run { code: out.status.code().unwrap_or(-1), stderr: String::from_utf8_lossy(&out.stderr).into_owned() }
-}
-
-fn assert_input_error(r: &Run, needles: &[&str]) {
-    assert_eq!(r.code, 2, "exit code; stderr: {}", r.stderr);
-    assert!(!r.stderr.contains("panicked") && !r.stderr.contains("RUST_BACKTRACE"), "{}", r.stderr);
-    for n in needles {
-        assert!(r.stderr.contains(n), "expected `{n}` in: {}", r.stderr);
-    }
-}
+use util::xrheo;
 
 fn example() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/example_scene.toml")
@@ -39,7 +23,7 @@ fn unknown_scene_key_is_an_error_naming_file_and_key() {
     let text = std::fs::read_to_string(example()).unwrap().replace("[scene]\n", "[scene]\nframez = 3\n");
     std::fs::write(d.path().join("s.toml"), text).unwrap();
     let r = xrheo(d.path(), &["project", "--scene", "s.toml", "--out", "out"]);
-    assert_input_error(&r, &["s.toml", "unknown field `framez`"]);
+    util::Run::input_error(&r, &["s.toml", "unknown field `framez`"]);
     assert!(files(&d.path().join("out")).is_empty(), "no output on error");
 }
 
@@ -49,7 +33,7 @@ fn non_orthogonal_view_is_rejected() {
     let text = std::fs::read_to_string(example()).unwrap().replacen("columns = \"+Y\"", "columns = \"+X\"", 1);
     std::fs::write(d.path().join("s.toml"), text).unwrap();
     let r = xrheo(d.path(), &["project", "--scene", "s.toml", "--out", "out"]);
-    assert_input_error(&r, &["s.toml", "not orthogonal"]);
+    util::Run::input_error(&r, &["s.toml", "not orthogonal"]);
 }
 
 /// Renders the example once into `dir/ex`.
@@ -68,7 +52,7 @@ fn missing_stack_and_short_stack_and_grid_mismatch() {
         &ex,
         &["deconvolve", "--experiment", "experiment.toml", "--out", "pdfs.h5", "--window", "60", "--pairs", "80"],
     );
-    assert_input_error(&r, &["x.tif", "frames", "--pairs"]);
+    util::Run::input_error(&r, &["x.tif", "frames", "--pairs"]);
     assert!(!ex.join("pdfs.h5").exists());
     // A missing stack file.
     std::fs::rename(ex.join("y.tif"), ex.join("y_moved.tif")).unwrap();
@@ -129,7 +113,7 @@ fn missing_stack_and_short_stack_and_grid_mismatch() {
     );
     std::fs::write(ex.join("other.toml"), other).unwrap();
     let r = xrheo(&ex, &["match", "--experiment", "other.toml", "--pdfs", "pdfs.h5", "--out", "v.vti"]);
-    assert_input_error(&r, &["pdfs.h5", "another experiment"]);
+    util::Run::input_error(&r, &["pdfs.h5", "another experiment"]);
     assert!(!ex.join("v.vti").exists());
     // And the right experiment works.
     let r = xrheo(
@@ -186,7 +170,7 @@ fn zero_pixel_names_file_and_frame() {
             "x",
         ],
     );
-    assert_input_error(&r, &["x.tif: frame 3", "row 10, column 12", "positive"]);
+    util::Run::input_error(&r, &["x.tif: frame 3", "row 10, column 12", "positive"]);
 }
 
 // ---- The rest of the corpus: stacks, pixels, experiments and dumps. ----
@@ -204,7 +188,7 @@ fn texture(w: usize, h: usize, seed: usize) -> Vec<u16> {
 fn rejects(dir: &Path, args: &[&str], needles: &[&str]) -> String {
     let before = files(dir);
     let r = xrheo(dir, args);
-    assert_input_error(&r, needles);
+    util::Run::input_error(&r, needles);
     assert_eq!(files(dir), before, "output left behind by {args:?}");
     assert_eq!(r.stderr.trim().lines().count(), 1, "one-line message: {}", r.stderr);
     r.stderr
@@ -530,9 +514,9 @@ fn windows_and_patches_larger_than_the_image_name_both_sizes_and_the_stack() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     let ex = d.path().join("ex");
     let r = xrheo(&ex, &["deconvolve", "--experiment", "experiment.toml", "--out", "pdfs.h5", "--pairs", "2"]);
-    assert_input_error(&r, &["x.tif", "180×180 px interrogation windows are larger than the 64×64 px image"]);
+    util::Run::input_error(&r, &["x.tif", "180×180 px interrogation windows are larger than the 64×64 px image"]);
     assert!(!ex.join("pdfs.h5").exists());
     let r = xrheo(&ex, &["fabric", "x.tif", "--out", "f.vti", "--patch", "96"]);
-    assert_input_error(&r, &["x.tif", "96 px patches do not fit a 64×64 image"]);
+    util::Run::input_error(&r, &["x.tif", "96 px patches do not fit a 64×64 image"]);
     assert!(!ex.join("f.vti").exists());
 }

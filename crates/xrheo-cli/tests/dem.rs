@@ -1,19 +1,12 @@
 //! The DEM comparison loop through the binary: dumps → `coarse-grain` → `profile` and
 //! `compare` against the prescribed field.
 
+mod util;
+
 use std::fmt::Write as _;
 use std::path::Path;
-use std::process::{Command, Output};
+use util::{ok, xrheo};
 use xrheo_core::io::vtk::read_vti;
-
-fn xrheo(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_xrheo")).current_dir(dir).args(args).arg("-q").output().unwrap()
-}
-
-fn ok(o: &Output) -> String {
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
 
 /// Two dump files of a jittered lattice of 1 mm grains in a 40 mm cylinder turning at
 /// ω = 0.5 rad/s, two timesteps each, and a DEM-only experiment whose grid covers it.
@@ -121,7 +114,7 @@ fn coarse_grain_profile_and_compare_recover_a_rigid_rotation() {
     assert_eq!(per.iter().map(|q| q["cells"].as_u64().unwrap()).collect::<Vec<_>>()[..2], [0, 0]);
     assert_eq!(per[2]["cells"], j["comparison"]["points"].as_u64().unwrap() - nan_w(&cg));
     assert!((per[2]["mean"].as_f64().unwrap() - 1.0).abs() < 1e-9 && per[2]["rms"].as_f64().unwrap() > 0.99);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("compared per component only"), "{:?}", o);
+    assert!(o.stderr.contains("compared per component only"), "{:?}", o);
 }
 
 /// Points whose w is NaN in a velocity field.
@@ -147,13 +140,13 @@ fn dem_commands_report_bad_input() {
         (vec!["compare", "exp.toml", "exp.toml", "--out", "o.vti"], "not a VTK ImageData"),
     ] {
         let o = xrheo(d.path(), &args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        let err = o.stderr.clone();
+        assert_eq!(Some(o.code), Some(2), "{args:?}: {err}");
         assert!(err.contains(needle) && !err.contains("panicked"), "{args:?}: {err}");
         assert!(!d.path().join("o.vti").exists() && !d.path().join("o.csv").exists());
     }
     std::fs::write(d.path().join("bad.liggghts"), "ITEM: TIMESTEP\n1\nITEM: NUMBER OF ATOMS\n2\nnonsense\n").unwrap();
     let o = xrheo(d.path(), &["coarse-grain", "--dump", "bad.liggghts", "--experiment", "exp.toml", "--out", "o.vti"]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.code() == Some(2) && err.contains("bad.liggghts:5"), "{err}");
+    let err = o.stderr.clone();
+    assert!(Some(o.code) == Some(2) && err.contains("bad.liggghts:5"), "{err}");
 }

@@ -2,16 +2,14 @@
 //! results are, and report per-stage errors that stay within what the goals ask (and what
 //! was measured when the bounds were set: see docs/results.md).
 
-use std::process::Command;
+mod util;
 
 #[test]
 fn quick_demo_reports_errors_within_the_goals() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("demo");
-    let o =
-        Command::new(env!("CARGO_BIN_EXE_xrheo")).args(["demo", "--quick", "-q", "--out"]).arg(&out).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("report.md"), "prints where the report is");
+    let o = util::xrheo(d.path(), &["demo", "--quick", "--out", "demo"]);
+    assert!(o.ok().contains("report.md"), "prints where the report is");
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     // (a) Thesis ch. 3 from exact PDFs: the 0.1 bar at 45°, the 0° case clearly worse and warned.

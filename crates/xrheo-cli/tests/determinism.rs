@@ -1,17 +1,11 @@
 //! the same seed gives a bit-identical `velocity.vti` for any thread count.
 
+mod util;
+
 use std::path::Path;
-use std::process::Command;
 
 fn xrheo(dir: &Path, threads: &str, args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_xrheo"))
-        .current_dir(dir)
-        .env("RAYON_NUM_THREADS", threads)
-        .args(args)
-        .arg("-q")
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    util::xrheo_env(dir, &[("RAYON_NUM_THREADS", threads)], args).ok();
 }
 
 #[test]

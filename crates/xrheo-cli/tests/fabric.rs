@@ -1,18 +1,16 @@
 //! `xrheo fabric` end to end: render the rice example, measure its fabric in lab
 //! coordinates, read the `.vti` back and compare with the prescribed director field.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use xrheo_core::io::vtk::read_vti;
+mod util;
 
-fn xrheo(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_xrheo")).current_dir(dir).args(args).arg("-q").output().unwrap()
-}
+use std::path::{Path, PathBuf};
+use util::xrheo;
+use xrheo_core::io::vtk::read_vti;
 
 fn rendered(dir: &Path) -> PathBuf {
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/rice_scene.toml");
     let o = xrheo(dir, &["project", "--scene", scene.to_str().unwrap(), "--out", "rice"]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!((o.code == 0), "{}", o.stderr.clone());
     dir.join("rice")
 }
 
@@ -20,8 +18,8 @@ fn rendered(dir: &Path) -> PathBuf {
 /// a multi-page TIFF with an experiment file naming its view; returns the folder.
 fn independent_packings(dir: &Path) -> PathBuf {
     use xrheo_core::io::{config, tiff};
-    use xrheo_core::pipeline::fabric::{director_field, slab_radiographs, slab_view};
     use xrheo_core::stack::FrameSource;
+    use xrheo_core::synthetic::{director_field, slab_radiographs, slab_view};
     let view = slab_view(60.0, 168).unwrap();
     let mut src =
         slab_radiographs(xrheo_core::particle::Shape::rice(), 60.0, &director_field(10.0, 2.0), &view, 32).unwrap();
@@ -55,8 +53,8 @@ fn rice_field_in_lab_coordinates_matches_the_prescribed_directors() {
             "--json",
         ],
     );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!((o.code == 0), "{}", o.stderr.clone());
+    let json: serde_json::Value = serde_json::from_str(&o.stdout).unwrap();
     assert_eq!(json["frames"], serde_json::json!([0, 32]));
     assert_eq!(json["summary"]["undetermined"], 0);
     let img = read_vti(&r.join("fabric.vti")).unwrap();
@@ -92,14 +90,14 @@ fn bad_fabric_input_is_reported_with_no_output() {
         (vec!["fabric", "z.tif", "--out", "f.vti", "--view", "experiment.toml:q"], "q"),
     ] {
         let o = xrheo(&r, &args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        let err = o.stderr.clone();
+        assert_eq!(Some(o.code), Some(2), "{args:?}: {err}");
         assert!(err.contains(needle) && !err.contains("panicked"), "{args:?}: {err}");
         assert!(!r.join("f.vti").exists(), "{args:?} left an output");
     }
     let exp = std::fs::read_to_string(r.join("experiment.toml")).unwrap() + "\n[fabric]\npatch = 32\npatches = 3\n";
     std::fs::write(r.join("bad.toml"), exp).unwrap();
     let o = xrheo(&r, &["fabric", "z.tif", "--out", "f.vti", "--view", "bad.toml:z"]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.code() == Some(2) && err.contains("unknown field `patches`"), "{err}");
+    let err = o.stderr.clone();
+    assert!(Some(o.code) == Some(2) && err.contains("unknown field `patches`"), "{err}");
 }

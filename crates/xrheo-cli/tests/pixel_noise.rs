@@ -2,13 +2,12 @@
 //! turns it off, and the share removed reaches the `--json` summary and `<view>.vti`. The
 //! symmetric pairs likewise: on by default, `--symmetric off` gives the one-way form.
 
+mod util;
+
 use std::path::Path;
-use std::process::Command;
 
 fn xrheo(dir: &Path, args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_xrheo")).current_dir(dir).args(args).arg("-q").output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    String::from_utf8(out.stdout).unwrap()
+    util::xrheo(dir, args).ok().to_owned()
 }
 
 #[test]
@@ -42,13 +41,7 @@ fn pixel_noise_is_removed_by_default_and_reported() {
     assert_eq!(one_way["correlation"]["symmetric"], false);
     let sym = std::fs::read(ex.join("x_symmetric.vti")).unwrap();
     assert_ne!(sym, std::fs::read(ex.join("x.vti")).unwrap(), "--symmetric off changed nothing");
-    let bad = Command::new(env!("CARGO_BIN_EXE_xrheo"))
-        .current_dir(&ex)
-        .args([&dec[..], &["--out", "bad.h5", "--symmetric", "maybe"]].concat())
-        .output()
-        .unwrap();
-    assert_eq!(bad.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("symmetric"));
+    util::xrheo(&ex, &[&dec[..], &["--out", "bad.h5", "--symmetric", "maybe"]].concat()).input_error(&["symmetric"]);
 }
 
 #[test]
@@ -78,13 +71,7 @@ fn shot_noise_renders_and_its_share_is_reported() {
         );
     }
     // A bad photon count is refused by name, and nothing is rendered.
-    let out = Command::new(env!("CARGO_BIN_EXE_xrheo"))
-        .current_dir(d.path())
-        .args(["project", "--scene", scene, "--out", "bad", "--photons=-3", "-q"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("photons"), "{}", String::from_utf8_lossy(&out.stderr));
+    util::xrheo(d.path(), &["project", "--scene", scene, "--out", "bad", "--photons=-3"]).input_error(&["photons"]);
     let bad = d.path().join("bad");
     assert!(!bad.join("x.tif").exists() && !bad.join("experiment.toml").exists());
 }

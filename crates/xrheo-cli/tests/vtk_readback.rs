@@ -7,22 +7,15 @@
 //! skipped and why on a developer's machine, and fails under `CI=true`, where a missing reader
 //! is a broken install, not a reason to pass; with it, any disagreement or VTK error fails.
 
-use std::path::{Path, PathBuf};
+mod util;
+
+use std::path::Path;
 use std::process::Command;
+use util::{in_ci, root};
 use xrheo_core::io::vtk::read_vti;
 
 fn xrheo(dir: &Path, args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_xrheo")).current_dir(dir).args(args).arg("-q").output().unwrap();
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
-}
-
-/// True under CI (`CI` set to anything but empty, `0` or `false`), where no test may skip.
-fn in_ci() -> bool {
-    std::env::var("CI").is_ok_and(|v| !matches!(v.trim(), "" | "0" | "false"))
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    util::xrheo(dir, args).ok();
 }
 
 /// Runs every command that writes a `.vti` and returns the files.

@@ -6,8 +6,8 @@
 
 use xrheo_core::fabric::{FabricSettings, fabric_image, fabric_stack};
 use xrheo_core::particle::Shape;
-use xrheo_core::pipeline::fabric::{angle_errors, director_field, slab_radiographs, slab_view, truth_angles};
 use xrheo_core::stack::FrameSource;
+use xrheo_core::synthetic::{angle_errors, director_field, slab_radiographs, slab_view, truth_angles};
 
 fn main() -> xrheo_core::Result<()> {
     // Long axes at 10° from X, turning by 2° per mm along X, seen along Z.

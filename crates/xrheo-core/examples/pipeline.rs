@@ -13,8 +13,8 @@ use xrheo_core::particle::Shape;
 use xrheo_core::pipeline::velocimetry::deconvolve_view;
 use xrheo_core::project::{ProjectionSettings, radiograph};
 use xrheo_core::rheography::reconstruct;
-use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec, advance, pack, truth_field};
 use xrheo_core::stack::{FnSource, Normalisation};
+use xrheo_core::synthetic::{Container, Flow, Grains, Orientation, SceneSpec, advance, pack, truth_field};
 
 fn main() -> xrheo_core::Result<()> {
     // Antisymmetric vertical flow (eq. 3.1) at 45° to the beams, in a small cylinder.

@@ -430,7 +430,7 @@ mod tests {
         assert!(v.index_axis(ndarray::Axis(3), 2).iter().all(|w| (w - 0.1).abs() < 1e-12));
         // Circumferential averages (the thesis' comparison) within 1 % of ω r for r from
         // 0.3 R to 0.9 R, R = 13 (l inside the faces); single nodes err by ω·|x̄_w − x|.
-        let img = crate::pipeline::project::field_image(&g, vec![("velocity", &v)]);
+        let img = crate::field::field_image(&g, vec![("velocity", &v)]);
         let set = crate::profile::ProfileSettings {
             omega: Some(omega),
             bins: 10,

@@ -3,6 +3,8 @@
 
 use crate::error::{Error, Result};
 use crate::field::{DataArray, ImageData};
+use crate::pdf::Pdf;
+use ndarray::Array2;
 use serde::{Deserialize, Serialize};
 
 /// Statistics of one z-slice of the difference.
@@ -124,7 +126,7 @@ pub fn compare(a: &ImageData, b: &ImageData, name: &str) -> Result<(Comparison, 
     let get = |f: &'_ ImageData, which: &str| -> Result<DataArray> {
         f.array(name).cloned().ok_or_else(|| {
             Error::invalid(
-                "--array",
+                "array",
                 format!(
                     "the {which} field has no array `{name}` (it has {})",
                     f.arrays.iter().map(|a| a.name.as_str()).collect::<Vec<_>>().join(", ")
@@ -135,7 +137,7 @@ pub fn compare(a: &ImageData, b: &ImageData, name: &str) -> Result<(Comparison, 
     let (da, db) = (get(a, "first")?, get(b, "second")?);
     if da.components != db.components {
         return Err(Error::invalid(
-            "--array",
+            "array",
             format!("`{name}` has {} components in the first field and {} in the second", da.components, db.components),
         ));
     }
@@ -207,6 +209,45 @@ pub fn compare(a: &ImageData, b: &ImageData, name: &str) -> Result<(Comparison, 
         ],
     };
     Ok((stats, img))
+}
+
+/// Per-window errors of the PDFs' moments in pixels per lag against a truth PDF, over both
+/// image axes or only `axis` (0 rows, 1 columns): `[mean, standard deviation]` sums of
+/// squares, worst values and the count: how a demo, a test or a bench scores PDFs
+/// against a truth PDF on the same support.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct MomentErrors {
+    /// Sums of squared errors of `[mean, standard deviation]`.
+    pub sq: [f64; 2],
+    /// Worst absolute errors of `[mean, standard deviation]`.
+    pub worst: [f64; 2],
+    /// Window-axis pairs counted.
+    pub n: usize,
+    /// Only this image axis (0 rows, 1 columns), or both.
+    pub axis: Option<usize>,
+}
+
+impl MomentErrors {
+    /// Errors along image axis `axis` only.
+    pub fn along(axis: usize) -> Self {
+        MomentErrors { axis: Some(axis), ..Default::default() }
+    }
+    /// Adds `pdf`'s moments against `truth`'s (same support and axes).
+    pub fn add(&mut self, pdf: &Pdf, truth: &Array2<f64>) {
+        let t = Pdf { f: truth.clone(), ..pdf.clone() }.moments_px();
+        let axes = pdf.moments_px().into_iter().zip(t).enumerate();
+        for (_, (a, b)) in axes.filter(|(k, _)| self.axis.is_none_or(|x| x == *k)) {
+            for (k, e) in [(a.0 - b.0).abs(), (a.1 - b.1).abs()].into_iter().enumerate() {
+                self.sq[k] += e * e;
+                self.worst[k] = self.worst[k].max(e);
+            }
+            self.n += 1;
+        }
+    }
+    /// RMS of moment `k` (0 mean, 1 standard deviation).
+    pub fn rms(&self, k: usize) -> f64 {
+        (self.sq[k] / self.n.max(1) as f64).sqrt()
+    }
 }
 
 #[cfg(test)]

@@ -69,3 +69,27 @@ pub fn rms_difference(a: &ndarray::Array4<f64>, b: &ndarray::Array4<f64>, c: usi
     }
     (if n > 0 { (s / n as f64).sqrt() } else { f64::NAN }, n)
 }
+
+/// Grid-shaped arrays `[nx, ny, nz, c]` as point data on the grid's cell centres.
+pub fn field_image(grid: &crate::geom::Grid, arrays: Vec<(&str, &ndarray::Array4<f64>)>) -> ImageData {
+    let sp = grid.spacing();
+    let [nx, ny, nz] = grid.cells;
+    let arrays = arrays
+        .into_iter()
+        .map(|(name, a)| {
+            let c = a.dim().3;
+            let mut values = Vec::with_capacity(nx * ny * nz * c);
+            for k in 0..nz {
+                for j in 0..ny {
+                    for i in 0..nx {
+                        for q in 0..c {
+                            values.push(a[[i, j, k, q]]);
+                        }
+                    }
+                }
+            }
+            DataArray { name: name.to_string(), components: c, values }
+        })
+        .collect();
+    ImageData { origin: std::array::from_fn(|a| grid.lower[a] + 0.5 * sp[a]), spacing: sp, dims: grid.cells, arrays }
+}

@@ -11,7 +11,7 @@
 //! ```text
 //! particles ──project──▶ radiographs ──stack──▶ L = ln(I/⟨I⟩_t) ──correlate──▶ A, C
 //!     │                                                                      │
-//!  scene (truth)                                                   deconvolve (C = A*f)
+//!  synthetic (truth)                                               deconvolve (C = A*f)
 //!                                                                            ▼
 //!            velocity field ◀──rheography── matching ("sudoku") ◀── PDFs f per window
 //!            fabric field   ◀──fabric────── radiographs
@@ -60,7 +60,9 @@ pub mod prelude;
 pub mod profile;
 pub mod project;
 pub mod rheography;
-pub mod scene;
 pub mod stack;
+pub mod synthetic;
+pub mod warning;
 
 pub use error::{Error, Result};
+pub use warning::Warning;

@@ -25,5 +25,5 @@ pub use crate::pdf::Pdf;
 pub use crate::pipeline::velocimetry::deconvolve_view;
 pub use crate::project::{ProjectionSettings, radiograph};
 pub use crate::rheography::{Reconstruction, ViewPdfs, reconstruct};
-pub use crate::scene::{Container, Flow, Grains, Orientation, SceneSpec, advance, pack, truth_field};
 pub use crate::stack::{FnSource, FrameSource, MemoryStack, Normalisation, Normalised};
+pub use crate::synthetic::{Container, Flow, Grains, Orientation, SceneSpec, advance, pack, truth_field};

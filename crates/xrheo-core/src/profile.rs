@@ -101,7 +101,7 @@ pub fn profiles(
     field.validate()?;
     let data = field.array(array).ok_or_else(|| {
         Error::invalid(
-            "--array",
+            "array",
             format!(
                 "no array `{array}` in the field (it has {})",
                 field.arrays.iter().map(|a| a.name.as_str()).collect::<Vec<_>>().join(", ")
@@ -109,7 +109,7 @@ pub fn profiles(
         )
     })?;
     if data.components != 3 {
-        return Err(Error::invalid("--array", format!("`{array}` has {} components, expected 3", data.components)));
+        return Err(Error::invalid("array", format!("`{array}` has {} components, expected 3", data.components)));
     }
     if !(set.radius.is_finite() && set.radius > 0.0) || set.bins == 0 || set.histogram_bins == 0 {
         return Err(Error::invalid("profile", "expected a positive radius and at least one bin"));
@@ -126,7 +126,7 @@ pub fn profiles(
                 let i = ((h - field.origin[a]) / field.spacing[a]).round();
                 if !(h.is_finite() && i >= 0.0 && (i as usize) < n[a]) {
                     Err(Error::invalid(
-                        "--heights",
+                        "heights",
                         format!("{h} lies outside the field ({} … {})", coord(a, 0), coord(a, n[a] - 1)),
                     ))
                 } else {
@@ -222,9 +222,9 @@ fn height_profile(height: f64, cells: &[Cell], set: &ProfileSettings) -> HeightP
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::field::field_image;
     use crate::geom::Grid;
-    use crate::pipeline::project::field_image;
-    use crate::scene::{Flow, SceneSpec, truth_field};
+    use crate::synthetic::{Flow, SceneSpec, truth_field};
 
     fn grid(n: usize) -> Grid {
         Grid { lower: [-50.0, -50.0, 0.0], upper: [50.0, 50.0, 100.0], cells: [n, n, 5] }

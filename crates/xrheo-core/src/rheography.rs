@@ -9,6 +9,7 @@ use crate::error::{Error, Result};
 use crate::geom::{Axis, Grid, Mask, View};
 use crate::matching::{MatchSettings, SliceProblem, match_slice};
 use crate::pdf::Pdf;
+use crate::warning::Warning;
 use ndarray::Array4;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -59,12 +60,14 @@ pub struct Reconstruction {
 }
 
 impl Reconstruction {
-    /// Slices whose placement is not unique, as `"w: slices 3, 4"` lines.
-    pub fn non_unique_warnings(&self) -> Vec<String> {
+    /// The components whose placement is not unique in some slices
+    /// ([`Warning::NonUnique`]).
+    pub fn non_unique_warnings(&self) -> Vec<Warning> {
         (0..3)
             .filter_map(|c| {
-                let s: Vec<String> = self.slices.iter().filter(|r| r.component == c && r.non_unique).map(|r| r.slice.to_string()).collect();
-                (!s.is_empty()).then(|| format!("{}: the placement is not unique in slices {} (high path_spread: beams along an antisymmetry line of the flow? turn the beams, e.g. by 45°)", ["u", "v", "w"][c], s.join(", ")))
+                let slices: Vec<usize> =
+                    self.slices.iter().filter(|r| r.component == c && r.non_unique).map(|r| r.slice).collect();
+                (!slices.is_empty()).then_some(Warning::NonUnique { component: c, slices })
             })
             .collect()
     }

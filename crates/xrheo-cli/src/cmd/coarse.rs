@@ -4,8 +4,9 @@ use crate::progress::Progress;
 use std::path::PathBuf;
 use std::time::Instant;
 use xrheo_core::coarse::{CoarseAccumulator, default_width};
+use xrheo_core::field::field_image;
+use xrheo_core::io::dump::dump_files;
 use xrheo_core::io::{config, dump, vtk};
-use xrheo_core::pipeline::project::{dump_files, field_image};
 
 /// Arguments of `xrheo coarse-grain`.
 #[derive(clap::Args)]

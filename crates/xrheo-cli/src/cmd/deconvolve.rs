@@ -5,7 +5,6 @@ use crate::progress::Progress;
 use std::path::{Path, PathBuf};
 use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::deconvolve::{DeconvolveSettings, Support};
-use xrheo_core::field::{DataArray, ImageData};
 use xrheo_core::io::{self, StackLocation, config};
 use xrheo_core::pipeline::velocimetry::{Stage, ViewDeconvolution, deconvolve_view};
 
@@ -113,62 +112,55 @@ pub fn settings(
     Ok((c, d, a.lag.unwrap_or(exp.time.lag)))
 }
 
-/// The per-view `.vti`: the window grid as a plane in lab coordinates.
-pub fn view_image(exp: &config::Experiment, vd: &ViewDeconvolution) -> ImageData {
-    let v = &vd.pdfs.view;
-    let g = &exp.grid;
-    let sp = g.spacing();
-    let (ca, ra) = (v.columns.axis().map_or(0, |a| a.index()), v.rows.axis().map_or(1, |a| a.index()));
-    let ba = 3 - ca - ra;
-    let mut dims = g.cells;
-    dims[ba] = 1;
-    let mut origin = std::array::from_fn(|a| g.lower[a] + 0.5 * sp[a]);
-    origin[ba] = 0.5 * (g.lower[ba] + g.upper[ba]);
-    let lookup: std::collections::HashMap<[usize; 2], usize> =
-        vd.pdfs.windows.iter().enumerate().map(|(i, w)| (w.index, i)).collect();
-    let (mut mean, mut std, mut quality, mut noise) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut sampling = Vec::new();
-    for k in 0..dims[2] {
-        for j in 0..dims[1] {
-            for i in 0..dims[0] {
-                let idx = [i, j, k];
-                let w = lookup.get(&[idx[ca], idx[ra]]).copied();
-                let pdf = w.and_then(|w| vd.pdfs.pdfs[w].as_ref());
-                let (m, s) = pdf.map_or(([f64::NAN; 3], [f64::NAN; 3]), |p| (p.mean_velocity(), p.std_velocity()));
-                mean.extend(m);
-                std.extend(s);
-                quality.push(w.map_or(f64::NAN, |w| vd.quality[w]));
-                let se = w.zip(pdf).and_then(|(w, p)| vd.sampling_error[w].map(|e| p.velocity_spread(e)));
-                sampling.extend(se.unwrap_or([f64::NAN; 3]));
-                noise.push(w.map_or(f64::NAN, |w| vd.pixel_noise[w]));
-            }
-        }
-    }
-    ImageData {
-        origin,
-        spacing: sp,
-        dims,
-        arrays: vec![
-            DataArray { name: "mean_velocity".into(), components: 3, values: mean },
-            DataArray { name: "std_velocity".into(), components: 3, values: std },
-            DataArray { name: "quality".into(), components: 1, values: quality },
-            DataArray { name: "pixel_noise".into(), components: 1, values: noise },
-            DataArray { name: "sampling_error".into(), components: 3, values: sampling },
-        ],
-    }
+/// One deconvolution run with its settings decided: what [`execute`] takes, so that the
+/// demo and other callers set numbers, not flags.
+pub struct Job<'a> {
+    /// The experiment file (for messages and the folder its stacks are relative to).
+    pub path: &'a Path,
+    /// The experiment it holds.
+    pub experiment: &'a config::Experiment,
+    /// The PDFs file to write; `<view>.vti` go beside it.
+    pub out: &'a Path,
+    /// Only these views (all when `None`).
+    pub views: Option<&'a [String]>,
+    /// Correlation settings.
+    pub correlation: CorrelationSettings,
+    /// Deconvolution settings.
+    pub deconvolution: DeconvolveSettings,
+    /// Frames between the images of a pair.
+    pub lag: usize,
 }
 
 /// Runs the command.
 pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
-    execute(a, p).map(|_| ())
+    let exp = config::read_experiment(&a.experiment)?;
+    let (correlation, deconvolution, lag) = settings(a, &exp)?;
+    let job = Job {
+        path: &a.experiment,
+        experiment: &exp,
+        out: &a.out,
+        views: a.views.as_deref(),
+        correlation,
+        deconvolution,
+        lag,
+    };
+    let (_, summary) = execute(&job, p)?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({ "command": "deconvolve", "correlation": correlation, "deconvolution": deconvolution, "lag": lag, "views": summary })
+        );
+    }
+    Ok(())
 }
 
-/// Runs the command and returns the experiment and the deconvolved views.
-pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<(config::Experiment, Vec<ViewDeconvolution>)> {
-    let exp = config::read_experiment(&a.experiment)?;
-    let (corr, dec, lag) = settings(a, &exp)?;
-    let base = a.experiment.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let names: Vec<String> = a.views.clone().unwrap_or_else(|| exp.views.iter().map(|v| v.name.clone()).collect());
+/// Deconvolves every view of the job, writes the PDFs file and the `<view>.vti` images,
+/// and returns the views with one JSON summary per view.
+pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution>, Vec<serde_json::Value>)> {
+    let (exp, corr, dec, lag) = (job.experiment, &job.correlation, &job.deconvolution, job.lag);
+    let base = job.path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let names: Vec<String> =
+        job.views.map(<[String]>::to_vec).unwrap_or_else(|| exp.views.iter().map(|v| v.name.clone()).collect());
     let mut done = Vec::new();
     let mut summary = Vec::new();
     for name in &names {
@@ -176,7 +168,7 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<(config::Experiment, Ve
         let spec = view
             .stack
             .as_deref()
-            .ok_or_else(|| xrheo_core::Error::file(&a.experiment, format!("view `{name}` has no `stack`")))?;
+            .ok_or_else(|| xrheo_core::Error::file(job.path, format!("view `{name}` has no `stack`")))?;
         let mut src = io::open_stack(&StackLocation::parse(spec, &base))?;
         let bars = [
             p.bar(src.len() as u64, &format!("{name}: mean")),
@@ -188,11 +180,9 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<(config::Experiment, Ve
             b.set_length(t as u64);
             b.set_position(d as u64);
         };
-        let vd = deconvolve_view(src.as_mut(), view, &exp.grid, exp.time.dt, lag, &corr, &dec, &cb)?;
+        let vd = deconvolve_view(src.as_mut(), view, &exp.grid, exp.time.dt, lag, corr, dec, &cb)?;
         bars.iter().for_each(|b| b.finish_and_clear());
-        for w in &vd.warnings {
-            eprintln!("warning: {w}");
-        }
+        crate::advice::print(&vd.warnings);
         let usable = vd.pdfs.pdfs.iter().filter(|p| p.is_some()).count();
         let noise =
             vd.median_pixel_noise().map_or(String::new(), |n| format!(", pixel noise {:.1} % of A(0)", 100.0 * n));
@@ -214,21 +204,18 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<(config::Experiment, Ve
             "pixel_noise_median": vd.median_pixel_noise(),
             "sampling_error_px_rms": vd.sampling_error_rms().map(|e| e.0),
             "seconds": { "mean": vd.seconds[0], "correlate": vd.seconds[1], "deconvolve": vd.seconds[2] },
-            "warnings": vd.warnings,
+            "warnings": crate::advice::json(&vd.warnings),
         }));
         done.push(vd);
     }
-    io::pdfs::write_pdfs(&a.out, &exp, &done)?;
-    let dir = a.out.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    io::pdfs::write_pdfs(job.out, exp, &done)?;
+    let dir = job.out.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     for vd in &done {
-        io::vtk::write_vti(&dir.join(format!("{}.vti", vd.pdfs.view.name)), &view_image(&exp, vd))?;
+        io::vtk::write_vti(
+            &dir.join(format!("{}.vti", vd.pdfs.view.name)),
+            &xrheo_core::io::images::view_image(&exp.grid, vd),
+        )?;
     }
-    p.say(&format!("wrote {} and {} view field(s)", a.out.display(), done.len()));
-    if a.json {
-        println!(
-            "{}",
-            serde_json::json!({ "command": "deconvolve", "correlation": corr, "deconvolution": dec, "lag": lag, "views": summary })
-        );
-    }
-    Ok((exp, done))
+    p.say(&format!("wrote {} and {} view field(s)", job.out.display(), done.len()));
+    Ok((done, summary))
 }

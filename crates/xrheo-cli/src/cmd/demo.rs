@@ -13,18 +13,21 @@ use crate::progress::Progress;
 use ndarray::{Array2, s};
 use std::path::PathBuf;
 use std::time::Instant;
+use xrheo_core::compare::MomentErrors;
+use xrheo_core::correlate::CorrelationSettings;
+use xrheo_core::field::field_image;
 use xrheo_core::field::rms_difference;
 use xrheo_core::geom::{Grid, View};
-use xrheo_core::io::config::SceneFile;
+use xrheo_core::io::config::{self, SceneFile};
 use xrheo_core::io::picture::{Panel, panels_png};
 use xrheo_core::io::vtk::write_vti;
 use xrheo_core::matching::MatchSettings;
 use xrheo_core::particle::Shape;
-use xrheo_core::pipeline::project::field_image;
-use xrheo_core::pipeline::truth::exact_view_pdfs;
 use xrheo_core::project::ProjectionSettings;
 use xrheo_core::rheography::reconstruct;
-use xrheo_core::scene::{Container, Flow, Grains, Orientation, SceneSpec, truth_field};
+use xrheo_core::stack::Normalisation;
+use xrheo_core::synthetic::exact_view_pdfs;
+use xrheo_core::synthetic::{Container, Flow, Grains, Orientation, SceneSpec, truth_field};
 
 /// Arguments of `xrheo demo`.
 #[derive(clap::Args)]
@@ -46,40 +49,6 @@ fn slice(a: &ndarray::Array4<f64>, k: usize, c: usize) -> Array2<f64> {
     let v = a.slice(s![.., .., k, c]);
     let (nx, ny) = v.dim();
     Array2::from_shape_fn((ny, nx), |(r, col)| v[[col, ny - 1 - r]])
-}
-
-/// Per-window errors of the PDFs' moments in pixels per lag against a truth PDF, over both
-/// image axes or only `axis` (0 rows, 1 columns): `[mean, standard deviation]` sums of
-/// squares, worst values and the count.
-#[derive(Default)]
-struct PixelErrors {
-    sq: [f64; 2],
-    worst: [f64; 2],
-    n: usize,
-    axis: Option<usize>,
-}
-
-impl PixelErrors {
-    /// Errors along image axis `axis` only.
-    fn along(axis: usize) -> Self {
-        PixelErrors { axis: Some(axis), ..Default::default() }
-    }
-    /// Adds `pdf`'s moments against `truth`'s (same support and axes).
-    fn add(&mut self, pdf: &xrheo_core::pdf::Pdf, truth: &Array2<f64>) {
-        let t = xrheo_core::pdf::Pdf { f: truth.clone(), ..pdf.clone() }.moments_px();
-        let axes = pdf.moments_px().into_iter().zip(t).enumerate();
-        for (_, (a, b)) in axes.filter(|(k, _)| self.axis.is_none_or(|x| x == *k)) {
-            for (k, e) in [(a.0 - b.0).abs(), (a.1 - b.1).abs()].into_iter().enumerate() {
-                self.sq[k] += e * e;
-                self.worst[k] = self.worst[k].max(e);
-            }
-            self.n += 1;
-        }
-    }
-    /// RMS of moment `k` (0 mean, 1 standard deviation).
-    fn rms(&self, k: usize) -> f64 {
-        (self.sq[k] / self.n.max(1) as f64).sqrt()
-    }
 }
 
 /// Runs the demo.
@@ -114,7 +83,10 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         let (e, cells) = rms_difference(&rec.velocity, &truth, 2);
         let warn = rec.non_unique_warnings();
         let secs = t0.elapsed().as_secs_f64();
-        write_vti(&a.out.join(format!("antisymmetric_{phi0:.0}deg.vti")), &matching::velocity_image(&grid, &rec))?;
+        write_vti(
+            &a.out.join(format!("antisymmetric_{phi0:.0}deg.vti")),
+            &xrheo_core::io::images::velocity_image(&grid, &rec),
+        )?;
         write_vti(
             &a.out.join(format!("antisymmetric_{phi0:.0}deg_truth.vti")),
             &field_image(&grid, vec![("velocity", &truth)]),
@@ -132,7 +104,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
             e / u_max,
             if warn.is_empty() { "silent" } else { "fires" }
         ));
-        case_a.push(serde_json::json!({ "beams_deg": phi0, "rms_w_over_umax": e / u_max, "cells": cells, "non_unique_warnings": warn, "seconds": secs }));
+        case_a.push(serde_json::json!({ "beams_deg": phi0, "rms_w_over_umax": e / u_max, "cells": cells, "non_unique_warnings": crate::advice::json(&warn), "seconds": secs }));
     }
     let panels: Vec<Panel> = wslices.iter().map(|(t, v)| Panel { title: t, values: v }).collect();
     panels_png(
@@ -192,51 +164,50 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     project::render_scene(&sf, &dir, project::Format::Tiff, p)?;
     let t_project = t0.elapsed().as_secs_f64();
     // The projection's accuracy: the solid each view's first frame shows against the grains'.
-    let first = xrheo_core::scene::pack(&sf.scene)?;
+    let first = xrheo_core::synthetic::pack(&sf.scene)?;
     let mut volume_error = 0.0f64;
     for v in &sf.views {
         let img = xrheo_core::project::radiograph(&first, v, &sf.projection)?;
-        let e =
-            xrheo_core::pipeline::project::projected_volume_error(img.view(), sf.projection.i0, v.pixel_size, &first);
+        let e = xrheo_core::synthetic::projected_volume_error(img.view(), sf.projection.i0, v.pixel_size, &first);
         volume_error = volume_error.max(e.abs());
     }
     let exp_path = dir.join("experiment.toml");
-    let dargs = deconvolve::Args {
-        experiment: exp_path.clone(),
-        out: dir.join("pdfs.h5"),
-        window: Some(60),
-        pairs: Some(20),
-        lag: None,
+    let exp = config::read_experiment(&exp_path)?;
+    let corr = CorrelationSettings {
+        window: 60,
+        pairs: 20,
         max_shift: Some(24),
-        alpha: None,
-        solver: None,
-        support: None,
-        highpass: None,
-        pixel_noise: None,
-        symmetric: None,
-        sampling_error: None,
         // Eq. 3.7's mean-intensity normalisation. Flat-field `log` keeps what does not move
         // over the stack: slow grains near the axis then correlate at zero shift, and the
         // matched rotation came out at m/m_RBM 0.448 (against 0.729 with this).
-        normalisation: Some(super::choice::NormalisationArg::MeanIntensity),
+        normalisation: Normalisation::MeanIntensity,
+        ..exp.correlation.unwrap_or_default()
+    };
+    corr.validate()?;
+    let pdfs = dir.join("pdfs.h5");
+    let job = deconvolve::Job {
+        path: &exp_path,
+        experiment: &exp,
+        out: &pdfs,
         views: None,
-        json: false,
+        correlation: corr,
+        deconvolution: exp.deconvolution.unwrap_or_default(),
+        lag: exp.time.lag,
     };
     let t0 = Instant::now();
-    let (exp, dec) = deconvolve::execute(&dargs, p)?;
-    let (corr, _, _) = deconvolve::settings(&dargs, &exp)?;
+    let (dec, _) = deconvolve::execute(&job, p)?;
     let t_dec = t0.elapsed().as_secs_f64();
-    let margs = matching::Args {
-        experiment: exp_path,
-        pdfs: dir.join("pdfs.h5"),
-        out: dir.join("velocity.vti"),
-        paths: Some(set.paths),
-        best: None,
-        seed: None,
-        json: false,
+    let matching = MatchSettings { paths: set.paths, ..exp.matching.unwrap_or_default() };
+    matching.validate()?;
+    let job = matching::Job {
+        path: &exp_path,
+        experiment: &exp,
+        pdfs: &pdfs,
+        out: &dir.join("velocity.vti"),
+        settings: matching,
     };
     let t0 = Instant::now();
-    let rec = matching::execute(&margs, p)?;
+    let (rec, _) = matching::execute(&job, p)?;
     let t_match = t0.elapsed().as_secs_f64();
     let mask = sf.scene.container.mask();
     let truth = truth_field(&sf.scene, &sf.grid, Some(&mask));
@@ -249,35 +220,9 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     // correlations can see); the difference between the two is the packing's sampling. In
     // pixels per lag too, against the grains, where the accuracy bar stands (0.05 px mean,
     // 0.1 px standard deviation per window and image axis).
-    let mut px = PixelErrors::default();
-    let (pdf_mean_err, pdf_grain_err) = {
-        let (mut s, mut g, mut k) = (0.0, 0.0, 0usize);
-        for d in &dec {
-            let lag = d.pdfs.pdfs.iter().flatten().map(|q| q.lag).next().unwrap_or(1);
-            let lag_time = lag as f64 * sf.scene.dt;
-            // A support that holds the fastest motion over one lag, plus 2 px.
-            let m = (vmax * lag_time / ps).ceil() as usize + 2;
-            let starts = xrheo_core::correlate::pair_starts(sf.scene.frames, lag, corr.pairs)?;
-            let frames = xrheo_core::correlate::window_frames(&starts, lag, corr.symmetric);
-            let centers: Vec<_> = d.pdfs.windows.iter().map(|w| w.center).collect();
-            let grains = xrheo_core::scene::grain_pdfs(&sf.scene, &d.pdfs.view, &centers, 60.0, m, lag_time, &frames)?;
-            for ((w, pdf), gf) in d.pdfs.windows.iter().zip(&d.pdfs.pdfs).zip(grains) {
-                if let Some(pdf) = pdf {
-                    let ex = xrheo_core::scene::exact_pdf(&sf.scene, &d.pdfs.view, w.center, 60.0, m, lag_time);
-                    let a1 = pdf.mean_velocity();
-                    let sq = |f: &Array2<f64>| {
-                        let b1 = xrheo_core::pdf::Pdf { f: f.clone(), ..pdf.clone() }.mean_velocity();
-                        (0..3).map(|i| (a1[i] - b1[i]).powi(2)).sum::<f64>()
-                    };
-                    s += sq(&ex);
-                    g += sq(&gf);
-                    k += 1;
-                    px.add(pdf, &gf);
-                }
-            }
-        }
-        ((s / k.max(1) as f64).sqrt() / vmax, (g / k.max(1) as f64).sqrt() / vmax)
-    };
+    let views: Vec<_> = dec.iter().map(|d| d.pdfs.clone()).collect();
+    let we = xrheo_core::synthetic::window_errors(&sf.scene, &views, corr.pairs, corr.symmetric, 60.0)?;
+    let (px, pdf_mean_err, pdf_grain_err) = (we.px, we.mean_vs_exact, we.mean_vs_grains);
     // The sampling error the deconvolution estimates from the halves of the pairs, against
     // the mean error measured above (both RMS over windows and image axes, px per lag).
     let (se_sum, se_n) = dec
@@ -357,7 +302,12 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
             ""
         }
     ));
-    let warnings: Vec<String> = dec.iter().flat_map(|d| d.warnings.clone()).chain(rec.non_unique_warnings()).collect();
+    let warnings: Vec<String> = dec
+        .iter()
+        .flat_map(|d| d.warnings.clone())
+        .chain(rec.non_unique_warnings())
+        .map(|w| crate::advice::line(&w))
+        .collect();
     if !warnings.is_empty() {
         md.push_str("Warnings raised:\n\n");
         for w in &warnings {
@@ -398,8 +348,8 @@ fn pairs_demo(
 ) -> anyhow::Result<()> {
     use xrheo_core::correlate::CorrelationSettings;
     use xrheo_core::deconvolve::{DeconvolveSettings, Support};
-    use xrheo_core::pipeline::ensemble::Ensemble;
     use xrheo_core::pipeline::velocimetry::deconvolve_view;
+    use xrheo_core::synthetic::Ensemble;
     // The layered-shear case, as `tests/velocimetry.rs` runs it; pair k packed with seed 1000 + k.
     let scene = SceneSpec { seed: 1000, frames: 2, ..SceneSpec::layered_shear(8.0, 2) };
     let (ps, dt) = (1.0 / 15.0, scene.dt);
@@ -443,7 +393,7 @@ fn pairs_demo(
         let truth = ens.truth(&v, &centers, 180.0, 12, corr.symmetric);
         // The motion is along the columns (the bar's axis); along the rows the truth is a
         // single bin, which α = 0.01 widens to the regulariser's own width.
-        let (mut px, mut rows) = (PixelErrors::along(1), PixelErrors::along(0));
+        let (mut px, mut rows) = (MomentErrors::along(1), MomentErrors::along(0));
         for (pdf, t) in r.pdfs.pdfs.iter().zip(&truth) {
             match pdf {
                 Some(pdf) => {
@@ -496,8 +446,8 @@ fn fabric_demo(
     report: &mut serde_json::Map<String, serde_json::Value>,
 ) -> anyhow::Result<()> {
     use xrheo_core::io::{config, tiff};
-    use xrheo_core::pipeline::fabric::{angle_errors, director_field, slab_radiographs, slab_view, truth_angles};
     use xrheo_core::stack::FrameSource;
+    use xrheo_core::synthetic::{angle_errors, director_field, slab_radiographs, slab_view, truth_angles};
     let dir = a.out.join("fabric");
     super::ensure_dir(&dir)?;
     let frames = if a.quick { 16 } else { 256 };
@@ -525,13 +475,9 @@ fn fabric_demo(
         let args = fabric::Args {
             stack: stack.display().to_string(),
             out: dir.join(format!("{name}_{n}.vti")),
-            patch: None,
-            overlap: None,
-            frames: None,
             png: Some(dir.join(format!("{name}_{n}.png"))),
             view: Some(format!("{}:z", dir.join("experiment.toml").display())),
-            per_frame: None,
-            json: false,
+            ..Default::default()
         };
         let t0 = Instant::now();
         let field = fabric::execute(&args, p)?;

@@ -5,11 +5,12 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use xrheo_core::fabric::{FabricField, FabricSettings, fabric_stack};
 use xrheo_core::geom::View;
+use xrheo_core::io::images::fabric_image_data;
 use xrheo_core::io::{self, StackLocation, config};
-use xrheo_core::pipeline::fabric::fabric_image_data;
 
-/// Arguments of `xrheo fabric`.
-#[derive(clap::Args)]
+/// Arguments of `xrheo fabric` (`Default`: every flag left out, so a caller such as the
+/// demo names only what it sets).
+#[derive(clap::Args, Default)]
 pub struct Args {
     /// The stack: a multi-page TIFF, a folder of TIFFs, or `file.h5:/dataset`.
     pub stack: String,
@@ -84,26 +85,8 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<FabricField> {
         io::hdf5::write_fabric_frames(path, t, field.frames.start, field.grid.patch, field.grid.step)?;
     }
     let s = field.summary();
-    let mut warnings = Vec::new();
-    if s.undetermined > 0 {
-        warnings.push(format!(
-            "{} of {} patches are flat in every frame (no texture): left undetermined (NaN)",
-            s.undetermined, s.patches
-        ));
-    }
-    if 2 * s.below_noise_floor > s.patches - s.undetermined {
-        warnings.push(format!(
-            "{} of {} patches show less order than one frame of white noise ({:.3}): the texture is too fine or \
-             too weak for {} px patches, or the grains are not aligned; average more frames or enlarge --patch",
-            s.below_noise_floor,
-            s.patches - s.undetermined,
-            s.noise_floor,
-            set.patch
-        ));
-    }
-    for w in &warnings {
-        eprintln!("warning: {w}");
-    }
+    let warnings = s.warnings(set.patch);
+    crate::advice::print(&warnings);
     if let Some(png) = &a.png {
         let order = field.order();
         let top = order.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max);
@@ -131,7 +114,7 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<FabricField> {
             serde_json::json!({
                 "command": "fabric", "stack": src.name(), "fabric": set,
                 "frames": [field.frames.start, field.frames.end],
-                "grid": field.grid, "summary": s, "seconds": seconds, "warnings": warnings,
+                "grid": field.grid, "summary": s, "seconds": seconds, "warnings": crate::advice::json(&warnings),
             })
         );
     }

@@ -1,10 +1,9 @@
 //! `xrheo match`: PDFs of two or three views → the 3-D velocity field (`velocity.vti`).
 
 use crate::progress::Progress;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use xrheo_core::io::{self, config};
 use xrheo_core::matching::MatchSettings;
-use xrheo_core::pipeline::project::field_image;
 use xrheo_core::rheography::{Reconstruction, reconstruct};
 
 /// Arguments of `xrheo match`.
@@ -49,53 +48,26 @@ pub fn settings(a: &Args, exp: &config::Experiment) -> anyhow::Result<MatchSetti
     Ok(m)
 }
 
-/// The `velocity.vti` image of a reconstruction.
-pub fn velocity_image(grid: &xrheo_core::geom::Grid, r: &Reconstruction) -> xrheo_core::field::ImageData {
-    field_image(
-        grid,
-        vec![("velocity", &r.velocity), ("matching_error", &r.matching_error), ("path_spread", &r.path_spread)],
-    )
+/// One matching run with its settings decided: what [`execute`] takes.
+pub struct Job<'a> {
+    /// The experiment file (for messages).
+    pub path: &'a Path,
+    /// The experiment it holds.
+    pub experiment: &'a config::Experiment,
+    /// The PDFs file written by `xrheo deconvolve`.
+    pub pdfs: &'a Path,
+    /// The velocity field to write.
+    pub out: &'a Path,
+    /// Matching settings.
+    pub settings: MatchSettings,
 }
 
 /// Runs the command.
 pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
-    execute(a, p).map(|_| ())
-}
-
-/// Runs the command and returns the reconstruction.
-pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<Reconstruction> {
     let exp = config::read_experiment(&a.experiment)?;
     let set = settings(a, &exp)?;
-    let (pexp, views) = io::pdfs::read_pdfs(&a.pdfs)?;
-    if pexp.grid != exp.grid || pexp.mask != exp.mask {
-        return Err(xrheo_core::Error::file(
-            &a.pdfs,
-            format!(
-                "made for another experiment: its grid {:?} / mask {:?} differ from {}'s",
-                pexp.grid,
-                pexp.mask,
-                a.experiment.display()
-            ),
-        )
-        .into());
-    }
-    let t0 = std::time::Instant::now();
-    let total: usize = exp.grid.cells.iter().sum();
-    let bar = p.bar(total as u64, "slices");
-    let rec = reconstruct(&exp.grid, exp.mask.as_ref(), &views, &set, &|d, t| {
-        bar.set_length(t as u64);
-        bar.set_position(d as u64);
-    })?;
-    bar.finish_and_clear();
-    for n in &rec.notes {
-        p.say(&format!("note: {n}"));
-    }
-    for w in rec.non_unique_warnings() {
-        eprintln!("warning: {w}");
-    }
-    io::vtk::write_vti(&a.out, &velocity_image(&exp.grid, &rec))?;
-    let secs = t0.elapsed().as_secs_f64();
-    p.say(&format!("wrote {} in {secs:.1} s", a.out.display()));
+    let job = Job { path: &a.experiment, experiment: &exp, pdfs: &a.pdfs, out: &a.out, settings: set };
+    let (rec, secs) = execute(&job, p)?;
     if a.json {
         let per: Vec<_> = (0..3)
             .filter(|&c| rec.matched[c])
@@ -107,8 +79,43 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<Reconstruction> {
             .collect();
         println!(
             "{}",
-            serde_json::json!({ "command": "match", "settings": set, "seconds": secs, "components": per, "notes": rec.notes, "warnings": rec.non_unique_warnings() })
+            serde_json::json!({ "command": "match", "settings": set, "seconds": secs, "components": per, "notes": rec.notes, "warnings": crate::advice::json(&rec.non_unique_warnings()) })
         );
     }
-    Ok(rec)
+    Ok(())
+}
+
+/// Matches the job's PDFs, writes the velocity field and returns the reconstruction and
+/// the seconds the matching took.
+pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Reconstruction, f64)> {
+    let (exp, set) = (job.experiment, &job.settings);
+    let (pexp, views) = io::pdfs::read_pdfs(job.pdfs)?;
+    if pexp.grid != exp.grid || pexp.mask != exp.mask {
+        return Err(xrheo_core::Error::file(
+            job.pdfs,
+            format!(
+                "made for another experiment: its grid {:?} / mask {:?} differ from {}'s",
+                pexp.grid,
+                pexp.mask,
+                job.path.display()
+            ),
+        )
+        .into());
+    }
+    let t0 = std::time::Instant::now();
+    let total: usize = exp.grid.cells.iter().sum();
+    let bar = p.bar(total as u64, "slices");
+    let rec = reconstruct(&exp.grid, exp.mask.as_ref(), &views, set, &|d, t| {
+        bar.set_length(t as u64);
+        bar.set_position(d as u64);
+    })?;
+    bar.finish_and_clear();
+    for n in &rec.notes {
+        p.say(&format!("note: {n}"));
+    }
+    crate::advice::print(&rec.non_unique_warnings());
+    io::vtk::write_vti(job.out, &xrheo_core::io::images::velocity_image(&exp.grid, &rec))?;
+    let secs = t0.elapsed().as_secs_f64();
+    p.say(&format!("wrote {} in {secs:.1} s", job.out.display()));
+    Ok((rec, secs))
 }

@@ -118,16 +118,16 @@ fn write_view(
 }
 
 pub fn render_scene(sf: &config::SceneFile, out: &Path, format: Format, p: &Progress) -> anyhow::Result<Summary> {
-    let particles = xrheo_core::scene::pack(&sf.scene)?;
+    let particles = xrheo_core::synthetic::pack(&sf.scene)?;
     let mut exp = sf.experiment();
     for view in exp.views.iter_mut() {
         let bar = p.bar(sf.scene.frames as u64, &format!("view {}", view.name));
-        let frames = pp::scene_frames(sf, &particles, view).inspect(|_| bar.inc(1));
+        let frames = pp::scene_frames(&sf.scene, &sf.projection, &particles, view).inspect(|_| bar.inc(1));
         let name = write_view(out, view, format, sf.scene.frames, frames)?;
         bar.finish_and_clear();
         view.stack = Some(name);
     }
-    let truth = pp::truth_image(sf);
+    let truth = xrheo_core::io::images::truth_image(sf);
     xrheo_core::io::vtk::write_vti(&out.join("truth.vti"), &truth)?;
     config::write_toml(&out.join("experiment.toml"), &exp)?;
     Ok(Summary { frames: sf.scene.frames, views: exp.views.len() })
@@ -164,8 +164,8 @@ fn render_dumps(pattern: &str, views_path: &Path, a: &Args, p: &Progress) -> any
     for v in &vf.views {
         v.validate().map_err(|e| xrheo_core::Error::file(views_path, e.to_string()))?;
     }
-    let files = pp::dump_files(pattern)?;
-    let frames = pp::read_dump_frames(&files, a.mu)?;
+    let files = xrheo_core::io::dump::dump_files(pattern)?;
+    let frames = xrheo_core::io::dump::read_dump_frames(&files, a.mu)?;
     let mut views = vf.views.clone();
     for view in views.iter_mut() {
         let bar = p.bar(frames.len() as u64, &format!("view {}", view.name));

@@ -13,7 +13,7 @@
 use crate::error::{Error, Result};
 use crate::geom::{Grid, Mask, View};
 use crate::project::ProjectionSettings;
-use crate::scene::SceneSpec;
+use crate::synthetic::SceneSpec;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -330,17 +330,17 @@ mod tests {
         assert_eq!(p, ProjectionSettings { photons: Some(1000.0), ..Default::default() });
         let s = scene("");
         assert_eq!((s.lag, s.scene.seed, s.projection), (1, 1, ProjectionSettings::default()));
-        assert_eq!(s.scene.grains.orientation, crate::scene::Orientation::Random);
+        assert_eq!(s.scene.grains.orientation, crate::synthetic::Orientation::Random);
         assert!(s.scene.flows.is_empty());
         assert!(s.mask.is_none());
         assert_eq!(s.experiment().mask, Some(s.scene.container.mask()), "the mask defaults to the container");
-        let crate::scene::Container::Cylinder { center, .. } = s.scene.container else { panic!("cylinder") };
+        let crate::synthetic::Container::Cylinder { center, .. } = s.scene.container else { panic!("cylinder") };
         assert_eq!(center, [0.0, 0.0]);
     }
 
     #[test]
     fn optional_flow_and_orientation_keys_default_to_zero() {
-        use crate::scene::{Flow, Orientation};
+        use crate::synthetic::{Flow, Orientation};
         let s = scene(
             "[[scene.flows]]\nkind = \"antisymmetric\"\nu_max = 1.0\nradius = 20.0\n\
              [[scene.flows]]\nkind = \"rotation\"\nomega = 0.1\n\

@@ -6,7 +6,7 @@
 
 use crate::error::{Error, Result};
 use crate::particle::{IDENTITY, Particle, Shape};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// One timestep of a dump.
 #[derive(Debug, Clone, PartialEq)]
@@ -166,6 +166,34 @@ pub fn parse_dump(text: &str, path: &Path, mu: f64) -> Result<Vec<DumpFrame>> {
         return Err(Error::file(path, "no timesteps: expected `ITEM: TIMESTEP`"));
     }
     Ok(frames)
+}
+
+/// The dump files matching a glob, in natural order.
+///
+/// # Errors
+/// [`Error::Invalid`] for a bad pattern or no match.
+pub fn dump_files(pattern: &str) -> Result<Vec<PathBuf>> {
+    let paths = glob::glob(pattern).map_err(|e| Error::invalid("dump", format!("`{pattern}`: {e}")))?;
+    let mut files: Vec<PathBuf> = paths.filter_map(|p| p.ok()).filter(|p| p.is_file()).collect();
+    files.sort_by(|a, b| crate::io::natural_cmp(&a.to_string_lossy(), &b.to_string_lossy()));
+    if files.is_empty() {
+        return Err(Error::invalid("dump", format!("no file matches `{pattern}`")));
+    }
+    Ok(files)
+}
+
+/// Every timestep of the dump files, in order, as particle lists with attenuation `mu`.
+///
+/// # Errors
+/// The first malformed line, naming its file and line.
+pub fn read_dump_frames(files: &[PathBuf], mu: f64) -> Result<Vec<Vec<Particle>>> {
+    let mut out = Vec::new();
+    for f in files {
+        for fr in read_dump(Path::new(f), mu)? {
+            out.push(fr.particles);
+        }
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

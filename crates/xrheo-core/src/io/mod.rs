@@ -8,6 +8,7 @@ pub mod config;
 pub mod dump;
 #[cfg(feature = "hdf5")]
 pub mod hdf5;
+pub mod images;
 #[cfg(feature = "hdf5")]
 pub mod pdfs;
 #[cfg(feature = "plot")]

@@ -3,8 +3,5 @@
 //! Each submodule wires the numerics of one stage to its inputs (scenes, stacks,
 //! experiments) without any file format or terminal concern.
 
-pub mod ensemble;
-pub mod fabric;
 pub mod project;
-pub mod truth;
 pub mod velocimetry;

@@ -8,6 +8,7 @@ use crate::geom::{Grid, View};
 use crate::pdf::Pdf;
 use crate::rheography::ViewPdfs;
 use crate::stack::{FrameSource, Normalised};
+use crate::warning::{Warning, Windows};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -67,8 +68,8 @@ pub struct ViewDeconvolution {
     /// Per-window probability on the support edge above the warning level, but well below
     /// the peak: a tail or noise fitted at the largest shifts, not a pile-up.
     pub edge_tail: Vec<bool>,
-    /// Warnings for the user, one line each.
-    pub warnings: Vec<String>,
+    /// What the user should know of this view ([`Warning`]).
+    pub warnings: Vec<Warning>,
     /// Seconds spent normalising (the temporal-mean pass), correlating, deconvolving.
     pub seconds: [f64; 3],
 }
@@ -210,58 +211,37 @@ pub fn deconvolve_view(
         flags.push(flag);
     }
     let mut warnings = Vec::new();
-    let list = |pred: &dyn Fn(usize) -> bool| -> (usize, String) {
-        let idx: Vec<String> = (0..n).filter(|&i| pred(i)).map(|i| format!("{:?}", windows[i].index)).collect();
-        let shown = idx.iter().take(8).cloned().collect::<Vec<_>>().join(" ");
-        (idx.len(), if idx.len() > 8 { format!("{shown} …") } else { shown })
-    };
-    let (k, w) = list(&|i| flags[i] == Some(Flag::LowQuality));
-    if k > 0 {
-        warnings.push(format!("view {}: {k} of {n} windows excluded as texture-poor (correlation peak < {:.2}): {w}; use larger windows, more pairs, or finer pixels", view.name, corr.min_quality));
+    let list = |pred: &dyn Fn(usize) -> bool| Windows((0..n).filter(|&i| pred(i)).map(|i| windows[i].index).collect());
+    let vname = || view.name.clone();
+    let w = list(&|i| flags[i] == Some(Flag::LowQuality));
+    if !w.is_empty() {
+        warnings.push(Warning::TexturePoor { view: vname(), windows: w, total: n, min_quality: corr.min_quality });
     }
-    let (k, w) = list(&|i| flags[i] == Some(Flag::Flat));
-    if k > 0 {
-        warnings.push(format!(
-            "view {}: {k} of {n} windows excluded as flat (no texture, e.g. outside the sample): {w}",
-            view.name
-        ));
+    let w = list(&|i| flags[i] == Some(Flag::Flat));
+    if !w.is_empty() {
+        warnings.push(Warning::Flat { view: vname(), windows: w, total: n });
     }
-    let (k, w) = list(&|i| flags[i] == Some(Flag::OutsideImage));
-    if k > 0 {
-        warnings.push(format!("view {}: {k} of {n} windows excluded: less than half inside the image: {w}", view.name));
+    let w = list(&|i| flags[i] == Some(Flag::OutsideImage));
+    if !w.is_empty() {
+        warnings.push(Warning::OutsideImage { view: vname(), windows: w, total: n });
     }
-    let (k, w) = list(&|i| flags[i] == Some(Flag::NotConverged));
-    if k > 0 {
-        warnings.push(format!(
-            "view {}: {k} windows whose deconvolution did not converge: {w}; they are excluded — use a larger --alpha (convergence slows as α falls), raise `max_iter` in [deconvolution], or --solver clarabel",
-            view.name
-        ));
+    let w = list(&|i| flags[i] == Some(Flag::NotConverged));
+    if !w.is_empty() {
+        warnings.push(Warning::NotConverged { view: vname(), windows: w });
     }
     let still = STATIC_WARNING.max(3.0 / corr.pairs.max(1) as f64);
-    let (k, w) = list(&|i| flags[i].is_none() && corrs[i].static_fraction.is_some_and(|f| f > still));
-    if k > 0 {
-        warnings.push(format!(
-            "view {}: {k} windows hold texture that does not move over the stack (static fraction > {still:.2}): {w}; static structure (walls, the sample's edge, detector defects) correlates at zero shift and biases their PDFs towards 0 — use `mean-intensity` normalisation, which removes it, or keep windows off edges (grains slower than the stack is long also trip this)",
-            view.name
-        ));
+    let w = list(&|i| flags[i].is_none() && corrs[i].static_fraction.is_some_and(|f| f > still));
+    if !w.is_empty() {
+        warnings.push(Warning::StaticTexture { view: vname(), windows: w, threshold: still });
     }
-    let (k, w) = list(&|i| edge[i]);
-    if k > 0 {
-        let m = results.iter().flatten().map(|d| d.support[0].max(d.support[1])).max().unwrap_or(0);
-        warnings.push(format!(
-            "view {}: {k} windows pile probability on the PDF support edge (motion beyond the support, M ≤ {m} px): {w}; use a smaller --lag or a larger --support (e.g. {})",
-            view.name,
-            2 * m.max(1)
-        ));
+    let w = list(&|i| edge[i]);
+    if !w.is_empty() {
+        let support = results.iter().flatten().map(|d| d.support[0].max(d.support[1])).max().unwrap_or(0);
+        warnings.push(Warning::EdgePileUp { view: vname(), windows: w, support });
     }
-    let (k, w) = list(&|i| edge_tail[i]);
-    if k > 0 {
-        warnings.push(format!(
-            "view {}: {k} windows hold more than {:.0} % of their probability on the PDF support edge, but below {:.0} % of the PDF's peak: {w}; a tail or noise fitted at the largest shifts, not motion beyond the support (that piles up to the peak's height) — read their tails with care; a larger --support does not sharpen them",
-            view.name,
-            100.0 * dec.edge_mass,
-            100.0 * PILE_UP
-        ));
+    let w = list(&|i| edge_tail[i]);
+    if !w.is_empty() {
+        warnings.push(Warning::EdgeTail { view: vname(), windows: w, edge_mass: dec.edge_mass, pile_up: PILE_UP });
     }
     let mut vd = ViewDeconvolution {
         pdfs: ViewPdfs { view: view.clone(), windows, pdfs },
@@ -281,10 +261,14 @@ pub fn deconvolve_view(
     {
         // 1/√pairs: the pairs that would bring the RMS down to the warning level.
         let needed = (corr.pairs as f64 * (rms / SAMPLING_WARNING).powi(2)).ceil();
-        vd.warnings.push(format!(
-            "view {}: the per-window mean displacements carry a sampling error of about {rms:.2} px per lag (RMS over {k} windows, from the two halves of the {} pairs): the sampled cross terms between grains, which averaging over decorrelated pairs lowers as 1/√pairs — about {needed} pairs for {SAMPLING_WARNING} px, spread over a stack long enough for the grains to rearrange between them (pairs that share a configuration do not count); larger windows or finer pixels help too",
-            view.name, corr.pairs
-        ));
+        vd.warnings.push(Warning::SamplingError {
+            view: view.name.clone(),
+            rms,
+            windows: k,
+            pairs: corr.pairs,
+            level: SAMPLING_WARNING,
+            needed,
+        });
     }
     Ok(vd)
 }

@@ -12,8 +12,8 @@ use crate::error::Result;
 use crate::geom::View;
 use crate::particle::Particle;
 use crate::project::{ProjectionSettings, radiograph};
-use crate::scene::{SceneSpec, advance, grain_pdfs_from, pack};
 use crate::stack::FnSource;
+use crate::synthetic::{SceneSpec, advance, grain_pdfs_from, pack};
 use ndarray::Array2;
 use rayon::prelude::*;
 
@@ -80,7 +80,7 @@ impl Ensemble {
         })
     }
 
-    /// The grains' PDFs ([`crate::scene::grain_pdfs`]) of windows `window` pixels square
+    /// The grains' PDFs ([`crate::synthetic::grain_pdfs`]) of windows `window` pixels square
     /// around `centers`, averaged over the pairs: the truth the deconvolution of
     /// [`Ensemble::stack`] can reach. `symmetric` as in
     /// [`crate::correlate::CorrelationSettings::symmetric`].
@@ -116,8 +116,8 @@ mod tests {
     use super::*;
     use crate::geom::Axis;
     use crate::particle::Shape;
-    use crate::scene::{Container, Flow, Grains, Orientation, grain_pdfs};
     use crate::stack::FrameSource;
+    use crate::synthetic::{Container, Flow, Grains, Orientation, grain_pdfs};
 
     #[test]
     fn the_stack_reads_one_packing_per_pair_and_the_truth_averages_them() {

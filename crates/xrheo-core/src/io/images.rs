@@ -1,94 +1,75 @@
-//! Fabric against a known truth: radiographs of still slabs of aligned grains with a
-//! prescribed director field, and the angle errors of a measured field against it.
+//! The image data a stage's result is written as (`<view>.vti`, `velocity.vti`,
+//! `truth.vti`, `fabric.vti`): lab-coordinate planes and volumes on the grid's cell centres, with
+//! Origin = grid lower + half a cell and Spacing = cell size (docs/formats.md). Format
+//! independent: [`super::vtk`] and [`super::hdf5`] write what these build.
 
 use crate::error::Result;
 use crate::fabric::FabricField;
-use crate::field::{DataArray, ImageData};
-use crate::geom::{Axis, View};
-use crate::particle::Shape;
-use crate::project::{ProjectionSettings, radiograph};
-use crate::scene::{Orientation, SceneSpec, pack};
-use crate::stack::MemoryStack;
-use ndarray::Array2;
-use serde::{Deserialize, Serialize};
+use crate::field::{DataArray, ImageData, field_image};
+use crate::geom::{Grid, View};
+use crate::io::config::SceneFile;
+use crate::pipeline::velocimetry::ViewDeconvolution;
+use crate::rheography::Reconstruction;
+use crate::synthetic::truth_field;
+use std::collections::HashMap;
 
-/// The detector of a `side` mm slab seen along +Z: columns +X, rows +Y (image angles
-/// equal lab angles from X towards Y), 0.3 mm pixels over the slab's central `n` pixels.
-///
-/// # Errors
-/// Never for sensible sizes; [`crate::Error::Config`] from [`View::centred`].
-pub fn slab_view(side: f64, n: usize) -> Result<View> {
-    View::centred("z", "+Z", "+X", "+Y", 0.3, n, [side / 2.0, side / 2.0, 8.0])
-}
-
-/// Long axes in the XY plane at `angle` degrees from X, turning by `gradient` °/mm along X.
-pub fn director_field(angle: f64, gradient: f64) -> Orientation {
-    Orientation::Director { normal: Axis::Z, angle, gradient, spread: 0.0 }
-}
-
-/// `frames` radiographs of independent packings (seeds 0, 1, …) of a `side` mm slab of
-/// `shape` at solid fraction 0.15 oriented by `orientation`: the stand-in for the many
-/// configurations a flowing material shows over the averaging time of T̄.
-///
-/// # Errors
-/// [`crate::Error::Config`] when the grains do not fit.
-pub fn slab_radiographs(
-    shape: Shape,
-    side: f64,
-    orientation: &Orientation,
-    view: &View,
-    frames: usize,
-) -> Result<MemoryStack> {
-    let imgs = (0..frames as u64)
-        .map(|seed| {
-            let spec = SceneSpec { seed, ..SceneSpec::slab(shape, side, 0.15, orientation.clone()) };
-            radiograph(&pack(&spec)?, view, &ProjectionSettings::default())
-        })
-        .collect::<Result<Vec<_>>>()?;
-    MemoryStack::new(imgs, "slab")
-}
-
-/// How far a measured director field is from the prescribed one.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct AngleErrors {
-    /// Patches compared.
-    pub patches: usize,
-    /// RMS of the angle difference (degrees, directions modulo 180°).
-    pub rms: f64,
-    /// Largest difference (degrees).
-    pub worst: f64,
-    /// Mean signed difference (degrees): a systematic rotation.
-    pub bias: f64,
-    /// Mean order ‖T̄‖.
-    pub mean_order: f64,
-}
-
-/// Truth angle (degrees in [0, 180)) at every patch centre.
-pub fn truth_angles(field: &FabricField, view: &View, orientation: &Orientation) -> Array2<f64> {
-    Array2::from_shape_fn((field.grid.rows, field.grid.columns), |(i, j)| {
-        let (r, c) = field.grid.centre(i, j);
-        orientation.angle_at(&view.to_lab(r, c)).map_or(f64::NAN, |a| a.rem_euclid(180.0))
-    })
-}
-
-/// Compares `field`'s directors with `truth` angles over patches where both are finite.
-pub fn angle_errors(field: &FabricField, truth: &Array2<f64>) -> AngleErrors {
-    let (got, order) = (field.angle(), field.order());
-    let d: Vec<(f64, f64)> = got
-        .iter()
-        .zip(truth.iter())
-        .zip(order.iter())
-        .filter(|((a, t), _)| a.is_finite() && t.is_finite())
-        .map(|((a, t), &o)| ((a - t + 90.0).rem_euclid(180.0) - 90.0, o))
-        .collect();
-    let n = d.len().max(1) as f64;
-    AngleErrors {
-        patches: d.len(),
-        rms: (d.iter().map(|x| x.0 * x.0).sum::<f64>() / n).sqrt(),
-        worst: d.iter().map(|x| x.0.abs()).fold(0.0, f64::max),
-        bias: d.iter().map(|x| x.0).sum::<f64>() / n,
-        mean_order: d.iter().map(|x| x.1).sum::<f64>() / n,
+/// The per-view `.vti`: the window grid as a plane in lab coordinates.
+pub fn view_image(g: &Grid, vd: &ViewDeconvolution) -> ImageData {
+    let v = &vd.pdfs.view;
+    let sp = g.spacing();
+    let (ca, ra) = (v.columns.axis().map_or(0, |a| a.index()), v.rows.axis().map_or(1, |a| a.index()));
+    let ba = 3 - ca - ra;
+    let mut dims = g.cells;
+    dims[ba] = 1;
+    let mut origin = std::array::from_fn(|a| g.lower[a] + 0.5 * sp[a]);
+    origin[ba] = 0.5 * (g.lower[ba] + g.upper[ba]);
+    let lookup: HashMap<[usize; 2], usize> = vd.pdfs.windows.iter().enumerate().map(|(i, w)| (w.index, i)).collect();
+    let (mut mean, mut std, mut quality, mut noise) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut sampling = Vec::new();
+    for k in 0..dims[2] {
+        for j in 0..dims[1] {
+            for i in 0..dims[0] {
+                let idx = [i, j, k];
+                let w = lookup.get(&[idx[ca], idx[ra]]).copied();
+                let pdf = w.and_then(|w| vd.pdfs.pdfs[w].as_ref());
+                let (m, s) = pdf.map_or(([f64::NAN; 3], [f64::NAN; 3]), |p| (p.mean_velocity(), p.std_velocity()));
+                mean.extend(m);
+                std.extend(s);
+                quality.push(w.map_or(f64::NAN, |w| vd.quality[w]));
+                let se = w.zip(pdf).and_then(|(w, p)| vd.sampling_error[w].map(|e| p.velocity_spread(e)));
+                sampling.extend(se.unwrap_or([f64::NAN; 3]));
+                noise.push(w.map_or(f64::NAN, |w| vd.pixel_noise[w]));
+            }
+        }
     }
+    ImageData {
+        origin,
+        spacing: sp,
+        dims,
+        arrays: vec![
+            DataArray { name: "mean_velocity".into(), components: 3, values: mean },
+            DataArray { name: "std_velocity".into(), components: 3, values: std },
+            DataArray { name: "quality".into(), components: 1, values: quality },
+            DataArray { name: "pixel_noise".into(), components: 1, values: noise },
+            DataArray { name: "sampling_error".into(), components: 3, values: sampling },
+        ],
+    }
+}
+
+/// The `velocity.vti` image of a reconstruction.
+pub fn velocity_image(grid: &Grid, r: &Reconstruction) -> ImageData {
+    field_image(
+        grid,
+        vec![("velocity", &r.velocity), ("matching_error", &r.matching_error), ("path_spread", &r.path_spread)],
+    )
+}
+
+/// The scene's truth velocity on its grid as image data (`velocity`, NaN outside the mask),
+/// with Origin = grid lower + half a cell and Spacing = cell size (docs/formats.md).
+pub fn truth_image(sf: &SceneFile) -> ImageData {
+    let mask = sf.mask.clone().unwrap_or_else(|| sf.scene.container.mask());
+    let t = truth_field(&sf.scene, &sf.grid, Some(&mask));
+    field_image(&sf.grid, vec![("velocity", &t)])
 }
 
 /// The fabric field as image data (the `xrheo fabric` `.vti` contract): `director` (unit

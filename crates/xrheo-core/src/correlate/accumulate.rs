@@ -1,0 +1,285 @@
+//! Sums of a window's spectra over pairs, and their normalisation into A and C.
+
+use super::pixel_noise::pixel_noise_spike;
+use super::plan::{CorrelationPlan, Scratch};
+use super::{HalfCorrelation, Window, WindowCorrelation};
+use ndarray::{Array2, ArrayView2, s};
+use rustfft::num_complex::Complex32;
+
+/// A window's correlations summed over some pairs, filtered, back at the shifts `|m| ≤ S`
+/// but not yet normalised: sums over disjoint pairs add ([`Sums::plus`]), which is how the
+/// first half of the pairs is kept while the accumulator goes on with the second.
+pub(super) struct Sums {
+    /// Σ A before the high-pass, where the pixel-noise spike is measured.
+    pub(super) raw_auto: Option<Array2<f64>>,
+    /// Σ A, Σ C after the high-pass.
+    pub(super) auto: Array2<f64>,
+    pub(super) cross: Array2<f64>,
+    pub(super) pairs: usize,
+}
+
+impl Sums {
+    /// The sums over both sets of pairs.
+    pub(super) fn plus(&self, o: &Sums) -> Sums {
+        Sums {
+            raw_auto: self.raw_auto.as_ref().zip(o.raw_auto.as_ref()).map(|(a, b)| a + b),
+            auto: &self.auto + &o.auto,
+            cross: &self.cross + &o.cross,
+            pairs: self.pairs + o.pairs,
+        }
+    }
+}
+
+/// Accumulates spectra of one window over pairs.
+pub(super) struct Accumulator {
+    pub(super) auto: Vec<Complex32>,
+    pub(super) cross: Vec<Complex32>,
+    pub(super) pairs: usize,
+    pub(super) flat: usize,
+    /// Σ over pairs of the first frame's window spectrum, and of its power; empty (and
+    /// skipped) where no static fraction is wanted.
+    pub(super) still: Vec<Complex32>,
+    pub(super) power: Vec<f32>,
+    /// Pairs counted before the last [`Accumulator::split`] (their A and C sums were handed
+    /// out and cleared).
+    pub(super) before: usize,
+}
+
+impl Accumulator {
+    /// Hands out the A and C sums so far ([`sums`]) and clears them, so that the rest of the
+    /// pairs sum on their own; the pair count and the static sums go on.
+    pub(super) fn split(&mut self, plan: &CorrelationPlan, sc: &mut Scratch, gains: Option<&[f32]>, raw: bool) -> Sums {
+        let out = sums(plan, self, sc, gains, raw);
+        self.auto.fill(Complex32::default());
+        self.cross.fill(Complex32::default());
+        self.before = self.pairs;
+        out
+    }
+    pub(super) fn new(len: usize, track_static: bool) -> Self {
+        let kept = if track_static { len } else { 0 };
+        Accumulator {
+            auto: vec![Complex32::default(); len],
+            cross: vec![Complex32::default(); len],
+            pairs: 0,
+            flat: 0,
+            still: vec![Complex32::default(); kept],
+            power: vec![0.0; kept],
+            before: 0,
+        }
+    }
+}
+
+/// A window's variance (per pixel) below this counts as flat.
+pub(super) const FLAT: f64 = 1e-10;
+
+/// `Σ f(x)` over a view in f64, row by row in eight lanes: independent lanes let the loop
+/// vectorise, where one running sum is a chain of dependent additions (that chain was a
+/// fifth of the correlation's time).
+pub(super) fn lane_sum(x: ArrayView2<f32>, f: impl Fn(f32) -> f64) -> f64 {
+    let mut lanes = [0.0f64; 8];
+    for row in x.outer_iter() {
+        match row.as_slice() {
+            Some(s) => {
+                let mut chunks = s.chunks_exact(8);
+                for c in &mut chunks {
+                    lanes.iter_mut().zip(c).for_each(|(l, &v)| *l += f(v));
+                }
+                lanes.iter_mut().zip(chunks.remainder()).for_each(|(l, &v)| *l += f(v));
+            }
+            None => row.iter().enumerate().for_each(|(i, &v)| lanes[i % 8] += f(v)),
+        }
+    }
+    lanes.iter().sum()
+}
+
+/// A window's mean and sum of squared deviations (two passes, for accuracy).
+pub(super) fn mean_ss(x: ArrayView2<f32>) -> (f64, f64) {
+    let n = x.len().max(1) as f64;
+    let mean = lane_sum(x, |v| v as f64) / n;
+    (mean, lane_sum(x, |v| (v as f64 - mean).powi(2)))
+}
+
+/// The search region of a window: W grown by S, clipped to the image, and its top-left in
+/// the padded array.
+pub(super) fn region(
+    win: &Window,
+    s: usize,
+    shape: (usize, usize),
+) -> ((usize, usize), (usize, usize), (usize, usize)) {
+    let (r0, c0) = (win.rows.0.saturating_sub(s), win.cols.0.saturating_sub(s));
+    let (r1, c1) = ((win.rows.1 + s).min(shape.0), (win.cols.1 + s).min(shape.1));
+    ((r0, r1), (c0, c1), (r0 + s - win.rows.0, c0 + s - win.cols.0))
+}
+
+/// Adds one pair (`l1` = frame t, `l2` = frame t + lag) to a window's sums. One way (eqs.
+/// 4.6/4.7): `A(s) = Σ_W L₁(x) L₁(x+s) / σ₁²` and `C(s) = Σ_W L₁(x) L₂(x+s) / σ₁²`, the
+/// window W on frame t and the shifts reaching into its search region. With `symmetric`,
+/// also the time-reversed pair flipped, `Σ_W L₂(x) L₂(x−s) / σ₂²` and
+/// `Σ_W L₂(x) L₁(x−s) / σ₂²`: in spectra `F_W,₂·conj(F₂)` and `F_W,₂·conj(F₁)` (a flip of
+/// the shift is a conjugate spectrum, the window and regions sharing one origin).
+pub(super) fn accumulate(
+    plan: &CorrelationPlan,
+    l1: ArrayView2<f32>,
+    l2: ArrayView2<f32>,
+    win: &Window,
+    symmetric: bool,
+    acc: &mut Accumulator,
+    sc: &mut Scratch,
+) {
+    let w = s![win.rows.0..win.rows.1, win.cols.0..win.cols.1];
+    let (a, b) = (l1.slice(w), l2.slice(w));
+    let n = a.len() as f64;
+    let ((m1, sa), (m2, sb)) = (mean_ss(a), mean_ss(b));
+    if !(sa / n > FLAT && sb / n > FLAT && sa.is_finite() && sb.is_finite()) {
+        acc.flat += 1;
+        return;
+    }
+    let ((er0, er1), (ec0, ec1), at) = region(win, plan.s, l1.dim());
+    let e = s![er0..er1, ec0..ec1];
+    let [mut fa, mut f1, mut f2, mut fb] = std::mem::take(&mut sc.spec);
+    plan.spectrum_with_scratch(a, m1 as f32, (plan.s, plan.s), &mut fa, sc);
+    plan.spectrum_with_scratch(l1.slice(e), m1 as f32, at, &mut f1, sc);
+    plan.spectrum_with_scratch(l2.slice(e), m2 as f32, at, &mut f2, sc);
+    let k = (1.0 / sa) as f32;
+    for (((au, cr), x), (y1, y2)) in
+        acc.auto.iter_mut().zip(acc.cross.iter_mut()).zip(fa.iter()).zip(f1.iter().zip(f2.iter()))
+    {
+        let xc = x.conj();
+        *au += xc * y1 * k;
+        *cr += xc * y2 * k;
+    }
+    if symmetric {
+        plan.spectrum_with_scratch(b, m2 as f32, (plan.s, plan.s), &mut fb, sc);
+        let k = (1.0 / sb) as f32;
+        for (((au, cr), x), (y1, y2)) in
+            acc.auto.iter_mut().zip(acc.cross.iter_mut()).zip(fb.iter()).zip(f1.iter().zip(f2.iter()))
+        {
+            *au += x * y2.conj() * k;
+            *cr += x * y1.conj() * k;
+        }
+    }
+    for ((st, pw), x) in acc.still.iter_mut().zip(acc.power.iter_mut()).zip(fa.iter()) {
+        *st += x;
+        *pw += x.norm_sqr();
+    }
+    sc.spec = [fa, f1, f2, fb];
+    acc.pairs += 1;
+}
+
+/// The spectra of `acc` since its last reset back at the shifts: filtered by `gains` (the
+/// high-pass of [`highpass_gains`]; none: no filter), and unfiltered too when `raw` (the
+/// pixel-noise spike is measured there, before the high-pass spreads it over the shifts).
+pub(super) fn sums(
+    plan: &CorrelationPlan,
+    acc: &Accumulator,
+    sc: &mut Scratch,
+    gains: Option<&[f32]>,
+    raw: bool,
+) -> Sums {
+    let raw_auto = raw.then(|| plan.shifts_with_scratch(&acc.auto, sc));
+    let filtered = |x: &[Complex32], sc: &mut Scratch| match gains {
+        Some(g) => {
+            let y: Vec<Complex32> = x.iter().zip(g).map(|(v, &g)| v * g).collect();
+            plan.shifts_with_scratch(&y, sc)
+        }
+        None => plan.shifts_with_scratch(x, sc),
+    };
+    Sums { raw_auto, auto: filtered(&acc.auto, sc), cross: filtered(&acc.cross, sc), pairs: acc.pairs - acc.before }
+}
+
+/// Normalised A and C of `sums` (`A[S, S] = 1`, C scaled alike), with the pixel-noise spike
+/// removed when `spike` (the filtered unit spike of [`spike_image`]) is given; also C's peak
+/// over A(0) as measured (the quality) and the share of A(0) removed as the spike.
+pub(super) fn normalise(
+    plan: &CorrelationPlan,
+    sums: Sums,
+    spike: Option<&Array2<f64>>,
+) -> (Array2<f64>, Array2<f64>, f64, f64) {
+    let c0 = (plan.s, plan.s);
+    let noise = sums.raw_auto.as_ref().map(|raw| (pixel_noise_spike(raw.view()), raw[c0]));
+    let (mut auto, mut cross) = (sums.auto, sums.cross);
+    // The quality is C's peak relative to A(0) as measured, noise included.
+    let a0 = auto[c0].max(1e-300);
+    let quality = cross.iter().cloned().fold(f64::NEG_INFINITY, f64::max) / a0;
+    let mut pixel_noise = 0.0;
+    if let (Some(h), Some((height, raw0))) = (spike, noise)
+        && height > 0.0
+        && auto[c0] - height * h[c0] > 0.0
+    {
+        auto.scaled_add(-height, h);
+        pixel_noise = height / raw0;
+    }
+    // Keep A(0) = 1 after averaging and filtering (C scaled alike).
+    let k = 1.0 / auto[c0].max(1e-300);
+    auto *= k;
+    cross *= k;
+    (auto, cross, quality, pixel_noise)
+}
+
+/// The averaged, filtered and normalised correlations of one window. `gains` is the
+/// high-pass of [`highpass_gains`] (none: no filter); `spike` the filtered unit spike of
+/// [`spike_image`] when the pixel-noise spike is to be removed; `first` the sums of the
+/// first half of the pairs when `acc` was reset after them ([`Accumulator::split`]).
+pub(super) fn finish(
+    plan: &CorrelationPlan,
+    acc: &Accumulator,
+    sc: &mut Scratch,
+    gains: Option<&[f32]>,
+    spike: Option<&Array2<f64>>,
+    first: Option<Sums>,
+) -> WindowCorrelation {
+    let n = 2 * plan.s + 1;
+    if acc.pairs == 0 {
+        return WindowCorrelation {
+            auto: Array2::zeros((n, n)),
+            cross: Array2::zeros((n, n)),
+            pairs: 0,
+            flat_pairs: acc.flat,
+            quality: 0.0,
+            pixel_noise: 0.0,
+            static_fraction: None,
+            halves: None,
+        };
+    }
+    let (mut still, mut total) = (0.0f64, 0.0f64);
+    for (i, (st, &pw)) in acc.still.iter().zip(&acc.power).enumerate() {
+        let g2 = gains.map_or(1.0, |g| (g[i] as f64).powi(2));
+        still += g2 * st.norm_sqr() as f64;
+        total += g2 * pw as f64;
+    }
+    let p = acc.pairs as f64;
+    let (still, total) = (still / (p * p), total / p);
+    let second = sums(plan, acc, sc, gains, spike.is_some());
+    let (all, halves) = match first {
+        Some(first) => {
+            let all = first.plus(&second);
+            let halves = (first.pairs > 0 && second.pairs > 0).then(|| {
+                Box::new([first, second].map(|h| {
+                    let pairs = h.pairs;
+                    let (auto, cross, _, _) = normalise(plan, h, spike);
+                    HalfCorrelation { auto, cross, pairs }
+                }))
+            });
+            (all, halves)
+        }
+        None => (second, None),
+    };
+    let (auto, cross, quality, pixel_noise) = normalise(plan, all, spike);
+    let static_fraction = (acc.pairs > 1 && total > 0.0).then(|| still / total);
+    WindowCorrelation {
+        auto,
+        cross,
+        pairs: acc.pairs,
+        flat_pairs: acc.flat,
+        quality,
+        pixel_noise,
+        static_fraction,
+        halves,
+    }
+}
+
+pub(super) fn plan_for(windows: &[Window], s: usize) -> CorrelationPlan {
+    let (h, w) =
+        windows.iter().fold((1, 1), |(h, w), win| (h.max(win.rows.1 - win.rows.0), w.max(win.cols.1 - win.cols.0)));
+    CorrelationPlan::new(h, w, s)
+}

@@ -1,0 +1,256 @@
+//! Interrogation windows and their normalised auto- and cross-correlations
+//! (thesis eqs. 3.8/3.9 in 1-D, 4.6/4.7 in 2-D), by real-to-complex FFTs, averaged over pairs.
+//!
+//! # Normalisation and shift convention
+//! The window W of frame 1 (N pixels) is correlated against its *search region* — W grown
+//! by S on every side — of frame 1 (for A) and of frame 2 (for C). With `a = L1 − mean_W(L1)`
+//! and `b = L2 − mean_W(L2)`,
+//!
+//! - `A(m) = Σ_{p∈W} a(p)·a(p+m) / Σ_{p∈W} a(p)²` (so `A(0) = 1`; eq. 4.6 divided by N),
+//! - `C(m) = Σ_{p∈W} a(p)·b(p+m) / Σ_{p∈W} a(p)²`.
+//!
+//! C is divided by σ1² rather than the thesis' σ1σ2 (eq. 4.7): with the search region, a
+//! rigid translation by `d` then gives `C(m) = A(m − d)` *exactly*, and extra noise in frame 2
+//! does not scale C down (which would bias `C = A * f` under `Σ f = 1`). If frame 2 is frame
+//! 1 moved by `d` pixels, the PDF of `C = A * f` (eq. 4.8) peaks at `+d`. Arrays are indexed
+//! `[S + m_row, S + m_col]` for shifts `−S ≤ m ≤ S` (rows first, then columns).
+//!
+//! Averaging over pairs is done on the spectra (the correlation is linear in them), so each
+//! window pays one inverse transform per stack, not per pair.
+
+mod accumulate;
+mod pairs;
+mod pixel_noise;
+mod plan;
+mod windows;
+
+pub use pairs::{pair_starts, window_frames};
+pub use pixel_noise::pixel_noise_spike;
+pub(crate) use plan::fast_len;
+pub use windows::{Window, grid_windows, regular_windows};
+
+use crate::error::{Error, Result};
+use crate::stack::Normalised;
+use accumulate::{Accumulator, Sums, accumulate, finish, plan_for};
+use ndarray::{Array2, ArrayView2};
+use pixel_noise::{highpass_gains, spike_image};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Correlation parameters (thesis defaults: 180 px windows, 20 pairs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CorrelationSettings {
+    /// Square window side in pixels.
+    pub window: usize,
+    /// Number of frame pairs (t, t + lag) averaged, spread evenly over the stack.
+    pub pairs: usize,
+    /// Largest shift S computed (pixels); `None` = window / 4.
+    pub max_shift: Option<usize>,
+    /// Windows whose averaged cross-correlation peak is below this are flagged as
+    /// texture-poor and excluded.
+    pub min_quality: f64,
+    /// High-pass filter applied to both A and C: `G(k) = 1 − exp(−2π²σ²|k|²)` with σ in
+    /// pixels (`None` = off). Because `g*C = (g*A)*f` for any linear filter g, the PDF is
+    /// unchanged in expectation, but A becomes narrow and the deconvolution well-posed
+    /// when grains are many pixels wide.
+    pub highpass: Option<f64>,
+    /// How frames are normalised before correlating.
+    pub normalisation: crate::stack::Normalisation,
+    /// Removes the spike that pixel noise adds to A at zero shift ([`pixel_noise_spike`]).
+    /// Noise independent between pixels and frames adds its variance to `A(0)` alone and
+    /// nothing to C, so `C = A * f` fails by exactly that spike; left in, it broadens the
+    /// PDFs (`tests/stability.rs`: at 5 % intensity noise the nine PDFs moved by a mean L1
+    /// of 0.665 from the noiseless ones with the spike kept, 0.011 with it removed).
+    pub pixel_noise: bool,
+    /// Adds each pair's time-reversed correlations, flipped, to A and C: the window of frame
+    /// t + lag against the search region of frame t, `Σ_W L₂(x) L₂(x−s) / σ₂²` and
+    /// `Σ_W L₂(x) L₁(x−s) / σ₂²` beside eqs. 4.6/4.7's `Σ_W L₁(x) L₁(x+s) / σ₁²` and
+    /// `Σ_W L₁(x) L₂(x+s) / σ₁²` (L₁ = frame t, L₂ = frame t + lag). Each half satisfies
+    /// `C = A * f` in expectation, so the PDF's expectation is unchanged; `false` is the
+    /// one-way form of eqs. 4.6/4.7. Why: relative to frame t's A alone, the cross term of
+    /// two grains i, j in C sits at the displacement of one of them, `d_j`; relative to the
+    /// mean of the two frames' auto-correlations it sits at their mean `(d_i + d_j)/2`.
+    /// Where grains at one spot move differently (shear through the depth) the one-way
+    /// form's cross terms scatter the fitted spread. On the layered shear (20 pairs)
+    /// the worst std error against the grains fell from 0.400 to 0.094 px and the L1 from
+    /// 0.52 to 0.38, more than the √2 of twice the samples (`tests/velocimetry.rs`). Cost:
+    /// a fourth window spectrum per pair.
+    pub symmetric: bool,
+    /// Also correlates the first and the second half of the pairs on their own
+    /// ([`WindowCorrelation::halves`]), so that the deconvolution can estimate each window's
+    /// sampling error from the two halves' PDFs. Why: with 20 pairs the sampled cross terms
+    /// between grains move a PDF's mean by ~0.1 px (the layered shear: 0.109 px worst
+    /// over 20 decorrelated pairs, 0.035 over 200), and nothing else in the output shows it.
+    /// The halves are the two ends of the stack, the most decorrelated split the pairs
+    /// allow. Cost: two more (2S+1)² inverse transforms per window, none per pair; the
+    /// deconvolution solves each usable window twice more.
+    pub sampling_error: bool,
+}
+
+impl Default for CorrelationSettings {
+    fn default() -> Self {
+        CorrelationSettings {
+            window: 180,
+            pairs: 20,
+            max_shift: None,
+            min_quality: 0.15,
+            highpass: Some(2.0),
+            normalisation: crate::stack::Normalisation::MeanIntensity,
+            pixel_noise: true,
+            symmetric: true,
+            sampling_error: true,
+        }
+    }
+}
+
+impl CorrelationSettings {
+    /// The shift range S.
+    pub fn shift(&self) -> usize {
+        self.max_shift.unwrap_or(self.window / 4).max(1)
+    }
+    /// Checks ranges.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] naming the parameter.
+    pub fn validate(&self) -> Result<()> {
+        if self.window < 8 {
+            return Err(Error::invalid("window", format!("expected at least 8 pixels, got {}", self.window)));
+        }
+        if self.pairs == 0 {
+            return Err(Error::invalid("pairs", "expected at least one pair"));
+        }
+        if self.highpass.is_some_and(|s| !(s.is_finite() && s > 0.0)) {
+            return Err(Error::invalid("highpass", "expected a positive filter width σ in pixels"));
+        }
+        if self.shift() >= self.window {
+            return Err(Error::invalid(
+                "max_shift",
+                format!("{} must be smaller than the window {}", self.shift(), self.window),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Auto- and cross-correlation of one window, averaged over pairs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WindowCorrelation {
+    /// `A`, `(2S+1)²`, `A[S, S] = 1` (all zero when no pair was usable).
+    pub auto: Array2<f64>,
+    /// `C`, `(2S+1)²`.
+    pub cross: Array2<f64>,
+    /// Pairs averaged.
+    pub pairs: usize,
+    /// Pairs skipped because a window was flat (σ = 0).
+    pub flat_pairs: usize,
+    /// Peak of the averaged cross-correlation: the window's texture/quality measure. It is
+    /// taken relative to A(0) *before* the pixel-noise spike is removed, so noise lowers it.
+    pub quality: f64,
+    /// Share of the unfiltered `A(0)` removed as the pixel-noise spike
+    /// ([`pixel_noise_spike`]; 0 when off or when none was found).
+    #[serde(default)]
+    pub pixel_noise: f64,
+    /// Share of the window's texture that does not move over the stack, as the correlation
+    /// sees it: `Σ_k g²|⟨F⟩|² / Σ_k g²⟨|F|²⟩` over the window spectra F of the pairs' first
+    /// frames, g the high-pass. About 1/pairs for texture that renews; towards 1 for static
+    /// structure (walls, the sample's edge, detector defects) and for grains slower than
+    /// the stack is long. `None` where it is undetermined rather than a NaN: from
+    /// [`correlate_pair`] (one frame says nothing) and for windows with no textured pair.
+    pub static_fraction: Option<f64>,
+    /// A and C of the first and of the second half of the pairs, normalised alike
+    /// (`A[S, S] = 1`), when [`CorrelationSettings::sampling_error`] asks and each half has
+    /// a textured pair.
+    #[serde(default)]
+    pub halves: Option<Box<[HalfCorrelation; 2]>>,
+}
+
+/// The correlations of one half of a window's pairs ([`CorrelationSettings::sampling_error`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HalfCorrelation {
+    /// `A`, `(2S+1)²`, `A[S, S] = 1`.
+    pub auto: Array2<f64>,
+    /// `C`, `(2S+1)²`.
+    pub cross: Array2<f64>,
+    /// Pairs averaged.
+    pub pairs: usize,
+}
+
+/// Correlations of the windows of one pair of frames (no averaging, no high-pass, no
+/// pixel-noise spike removal): the building block; `symmetric` as in
+/// [`CorrelationSettings::symmetric`]. `l1`, `l2` are whole frames, so each window sees its
+/// search region.
+pub fn correlate_pair(
+    l1: ArrayView2<f32>,
+    l2: ArrayView2<f32>,
+    windows: &[Window],
+    max_shift: usize,
+    symmetric: bool,
+) -> Vec<WindowCorrelation> {
+    let plan = plan_for(windows, max_shift);
+    windows
+        .par_iter()
+        .map_init(
+            || plan.scratch(),
+            |sc, win| {
+                let mut acc = Accumulator::new(plan.spectrum_len(), false);
+                accumulate(&plan, l1, l2, win, symmetric, &mut acc, sc);
+                finish(&plan, &acc, sc, None, None, None)
+            },
+        )
+        .collect()
+}
+
+/// Averaged correlations of every window over `settings.pairs` pairs of a normalised stack,
+/// streaming two frames at a time. Excluded windows get zero correlations and quality 0.
+/// `progress(done, total)` after each pair.
+///
+/// # Errors
+/// Frame errors from the stack; [`Error::Invalid`] for bad settings or a too-short stack.
+pub fn correlate_stack(
+    norm: &mut Normalised,
+    windows: &[Window],
+    settings: &CorrelationSettings,
+    lag: usize,
+    progress: &dyn Fn(usize, usize),
+) -> Result<Vec<WindowCorrelation>> {
+    settings.validate()?;
+    let starts = pair_starts(norm.len(), lag, settings.pairs)?;
+    let plan = plan_for(windows, settings.shift());
+    let mut accs: Vec<Accumulator> =
+        windows.iter().map(|_| Accumulator::new(plan.spectrum_len(), starts.len() > 1)).collect();
+    let gains = settings.highpass.map(|sigma| highpass_gains(&plan, sigma));
+    let spike = settings.pixel_noise.then(|| spike_image(&plan, gains.as_deref(), &mut plan.scratch()));
+    // The first half of the pairs: the first ⌊P/2⌋ starts, the early end of the stack.
+    let split = (settings.sampling_error && starts.len() >= 2).then_some(starts.len() / 2);
+    let mut first: Vec<Option<Sums>> = windows.iter().map(|_| None).collect();
+    let active = |w: &Window| w.excluded.is_none();
+    for (i, &t) in starts.iter().enumerate() {
+        if split == Some(i) {
+            first
+                .par_iter_mut()
+                .zip(accs.par_iter_mut())
+                .zip(windows.par_iter())
+                .filter(|(_, w)| active(w))
+                .for_each_init(
+                    || plan.scratch(),
+                    |sc, ((h, acc), _)| *h = Some(acc.split(&plan, sc, gains.as_deref(), spike.is_some())),
+                );
+        }
+        let l1 = norm.frame(t)?;
+        let l2 = norm.frame(t + lag)?;
+        accs.par_iter_mut().zip(windows.par_iter()).filter(|(_, w)| active(w)).for_each_init(
+            || plan.scratch(),
+            |sc, (acc, win)| accumulate(&plan, l1.view(), l2.view(), win, settings.symmetric, acc, sc),
+        );
+        progress(i + 1, starts.len());
+    }
+    Ok(accs
+        .par_iter()
+        .zip(first.into_par_iter())
+        .map_init(|| plan.scratch(), |sc, (acc, h)| finish(&plan, acc, sc, gains.as_deref(), spike.as_ref(), h))
+        .collect())
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,336 @@
+//! Displacement PDFs from `C = A * f` (thesis eq. 3.10/4.8) by Tikhonov-regularised,
+//! constrained least squares (eq. 3.12 with p = 2):
+//!
+//! `min_f  Σ_m (C(m) − (A*f)(m))² + α Σ (f(i) − f(i+1))²   s.t.  f ≥ 0,  Σ f = 1`,
+//!
+//! the differences taken between neighbours along both axes of the support.
+//!
+//! `f` lives on displacements `−M…M` (rows, columns); A and C are known on shifts `−S…S`.
+//! Two models of the convolution, both exact where they apply:
+//!
+//! - **valid** (default, `kernel = None`): all of A is used, and the residual runs only over
+//!   the shifts `|m| ≤ S − M`, where every term `A(m − i)` of `(A*f)(m)` is known. No
+//!   assumption on how fast A decays — for grains many pixels wide A does not decay inside
+//!   any practical shift range, and truncating it biases f badly.
+//! - **full** (`kernel = Some(K)`): A is taken as zero beyond `|m| ≤ K`, and the residual
+//!   runs over every shift where `A*f` can be non-zero, `|m| ≤ M + K`. Right for compact
+//!   kernels (fine grains, a high-pass filter), with a larger fitted region.
+//!
+//! Two solvers reach the same optimum:
+//! - [`Solver::Clarabel`]: the interior-point QP on a *working set* — the points a short
+//!   FISTA screening gives mass, and their neighbours — with the dense Hessian of those
+//!   points only, certified for the whole support by a Lagrangian dual bound; when the
+//!   bound does not certify it within 1e-5, or the set would be most of the support, the
+//!   QP on the whole support in the residual form (`r = K f − c` a variable, so the Hessian
+//!   is `2·diag(α DᵀD, I)`, banded, and `KᵀK` is never formed);
+//! - [`Solver::Fast`]: FISTA with gradient-based adaptive restart and exact Euclidean
+//!   projection onto the simplex; `K f` and `Kᵀ r` are applied by FFT, the step comes from a
+//!   power-iteration estimate of ‖K‖², and a Frank–Wolfe duality gap certifies the accuracy.
+//!   Once FISTA has found the support, a Newton step on the free set (conjugate gradients
+//!   with a circulant preconditioner) every 50 iterations does what FISTA would take
+//!   thousands of iterations for.
+
+mod certificate;
+mod fista;
+mod interior;
+mod operator;
+mod problem;
+mod simplex;
+
+pub use problem::auto_support;
+
+use crate::error::{Error, Result};
+use fista::solve_fast_near;
+use interior::solve_clarabel;
+use ndarray::{Array2, ArrayView2};
+use operator::Conv;
+use problem::{problem, problem_on};
+use serde::{Deserialize, Serialize};
+
+/// Which solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Solver {
+    /// Interior-point QP (Clarabel): the reference.
+    Clarabel,
+    /// Accelerated projected gradient: the same objective, much faster.
+    #[default]
+    Fast,
+}
+
+/// How large the PDF support is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Support {
+    /// From where the cross-correlation falls to its noise level, plus a margin.
+    #[default]
+    Auto,
+    /// A fixed half-width M (pixels): the support is (2M+1)².
+    #[serde(untagged)]
+    Fixed(usize),
+}
+
+impl std::str::FromStr for Support {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        if s == "auto" {
+            Ok(Support::Auto)
+        } else {
+            s.parse().map(Support::Fixed).map_err(|_| format!("`{s}`: expected `auto` or a half-width in pixels"))
+        }
+    }
+}
+
+/// Deconvolution parameters (thesis defaults: α = 0.01, p = 2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DeconvolveSettings {
+    /// Regularisation weight α of eq. 3.12.
+    pub alpha: f64,
+    /// Solver.
+    pub solver: Solver,
+    /// PDF support.
+    pub support: Support,
+    /// `None`: the exact "valid" model using all of A. `Some(K)`: A truncated to half-width
+    /// K, the "full" model.
+    pub kernel: Option<usize>,
+    /// Mass on the support's outer ring above this raises the edge warning.
+    pub edge_mass: f64,
+    /// Iteration limit of the fast solver.
+    pub max_iter: usize,
+    /// Stopping tolerance of the fast solver: the Frank–Wolfe duality gap relative to the
+    /// objective, an upper bound on `(F(f) − F*) / F(f)`.
+    pub tol: f64,
+}
+
+impl Default for DeconvolveSettings {
+    fn default() -> Self {
+        DeconvolveSettings {
+            alpha: 0.01,
+            solver: Solver::Fast,
+            support: Support::Auto,
+            kernel: None,
+            edge_mass: 0.02,
+            max_iter: 20_000,
+            tol: 1e-4,
+        }
+    }
+}
+
+impl DeconvolveSettings {
+    /// Checks ranges.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] naming the parameter.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.alpha.is_finite() && self.alpha >= 0.0) {
+            return Err(Error::invalid("alpha", format!("expected α ≥ 0, got {}", self.alpha)));
+        }
+        if matches!(self.support, Support::Fixed(0)) {
+            return Err(Error::invalid("support", "expected a half-width of at least 1 pixel"));
+        }
+        if self.max_iter == 0 {
+            return Err(Error::invalid("max_iter", "expected at least one iteration"));
+        }
+        Ok(())
+    }
+}
+
+/// Outcome of a solve: a status, never an `Err`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Status {
+    /// Converged to the requested accuracy (for Clarabel on a working set: converged there
+    /// and certified for the whole support within a relative gap of 1e-5).
+    Solved,
+    /// Converged to reduced accuracy: Clarabel's reduced tolerances, or a Clarabel
+    /// working-set answer certified within 2e-3 but not 1e-5; for the fast solver a
+    /// Frank–Wolfe certificate within 1e-2, or an objective that stopped decreasing
+    /// (relative change below 1e-7 over 100 iterations, or two Newton steps in a row that
+    /// gained less than 1e-7 of it) before the certificate reached `tol`.
+    AlmostSolved,
+    /// Stopped at the iteration limit.
+    MaxIterations,
+    /// The solver failed; the PDF must not be used.
+    Failed(String),
+    /// Nothing to solve (no usable correlation).
+    NoData,
+}
+
+impl Status {
+    /// True when the PDF can be used.
+    pub fn usable(&self) -> bool {
+        matches!(self, Status::Solved | Status::AlmostSolved)
+    }
+}
+
+/// A deconvolved PDF with its diagnostics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Deconvolution {
+    /// `f` on `(2Mr+1) × (2Mc+1)` displacements, rows then columns; sums to 1.
+    pub f: Array2<f64>,
+    /// Solver outcome.
+    pub status: Status,
+    /// Iterations taken.
+    pub iterations: usize,
+    /// Objective value of eq. 3.12 at `f`.
+    pub objective: f64,
+    /// `‖C − A*f‖ / ‖C‖` over the fitted shifts.
+    pub residual: f64,
+    /// Probability on the outermost ring of the support.
+    pub edge_mass: f64,
+    /// Highest density on the outermost ring over the highest anywhere ([`edge_peak`]).
+    pub edge_peak: f64,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// Support half-widths M (rows, columns) used.
+    pub support: [usize; 2],
+    /// Kernel half-widths K (rows, columns) of A used.
+    pub kernel: [usize; 2],
+}
+
+/// Deconvolves one window: `a` and `c` are the averaged correlations on `(2S+1)` shifts
+/// per axis (a 1-row array gives the 1-D problem of the thesis' chapter 3).
+///
+/// # Errors
+/// [`Error::Invalid`] for mismatched or non-finite inputs or bad settings (solver
+/// trouble is a [`Status`], not an error).
+///
+/// # Example
+/// ```
+/// use ndarray::Array2;
+/// use xrheo_core::deconvolve::{deconvolve, DeconvolveSettings, Support};
+/// // A Gaussian auto-correlation on shifts −12…12, and C = A shifted by (+1 row, −2 columns).
+/// let g = |r: f64, c: f64| (-(r * r + c * c) / 4.0).exp();
+/// let a = Array2::from_shape_fn((25, 25), |(i, j)| g(i as f64 - 12.0, j as f64 - 12.0));
+/// let c = Array2::from_shape_fn((25, 25), |(i, j)| g(i as f64 - 13.0, j as f64 - 10.0));
+/// let set = DeconvolveSettings { support: Support::Fixed(4), ..Default::default() };
+/// let d = deconvolve(a.view(), c.view(), &set).unwrap();
+/// assert!(d.status.usable());
+/// // Mean displacement (rows, columns) of the recovered PDF: f is indexed from −4.
+/// let mean = |axis: usize| d.f.indexed_iter().map(|(ij, v)| ([ij.0, ij.1][axis] as f64 - 4.0) * v).sum::<f64>();
+/// approx::assert_abs_diff_eq!(mean(0), 1.0, epsilon = 0.05);
+/// approx::assert_abs_diff_eq!(mean(1), -2.0, epsilon = 0.05);
+/// ```
+pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettings) -> Result<Deconvolution> {
+    deconvolve_with(a, c, set, None)
+}
+
+/// [`deconvolve`] near an earlier solution `near` of a similar problem: on its support
+/// ([`Deconvolution::support`]), whatever `set.support` says, and with the fast solver
+/// started from its PDF. Why: PDFs that are to be compared — the two halves of a window's
+/// pairs against each other, for its sampling error — must share one support, where
+/// [`Support::Auto`] picks each its own; and a half's optimum lies close to the whole's.
+///
+/// # Errors
+/// As [`deconvolve`].
+pub fn deconvolve_near(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    set: &DeconvolveSettings,
+    near: &Deconvolution,
+) -> Result<Deconvolution> {
+    deconvolve_with(a, c, set, Some((near.support, &near.f)))
+}
+
+fn deconvolve_with(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    set: &DeconvolveSettings,
+    near: Option<([usize; 2], &Array2<f64>)>,
+) -> Result<Deconvolution> {
+    set.validate()?;
+    let t0 = std::time::Instant::now();
+    let p = problem_on(a, c, set, near.map(|n| n.0))?;
+    let n = p.n();
+    if p.c.iter().all(|&v| v == 0.0) && p.a.iter().all(|&v| v == 0.0) {
+        return Ok(Deconvolution {
+            f: Array2::from_elem((n[0], n[1]), 1.0 / (n[0] * n[1]) as f64),
+            status: Status::NoData,
+            iterations: 0,
+            objective: 0.0,
+            residual: 0.0,
+            edge_mass: 0.0,
+            edge_peak: 0.0,
+            seconds: 0.0,
+            support: p.m,
+            kernel: p.k,
+        });
+    }
+    // One FFT operator (plans, Â and the preconditioner) serves the solve and the report.
+    let mut op = Conv::new(&p);
+    let (f, status, iterations) = match set.solver {
+        Solver::Clarabel => solve_clarabel(&p, &mut op),
+        Solver::Fast => solve_fast_near(&p, &mut op, set.max_iter, set.tol, true, near.map(|n| n.1)),
+    };
+    let (objective, residual) = p.objective_by(&mut op, &f);
+    let edge_mass = edge(&f);
+    let edge_peak = edge_peak(&f);
+    Ok(Deconvolution {
+        f,
+        status,
+        iterations,
+        objective,
+        residual,
+        edge_mass,
+        edge_peak,
+        seconds: t0.elapsed().as_secs_f64(),
+        support: p.m,
+        kernel: p.k,
+    })
+}
+
+/// Whether `(i, j)` is on the outermost ring of an `h × w` support (per non-trivial axis).
+fn on_edge(h: usize, w: usize, i: usize, j: usize) -> bool {
+    (h > 1 && (i == 0 || i == h - 1)) || (w > 1 && (j == 0 || j == w - 1))
+}
+
+/// Probability on the outermost ring of the support (per non-trivial axis).
+pub fn edge(f: &Array2<f64>) -> f64 {
+    let (h, w) = f.dim();
+    f.indexed_iter().filter(|((i, j), _)| on_edge(h, w, *i, *j)).map(|(_, v)| v).sum()
+}
+
+/// An edge peak at or above this share of the PDF's peak is a pile-up: motion beyond the
+/// support ([`edge_peak`]).
+pub const PILE_UP: f64 = 0.75;
+
+/// The highest probability on the support's outermost ring over the highest anywhere
+/// (0 for an all-zero f).
+///
+/// Why: when the motion runs beyond the support, the fit puts the missing mass on the
+/// nearest admissible shifts, so the edge holds the PDF's peak or close to it (1.0 in
+/// `tests/stability.rs`, 9 px per frame against ±4 px). A few per cent of probability on the
+/// edge also appears without any such motion: isolated points of noise fitted at the
+/// largest shifts, far below the peak (0.04–0.69 of it in the demo's scene (b), where a
+/// larger support made the PDFs worse, not better). Only the first is worth a larger
+/// support.
+pub fn edge_peak(f: &Array2<f64>) -> f64 {
+    let (h, w) = f.dim();
+    let (edge, all) = f
+        .indexed_iter()
+        .fold((0.0f64, 0.0f64), |(e, a), ((i, j), &v)| (if on_edge(h, w, i, j) { e.max(v) } else { e }, a.max(v)));
+    if all > 0.0 { edge / all } else { 0.0 }
+}
+
+/// The objective of eq. 3.12 and the relative residual `‖C − A*f‖/‖C‖` of a given `f`
+/// under the same problem set-up as [`deconvolve`] (support and kernel chosen alike), for
+/// diagnostics and tests.
+///
+/// # Errors
+/// As [`deconvolve`], or when `f` does not have the support's shape.
+pub fn evaluate(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    f: &Array2<f64>,
+    set: &DeconvolveSettings,
+) -> Result<(f64, f64)> {
+    let p = problem(a, c, set)?;
+    let n = p.n();
+    if f.dim() != (n[0], n[1]) {
+        return Err(Error::invalid("f", format!("shape {:?}, expected {:?}", f.dim(), n)));
+    }
+    Ok(p.objective(f))
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,166 @@
+//! Fabric: grain orientation and order fields from radiographs by the Fourier structure
+//! tensor (thesis §5.2.1, eqs. 5.1–5.4, after Guillard, Marks & Einav 2017).
+//!
+//! Each radiograph is cut into square patches of `patch` pixels overlapping by `overlap`.
+//! Per patch:
+//! 1. divide by the patch's mean intensity (the thesis' normalisation; it leaves T unchanged,
+//!    T being a ratio of powers, but keeps S comparable between patches), subtract the
+//!    window-weighted mean and multiply by the radial Hann window
+//!    `W(r) = ½(1 + cos(2πr/w))` for `r ≤ w/2`, 0 outside ([`hann_window`], eq. 5.1);
+//! 2. power spectrum `S(k) = |FFT(I·W)|²` (eq. 5.2), one FFT plan per patch size;
+//! 3. per-bin structure tensor `Q(k)`, the mean of `k⊗k/|k|²` over the bin's k-space cell
+//!    (eq. 5.3), integrated exactly in closed form once per patch size ([`structure_tensors`]);
+//! 4. order tensor `T = √2 (Σ S·Q / Σ S − I/2)` (eq. 5.4), order `‖T‖ = √(T_ij T_ij)` in
+//!    [0, 1] and the **long-axis director**, perpendicular to the principal eigenvector of T
+//!    (that eigenvector is the dominant *wavevector*: density fluctuations vary fastest across
+//!    the grains, so the spectrum's energy lies across their long axes).
+//!
+//! Time averaging (the thesis' T̄) averages T over frames before ‖T‖ and the director.
+//!
+//! **Conventions.** Image coordinates are (column, row), row 0 at the top. T is stored as
+//! its two independent components `(T_cc, T_cr)` (`T_rr = −T_cc`: T is traceless). The
+//! director is `(column, row)`; its angle is `atan2(row, column)` in degrees, in [0, 180).
+//!
+//! **The DC bin.** The mean of a patch carries no orientation, yet after windowing its energy
+//! leaks into the bins around k = 0 as the window's own (isotropic) spectrum, and the DC bin
+//! itself (whose cell integral is exactly I/2) would add its energy to the denominator of
+//! eq. 5.4 only: both bias ‖T‖ towards 0. Subtracting the *window-weighted* mean before
+//! windowing makes the DC term of `I·W` exactly zero and removes that leakage; the DC bin
+//! is also left out of both sums. Adding a constant to a patch therefore leaves T unchanged
+//! (tested).
+
+mod field;
+mod plan;
+mod window;
+
+pub use field::{FabricField, FabricSummary, noise_floor};
+pub use window::{PatchGrid, cell_tensor, director_angle, hann_window, order, structure_tensors};
+
+use crate::error::{Error, Result};
+use crate::stack::FrameSource;
+use ndarray::{Array2, Array3, Array4, ArrayView2};
+use plan::FabricPlan;
+use serde::{Deserialize, Serialize};
+
+/// Patch size and overlap; the thesis uses 48 px patches overlapping by 50 %.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FabricSettings {
+    /// Patch width w in pixels.
+    pub patch: usize,
+    /// Fraction of a patch shared by neighbours, in [0, 1).
+    pub overlap: f64,
+}
+
+impl Default for FabricSettings {
+    fn default() -> Self {
+        FabricSettings { patch: 48, overlap: 0.5 }
+    }
+}
+
+impl FabricSettings {
+    /// Distance between patch origins: `round(w·(1 − overlap))`, at least 1 px.
+    pub fn step(&self) -> usize {
+        ((self.patch as f64 * (1.0 - self.overlap)).round() as usize).max(1)
+    }
+
+    /// Checks `8 ≤ patch ≤ 1024` and `0 ≤ overlap < 1`.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] naming the parameter.
+    pub fn validate(&self) -> Result<()> {
+        if !(8..=1024).contains(&self.patch) {
+            return Err(Error::invalid("patch", format!("expected 8 to 1024 pixels, got {}", self.patch)));
+        }
+        if !(self.overlap.is_finite() && (0.0..1.0).contains(&self.overlap)) {
+            return Err(Error::invalid("overlap", format!("expected a fraction in [0, 1), got {}", self.overlap)));
+        }
+        Ok(())
+    }
+}
+
+/// The fabric of one image (no time averaging).
+///
+/// # Errors
+/// [`Error::Invalid`] for bad settings or an image smaller than a patch; non-finite pixels.
+pub fn fabric_image(img: &ArrayView2<f32>, settings: &FabricSettings) -> Result<FabricField> {
+    let (h, w) = img.dim();
+    let grid = PatchGrid::new([h, w], settings)?;
+    check_finite("image", 0, img)?;
+    let tensor = FabricPlan::new(grid.patch).frame_tensors(img, &grid)?;
+    let counts = tensor.index_axis(ndarray::Axis(2), 0).mapv(|v| usize::from(v.is_finite()));
+    Ok(FabricField { grid, tensor, counts, frames: 0..1, per_frame: None })
+}
+
+/// [`Error::Frame`] naming the first NaN/Inf pixel of frame `k` of `name`.
+fn check_finite(name: &str, k: usize, img: &ArrayView2<f32>) -> Result<()> {
+    match img.indexed_iter().find(|(_, v)| !v.is_finite()) {
+        None => Ok(()),
+        Some(((r, c), v)) => Err(Error::Frame {
+            source_name: name.to_string(),
+            frame: k,
+            msg: format!("pixel (row {r}, column {c}) is {v}: expected finite intensities"),
+        }),
+    }
+}
+
+/// The time-averaged fabric of frames `frames` (all when `None`) of a stack, streamed one
+/// frame at a time; `keep_frames` also keeps every frame's tensors. `progress(done, total)`
+/// is called after each frame.
+///
+/// # Errors
+/// [`Error::Invalid`] for bad settings or an empty or out-of-range frame range;
+/// [`Error::Frame`] for a frame that cannot be read or holds NaN/Inf pixels.
+pub fn fabric_stack(
+    src: &mut dyn FrameSource,
+    settings: &FabricSettings,
+    frames: Option<std::ops::Range<usize>>,
+    keep_frames: bool,
+    progress: &dyn Fn(usize, usize),
+) -> Result<FabricField> {
+    let n = src.len();
+    let frames = frames.unwrap_or(0..n);
+    if frames.is_empty() || frames.end > n {
+        return Err(Error::invalid(
+            "frames",
+            format!("{}..{} is empty or beyond the {n} frames of {}", frames.start, frames.end, src.name()),
+        ));
+    }
+    let shape = src.shape();
+    let grid = PatchGrid::new(shape, settings).map_err(|e| match e {
+        Error::Invalid { what, msg } => Error::config(src.name(), format!("{what}: {msg}")),
+        other => other,
+    })?;
+    let plan = FabricPlan::new(grid.patch);
+    let mut sum = Array3::<f64>::zeros((grid.rows, grid.columns, 2));
+    let mut counts = Array2::<usize>::zeros((grid.rows, grid.columns));
+    let mut per_frame =
+        keep_frames.then(|| Array4::<f32>::from_elem((frames.len(), grid.rows, grid.columns, 2), f32::NAN));
+    for (done, k) in frames.clone().enumerate() {
+        let img = src.frame(k)?;
+        crate::stack::check_shape(&src.name(), k, &img.view(), shape)?;
+        check_finite(&src.name(), k, &img.view())?;
+        let t = plan.frame_tensors(&img.view(), &grid)?;
+        for ((i, j), c) in counts.indexed_iter_mut() {
+            let v = [t[[i, j, 0]], t[[i, j, 1]]];
+            if v[0].is_finite() && v[1].is_finite() {
+                *c += 1;
+                sum[[i, j, 0]] += v[0];
+                sum[[i, j, 1]] += v[1];
+                if let Some(pf) = per_frame.as_mut() {
+                    pf[[done, i, j, 0]] = v[0] as f32;
+                    pf[[done, i, j, 1]] = v[1] as f32;
+                }
+            }
+        }
+        progress(done + 1, frames.len());
+    }
+    let tensor = Array3::from_shape_fn(sum.dim(), |(i, j, k)| {
+        let c = counts[[i, j]];
+        if c == 0 { f64::NAN } else { sum[[i, j, k]] / c as f64 }
+    });
+    Ok(FabricField { grid, tensor, counts, frames, per_frame })
+}
+
+#[cfg(test)]
+mod tests;

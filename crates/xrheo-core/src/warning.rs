@@ -1,0 +1,248 @@
+//! Typed warnings: what a stage found worth a user's attention, with its numbers.
+//!
+//! Why typed: a warning is data an embedder may act on (drop a view, re-run a window with
+//! other settings), and the words a person reads depend on how they run xrheo. The
+//! [`Display`](std::fmt::Display) text names the *settings* to change, as written in an
+//! experiment file (`deconvolution.alpha`, `correlation.pairs`, docs/config.md); a front end
+//! adds its own advice (the CLI names its flags). A warning is never an error: the stage
+//! still returns its result. docs/warnings.md explains each.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// How many window or patch indices a message lists before it shortens the list with "…".
+const SHOWN: usize = 8;
+
+/// Grid indices of the windows a warning is about (`[along columns, along rows]`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct Windows(pub Vec<[usize; 2]>);
+
+impl Windows {
+    /// How many windows.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+impl fmt::Display for Windows {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let shown: Vec<String> = self.0.iter().take(SHOWN).map(|w| format!("{w:?}")).collect();
+        write!(f, "{}", shown.join(" "))?;
+        if self.0.len() > SHOWN {
+            write!(f, " …")?;
+        }
+        Ok(())
+    }
+}
+
+/// One warning of a stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Warning {
+    /// Windows excluded because their averaged correlation peak is below
+    /// `correlation.min_quality`.
+    TexturePoor {
+        /// The view.
+        view: String,
+        /// The windows.
+        windows: Windows,
+        /// Windows of the view.
+        total: usize,
+        /// The threshold they missed.
+        min_quality: f64,
+    },
+    /// Windows excluded as flat in every pair (σ = 0).
+    Flat {
+        /// The view.
+        view: String,
+        /// The windows.
+        windows: Windows,
+        /// Windows of the view.
+        total: usize,
+    },
+    /// Windows excluded because less than half of them lies inside the image.
+    OutsideImage {
+        /// The view.
+        view: String,
+        /// The windows.
+        windows: Windows,
+        /// Windows of the view.
+        total: usize,
+    },
+    /// Windows whose deconvolution did not converge; excluded.
+    NotConverged {
+        /// The view.
+        view: String,
+        /// The windows.
+        windows: Windows,
+    },
+    /// Windows whose texture does not move over the stack (static fraction above
+    /// `threshold`).
+    StaticTexture {
+        /// The view.
+        view: String,
+        /// The windows.
+        windows: Windows,
+        /// max(0.25, 3/pairs).
+        threshold: f64,
+    },
+    /// Windows that pile probability on the PDF support's edge: motion beyond the support.
+    EdgePileUp {
+        /// The view.
+        view: String,
+        /// The windows.
+        windows: Windows,
+        /// The largest support radius used, pixels.
+        support: usize,
+    },
+    /// Windows with probability on the support's edge well below the PDF's peak: a tail
+    /// or noise fitted at the largest shifts.
+    EdgeTail {
+        /// The view.
+        view: String,
+        /// The windows.
+        windows: Windows,
+        /// `deconvolution.edge_mass`.
+        edge_mass: f64,
+        /// The share of the peak that would make it a pile-up.
+        pile_up: f64,
+    },
+    /// The per-window means carry a sampling error above the warning level.
+    SamplingError {
+        /// The view.
+        view: String,
+        /// RMS over the windows, pixels per lag.
+        rms: f64,
+        /// Windows with an estimate.
+        windows: usize,
+        /// Pairs averaged.
+        pairs: usize,
+        /// The level warned at, pixels per lag.
+        level: f64,
+        /// Pairs that 1/√pairs asks for to reach `level`.
+        needed: f64,
+    },
+    /// Slices of a matched component whose placement is not unique (high path spread).
+    NonUnique {
+        /// Component 0, 1, 2 = u, v, w.
+        component: usize,
+        /// The slices.
+        slices: Vec<usize>,
+    },
+    /// Fabric patches that are flat in every frame, left undetermined.
+    FlatPatches {
+        /// How many.
+        count: usize,
+        /// Patches of the field.
+        patches: usize,
+    },
+    /// Most fabric patches show less order than one frame of white noise.
+    BelowNoiseFloor {
+        /// How many.
+        count: usize,
+        /// Determined patches.
+        determined: usize,
+        /// The white-noise floor of the patch size.
+        floor: f64,
+        /// Patch size, pixels.
+        patch: usize,
+    },
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Warning::TexturePoor { view, windows, total, min_quality } => write!(
+                f,
+                "view {view}: {} of {total} windows excluded as texture-poor (correlation peak < {min_quality:.2}): {windows}; use larger windows (`correlation.window`), more pairs (`correlation.pairs`), or finer pixels",
+                windows.len()
+            ),
+            Warning::Flat { view, windows, total } => write!(
+                f,
+                "view {view}: {} of {total} windows excluded as flat (no texture, e.g. outside the sample): {windows}",
+                windows.len()
+            ),
+            Warning::OutsideImage { view, windows, total } => write!(
+                f,
+                "view {view}: {} of {total} windows excluded: less than half inside the image: {windows}",
+                windows.len()
+            ),
+            Warning::NotConverged { view, windows } => write!(
+                f,
+                "view {view}: {} windows whose deconvolution did not converge: {windows}; they are excluded — use a larger `deconvolution.alpha` (convergence slows as α falls), raise `deconvolution.max_iter`, or `deconvolution.solver = \"clarabel\"`",
+                windows.len()
+            ),
+            Warning::StaticTexture { view, windows, threshold } => write!(
+                f,
+                "view {view}: {} windows hold texture that does not move over the stack (static fraction > {threshold:.2}): {windows}; static structure (walls, the sample's edge, detector defects) correlates at zero shift and biases their PDFs towards 0 — use `mean-intensity` normalisation (`correlation.normalisation`), which removes it, or keep windows off edges (grains slower than the stack is long also trip this)",
+                windows.len()
+            ),
+            Warning::EdgePileUp { view, windows, support } => write!(
+                f,
+                "view {view}: {} windows pile probability on the PDF support edge (motion beyond the support, M ≤ {support} px): {windows}; use a smaller lag (`time.lag`) or a larger support (`deconvolution.support`, e.g. {})",
+                windows.len(),
+                2 * (*support).max(1)
+            ),
+            Warning::EdgeTail { view, windows, edge_mass, pile_up } => write!(
+                f,
+                "view {view}: {} windows hold more than {:.0} % of their probability on the PDF support edge, but below {:.0} % of the PDF's peak: {windows}; a tail or noise fitted at the largest shifts, not motion beyond the support (that piles up to the peak's height) — read their tails with care; a larger support does not sharpen them",
+                windows.len(),
+                100.0 * edge_mass,
+                100.0 * pile_up
+            ),
+            Warning::SamplingError { view, rms, windows, pairs, level, needed } => write!(
+                f,
+                "view {view}: the per-window mean displacements carry a sampling error of about {rms:.2} px per lag (RMS over {windows} windows, from the two halves of the {pairs} pairs): the sampled cross terms between grains, which averaging over decorrelated pairs lowers as 1/√pairs — about {needed} pairs (`correlation.pairs`) for {level} px, spread over a stack long enough for the grains to rearrange between them (pairs that share a configuration do not count); larger windows or finer pixels help too"
+            ),
+            Warning::NonUnique { component, slices } => {
+                let s: Vec<String> = slices.iter().map(|s| s.to_string()).collect();
+                write!(
+                    f,
+                    "{}: the placement is not unique in slices {} (high path_spread: beams along an antisymmetry line of the flow? turn the beams, e.g. by 45°)",
+                    ["u", "v", "w"][(*component).min(2)],
+                    s.join(", ")
+                )
+            }
+            Warning::FlatPatches { count, patches } => {
+                write!(f, "{count} of {patches} patches are flat in every frame (no texture): left undetermined (NaN)")
+            }
+            Warning::BelowNoiseFloor { count, determined, floor, patch } => write!(
+                f,
+                "{count} of {determined} patches show less order than one frame of white noise ({floor:.3}): the texture is too fine or too weak for {patch} px patches, or the grains are not aligned; average more frames or enlarge the patch (`fabric.patch`)"
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_name_settings_and_shorten_long_window_lists() {
+        let w = Warning::NotConverged { view: "x".into(), windows: Windows((0..10).map(|i| [i, 0]).collect()) };
+        let s = w.to_string();
+        assert!(
+            s.contains("10 windows")
+                && s.contains("deconvolution.alpha")
+                && s.ends_with("`deconvolution.solver = \"clarabel\"`"),
+            "{s}"
+        );
+        assert!(s.contains("[7, 0] …") && !s.contains("[8, 0]"), "{s}");
+        assert!(!s.contains("--"), "a core message names no flag: {s}");
+    }
+
+    #[test]
+    fn a_warning_round_trips_through_json_with_its_kind() {
+        let w = Warning::EdgePileUp { view: "z".into(), windows: Windows(vec![[1, 2]]), support: 4 };
+        let j = serde_json::to_value(&w).unwrap();
+        assert_eq!(j["kind"], "edge_pile_up");
+        assert_eq!(j["windows"], serde_json::json!([[1, 2]]));
+        assert_eq!(serde_json::from_value::<Warning>(j).unwrap(), w);
+    }
+}
