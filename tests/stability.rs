@@ -66,6 +66,17 @@ impl Default for Correlation {
 }
 
 fn run_full(film: &Film, normalisation: Normalisation, dec: DeconvolveSettings, c: Correlation) -> ViewDeconvolution {
+    let grid = Grid { lower: [-1.0, -96.0, -96.0], upper: [1.0, 96.0, 96.0], cells: [1, 3, 3] };
+    run_on(film, normalisation, dec, c, &grid)
+}
+
+fn run_on(
+    film: &Film,
+    normalisation: Normalisation,
+    dec: DeconvolveSettings,
+    c: Correlation,
+    grid: &Grid,
+) -> ViewDeconvolution {
     let w = N + FRAMES * film.shift;
     let mut rnd = xorshift(0x9E37_79B9_7F4A_7C15);
     let mut att = Array2::<f64>::zeros((N, w));
@@ -96,7 +107,6 @@ fn run_full(film: &Film, normalisation: Normalisation, dec: DeconvolveSettings, 
     });
     // View "x": columns along +Y, rows along −Z, 1 length unit per pixel, centred on 0.
     let view = common::view("x", "+X", "+Y", "-Z", 1.0, N, [0.0, 0.0, 0.0]);
-    let grid = Grid { lower: [-1.0, -96.0, -96.0], upper: [1.0, 96.0, 96.0], cells: [1, 3, 3] };
     let corr = CorrelationSettings {
         window: 64,
         pairs: 20,
@@ -106,7 +116,7 @@ fn run_full(film: &Film, normalisation: Normalisation, dec: DeconvolveSettings, 
         symmetric: c.symmetric,
         ..Default::default()
     };
-    deconvolve_view(&mut src, &view, &grid, 1.0, 1, &corr, &dec, &|_, _, _| {}).unwrap()
+    deconvolve_view(&mut src, &view, grid, 1.0, 1, &corr, &dec, &|_, _, _| {}).unwrap()
 }
 
 /// Mean displacement (columns) of each usable window; None for flagged ones.
@@ -323,4 +333,36 @@ fn a_static_edge_under_flat_field_normalisation_is_reported() {
     let clean = run(&grains(2, 0.0), 6);
     assert!(clean.static_fraction.iter().all(|f| f.is_some_and(|f| f < 0.25)), "{:?}", clean.static_fraction);
     assert!(!clean.warnings.iter().any(|w| matches!(w, Warning::StaticTexture { .. })), "{:?}", clean.warnings);
+}
+
+#[test]
+fn windows_whose_search_region_leaves_the_image_are_named() {
+    // A grid over the whole 256 px image: 4 × 4 windows of 64 px searched ±16 px. The
+    // texture moves 2 px per frame along the columns and leaves the image at one side.
+    // The twelve edge windows search past the image and must be named; the four inner
+    // ones must not.
+    let grid = Grid { lower: [-1.0, -128.0, -128.0], upper: [1.0, 128.0, 128.0], cells: [1, 4, 4] };
+    let dec = DeconvolveSettings { support: Support::Fixed(6), ..Default::default() };
+    let r = run_on(&grains(2, 0.0), Normalisation::Log, dec, Correlation::default(), &grid);
+    let Some(Warning::SearchOutside { windows: named, shift, .. }) =
+        r.warnings.iter().find(|w| matches!(w, Warning::SearchOutside { .. }))
+    else {
+        panic!("a search-region warning: {:?}", r.warnings)
+    };
+    assert_eq!(*shift, 16);
+    let m = means(&r);
+    for (i, w) in r.pdfs.windows.iter().enumerate() {
+        let edge = w.index.iter().any(|&k| k == 0 || k == 3);
+        assert_eq!(named.0.contains(&w.index), edge, "window {:?}", w.index);
+        if let Some(mean) = m[i] {
+            eprintln!(
+                "window {:?} ({}): mean {mean:.3} px for 2 px",
+                w.index,
+                if edge { "edge, named" } else { "inner" }
+            );
+            if !edge {
+                assert!((mean - 2.0).abs() < 0.05, "inner window {:?}: {mean}", w.index);
+            }
+        }
+    }
 }

@@ -12,6 +12,7 @@ pub fn flags(w: &Warning) -> Option<String> {
         Warning::EdgePileUp { support, .. } => format!("--lag (smaller) or --support {}", 2 * (*support).max(1)),
         Warning::SamplingError { needed, .. } => format!("--pairs {needed}"),
         Warning::BelowNoiseFloor { .. } => "--patch (larger)".into(),
+        Warning::SearchOutside { .. } => "--max-shift (smaller), or a grid inside the image".into(),
         Warning::Flat { .. }
         | Warning::OutsideImage { .. }
         | Warning::EdgeTail { .. }

@@ -6,6 +6,7 @@
 
 use crate::error::{Error, Result};
 use ndarray::{Array2, ArrayView2, Zip};
+use rayon::prelude::*;
 
 /// Anything that yields frames by index: files, an HDF5 dataset, a camera SDK, memory.
 ///
@@ -191,12 +192,58 @@ fn running_mean(
     Ok(sum)
 }
 
+/// The temporal mean of every frame ([`temporal_mean`]) and the share of a frame's
+/// high-passed power it keeps ([`NormalisationChoice::mean_keeps`]), in one pass: the power
+/// of up to [`AUTO_SAMPLE`] frames spread evenly over the stack against the power of
+/// `ln ⟨I⟩_t`.
+fn temporal_mean_keeps(src: &mut dyn FrameSource, progress: &dyn Fn(usize, usize)) -> Result<(Array2<f64>, f64)> {
+    let n = src.len();
+    if n == 0 {
+        return Err(Error::invalid("frames", format!("{}: no frames in the range", src.name())));
+    }
+    let shape = src.shape();
+    let name = src.name();
+    let samples = n.min(AUTO_SAMPLE);
+    let sampled = |k: usize| (0..samples).any(|i| if samples == 1 { k == 0 } else { k == i * (n - 1) / (samples - 1) });
+    let mut sum = Array2::<f64>::zeros((shape[0], shape[1]));
+    let (mut power, mut counted) = (0.0, 0usize);
+    for k in 0..n {
+        let f = src.frame(k)?;
+        check_shape(&name, k, &f.view(), shape)?;
+        check_positive(&name, k, &f.view())?;
+        Zip::from(&mut sum).and(&f).for_each(|s, &v| *s += v as f64);
+        if sampled(k) {
+            power += highpass_power(f.view(), |v| (v as f64).ln());
+            counted += 1;
+        }
+        progress(k + 1, n);
+    }
+    sum /= n as f64;
+    let ln_mean = sum.mapv(|v| v.ln() as f32);
+    let kept = highpass_power(ln_mean.view(), |v| v as f64);
+    let frame = power / counted.max(1) as f64;
+    Ok((sum, if frame > 0.0 { kept / frame } else { 0.0 }))
+}
+
 /// Which temporal mean a frame is divided by.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Normalisation {
-    /// `L = ln(I / mean_t I)`: the thesis' eq. 3.7.
+    /// Chosen per stack from the data ([`Normalised::with`]): [`Normalisation::MeanIntensity`]
+    /// where the temporal mean keeps at most [`AUTO_MEAN_KEEPS`] of a frame's high-passed
+    /// power, [`Normalisation::Log`] otherwise.
+    ///
+    /// Why: dividing by the temporal mean removes static structure (walls, the sample's
+    /// edge, detector defects), but it also removes whatever of the *moving* texture the
+    /// mean still holds: about 1/N of it over N decorrelated frames, all of what stays put
+    /// over the stack. On a two-frame pair the mean is half of each frame, `L₁ = (ln I₁ −
+    /// ln I₂)/2 = −L₂`, and every window's PDF collapses towards zero displacement (a
+    /// public PIV pair moving 5 px read ≈ 0 px with the mean). Where the mean keeps that
+    /// much, flat-field `log` loses nothing, and a static structure left in is reported
+    /// per window by the static-texture warning instead of being silently subtracted.
     #[default]
+    Auto,
+    /// `L = ln(I / mean_t I)`: the thesis' eq. 3.7.
     MeanIntensity,
     /// `L = ln I − mean_t(ln I)`, i.e. division by the geometric mean. Beer–Lambert makes
     /// ln I linear in depth, so this removes every static part of the depth field exactly;
@@ -210,11 +257,59 @@ pub enum Normalisation {
     Log,
 }
 
+/// Highest share of a frame's high-passed power that the temporal mean may keep for
+/// [`Normalisation::Auto`] to divide by it (the level at which a window's texture is
+/// reported as not moving, `pipeline::velocimetry::STATIC_WARNING`).
+pub const AUTO_MEAN_KEEPS: f64 = 0.25;
+
+/// Frames, spread evenly over the stack, whose high-passed power [`Normalisation::Auto`]
+/// averages (the temporal mean itself uses every frame).
+const AUTO_SAMPLE: usize = 32;
+
+/// The normalisation a stack was given, and for [`Normalisation::Auto`] why.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NormalisationChoice {
+    /// What was asked for.
+    pub asked: Normalisation,
+    /// What was used (never `Auto`).
+    pub used: Normalisation,
+    /// Under `Auto`: `Σ h(ln ⟨I⟩_t)² / ⟨Σ h(ln I)²⟩_t`, the share of a frame's high-passed
+    /// power (h: the pixel minus its 3×3 mean) that the temporal mean keeps.
+    pub mean_keeps: Option<f64>,
+    /// Frames in the stack.
+    pub frames: usize,
+}
+
+/// Power of the high-pass `h(x) = x − mean_3×3(x)` over the interior pixels of `g(img)`.
+fn highpass_power(img: ArrayView2<f32>, g: impl Fn(f32) -> f64 + Sync) -> f64 {
+    let (h, w) = img.dim();
+    if h < 3 || w < 3 {
+        return 0.0;
+    }
+    (1..h - 1)
+        .into_par_iter()
+        .map(|r| {
+            let rows: [Vec<f64>; 3] = std::array::from_fn(|k| img.row(r + k - 1).iter().map(|&v| g(v)).collect());
+            let mut p = 0.0;
+            for c in 1..w - 1 {
+                let mut box9 = 0.0;
+                for row in &rows {
+                    box9 += row[c - 1] + row[c] + row[c + 1];
+                }
+                let d = rows[1][c] - box9 / 9.0;
+                p += d * d;
+            }
+            p
+        })
+        .sum()
+}
+
 /// A frame source seen through `L = ln(I / mean_t I)` (eq. 3.7) or its geometric-mean
 /// variant ([`Normalisation`]).
 pub struct Normalised<'a> {
     src: &'a mut dyn FrameSource,
     ln_mean: Array2<f64>,
+    choice: NormalisationChoice,
 }
 
 impl<'a> Normalised<'a> {
@@ -231,7 +326,19 @@ impl<'a> Normalised<'a> {
     /// As [`temporal_mean`].
     pub fn with(src: &'a mut dyn FrameSource, kind: Normalisation, progress: &dyn Fn(usize, usize)) -> Result<Self> {
         let n = src.len();
+        let mut choice = NormalisationChoice { asked: kind, used: kind, mean_keeps: None, frames: n };
         let ln_mean = match kind {
+            Normalisation::Auto => {
+                let (mean, keeps) = temporal_mean_keeps(src, progress)?;
+                choice.mean_keeps = Some(keeps);
+                if keeps <= AUTO_MEAN_KEEPS {
+                    choice.used = Normalisation::MeanIntensity;
+                    mean.mapv(f64::ln)
+                } else {
+                    choice.used = Normalisation::Log;
+                    Array2::zeros(mean.dim())
+                }
+            }
             Normalisation::MeanIntensity => temporal_mean(src, 0..n, progress)?.mapv(f64::ln),
             Normalisation::MeanLog => temporal_mean_log(src, 0..n, progress)?,
             Normalisation::Log => {
@@ -241,7 +348,11 @@ impl<'a> Normalised<'a> {
                 Array2::zeros((s[0], s[1]))
             }
         };
-        Ok(Normalised { src, ln_mean })
+        Ok(Normalised { src, ln_mean, choice })
+    }
+    /// The normalisation used, and under [`Normalisation::Auto`] why.
+    pub fn choice(&self) -> NormalisationChoice {
+        self.choice
     }
     /// With a precomputed mean (e.g. from a different frame range).
     ///
@@ -255,7 +366,14 @@ impl<'a> Normalised<'a> {
                 format!("{}: the mean must be positive with the stack's shape {s:?}", src.name()),
             ));
         }
-        Ok(Normalised { src, ln_mean: mean.mapv(f64::ln) })
+        let frames = src.len();
+        let choice = NormalisationChoice {
+            asked: Normalisation::MeanIntensity,
+            used: Normalisation::MeanIntensity,
+            mean_keeps: None,
+            frames,
+        };
+        Ok(Normalised { src, ln_mean: mean.mapv(f64::ln), choice })
     }
     /// Number of frames.
     pub fn len(&self) -> usize {

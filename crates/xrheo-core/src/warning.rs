@@ -74,6 +74,17 @@ pub enum Warning {
         /// Windows of the view.
         total: usize,
     },
+    /// Windows whose search region (the window grown by the shift range) passes the image
+    /// edge: the correlation sees less of the second frame there, which biases their PDFs
+    /// towards the motion that stays inside.
+    SearchOutside {
+        /// The view.
+        view: String,
+        /// The windows.
+        windows: Windows,
+        /// The shift range S, pixels.
+        shift: usize,
+    },
     /// Windows whose deconvolution did not converge; excluded.
     NotConverged {
         /// The view.
@@ -170,6 +181,11 @@ impl fmt::Display for Warning {
             Warning::OutsideImage { view, windows, total } => write!(
                 f,
                 "view {view}: {} of {total} windows excluded: less than half inside the image: {windows}",
+                windows.len()
+            ),
+            Warning::SearchOutside { view, windows, shift } => write!(
+                f,
+                "view {view}: {} windows search a region (the window ± {shift} px) that passes the image edge: {windows}; their correlations see only part of the second frame there, and texture that leaves the image biases their PDFs towards the motion that stays inside — read them with care, or keep the grid's windows a shift range (`correlation.max_shift`) inside the image",
                 windows.len()
             ),
             Warning::NotConverged { view, windows } => write!(

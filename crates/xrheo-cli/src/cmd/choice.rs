@@ -28,6 +28,9 @@ impl From<SolverArg> for Solver {
 /// `--normalisation`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum NormalisationArg {
+    /// Chosen per view from the data: the temporal mean where it keeps little of a frame's
+    /// texture, flat-field log otherwise (the default).
+    Auto,
     /// `L = ln(I / mean_t I)` (eq. 3.7).
     MeanIntensity,
     /// `L = ln I − mean_t ln I`.
@@ -39,9 +42,32 @@ pub enum NormalisationArg {
 impl From<NormalisationArg> for Normalisation {
     fn from(n: NormalisationArg) -> Self {
         match n {
+            NormalisationArg::Auto => Normalisation::Auto,
             NormalisationArg::MeanIntensity => Normalisation::MeanIntensity,
             NormalisationArg::MeanLog => Normalisation::MeanLog,
             NormalisationArg::Log => Normalisation::Log,
+        }
+    }
+}
+
+/// `--model`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ModelArg {
+    /// The one-point model for a single pair, the full PDF otherwise.
+    Auto,
+    /// Always the full PDF.
+    Full,
+    /// Always the one-point model.
+    Rigid,
+}
+
+impl From<ModelArg> for xrheo_core::deconvolve::Model {
+    fn from(m: ModelArg) -> Self {
+        use xrheo_core::deconvolve::Model;
+        match m {
+            ModelArg::Auto => Model::Auto,
+            ModelArg::Full => Model::Full,
+            ModelArg::Rigid => Model::Rigid,
         }
     }
 }
@@ -109,6 +135,7 @@ mod tests {
         assert_eq!(Solver::from(SolverArg::from_str("clarabel", false).unwrap()), Solver::Clarabel);
         assert_eq!(Solver::from(SolverArg::from_str("fast", false).unwrap()), Solver::Fast);
         for (word, n) in [
+            ("auto", Normalisation::Auto),
             ("mean-intensity", Normalisation::MeanIntensity),
             ("mean-log", Normalisation::MeanLog),
             ("log", Normalisation::Log),

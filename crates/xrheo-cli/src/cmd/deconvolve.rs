@@ -1,12 +1,13 @@
 //! `xrheo deconvolve`: stacks → displacement PDFs per window (`pdfs.h5` + `<view>.vti`).
 
-use super::choice::{NormalisationArg, PixelNoiseArg, SolverArg, Switch};
+use super::choice::{ModelArg, NormalisationArg, PixelNoiseArg, SolverArg, Switch};
 use crate::progress::Progress;
 use std::path::{Path, PathBuf};
 use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::deconvolve::{DeconvolveSettings, Support};
 use xrheo_core::io::{self, StackLocation, config};
 use xrheo_core::pipeline::velocimetry::{Stage, ViewDeconvolution, deconvolve_view};
+use xrheo_core::stack::{AUTO_MEAN_KEEPS, Normalisation, NormalisationChoice};
 
 /// Arguments of `xrheo deconvolve`.
 #[derive(clap::Args)]
@@ -52,9 +53,14 @@ pub struct Args {
     /// the deconvolution solves each window twice more) or off.
     #[arg(long, value_enum)]
     pub sampling_error: Option<Switch>,
-    /// Normalisation: mean-intensity (thesis), mean-log, or log (flat-fielded stacks).
+    /// Normalisation: auto (default: chosen per view from the data), mean-intensity
+    /// (thesis), mean-log, or log (flat-fielded stacks).
     #[arg(long, value_enum)]
     pub normalisation: Option<NormalisationArg>,
+    /// PDF model: auto (default: the rigid one-point model for a single pair, the full PDF
+    /// otherwise), full, or rigid.
+    #[arg(long, value_enum)]
+    pub model: Option<ModelArg>,
     /// Only these views (comma-separated names).
     #[arg(long, value_delimiter = ',')]
     pub views: Option<Vec<String>>,
@@ -107,9 +113,28 @@ pub fn settings(
     if let Some(s) = a.support {
         d.support = s;
     }
+    if let Some(m) = a.model {
+        d.model = m.into();
+    }
     c.validate()?;
     d.validate()?;
     Ok((c, d, a.lag.unwrap_or(exp.time.lag)))
+}
+
+/// The normalisation a view was given, in words.
+fn describe(n: &NormalisationChoice) -> String {
+    let word =
+        |n: Normalisation| serde_json::to_value(n).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
+    match n.mean_keeps {
+        Some(k) => format!(
+            "normalisation {} (auto: over {} frames the temporal mean keeps {:.0} % of a frame's high-passed power; it is used at most {:.0} %)",
+            word(n.used),
+            n.frames,
+            100.0 * k,
+            100.0 * AUTO_MEAN_KEEPS
+        ),
+        None => format!("normalisation {}", word(n.used)),
+    }
 }
 
 /// One deconvolution run with its settings decided: what [`execute`] takes, so that the
@@ -189,6 +214,10 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
         let sampling = vd
             .sampling_error_rms()
             .map_or(String::new(), |(e, _)| format!(", means ±{e:.3} px per lag (sampling, RMS)"));
+        p.say(&format!("view {name}: {}", describe(&vd.normalisation)));
+        if let (s, Some(d)) = vd.shift {
+            p.say(&format!("view {name}: shift range ±{s} px (auto: the first pair's correlation peaks reach {d} px)"));
+        }
         p.say(&format!(
             "view {name}: {usable}/{} windows usable{noise}{sampling} ({:.1} s mean, {:.1} s correlate, {:.1} s deconvolve)",
             vd.pdfs.windows.len(),
@@ -204,6 +233,10 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "pixel_noise_median": vd.median_pixel_noise(),
             "sampling_error_px_rms": vd.sampling_error_rms().map(|e| e.0),
             "seconds": { "mean": vd.seconds[0], "correlate": vd.seconds[1], "deconvolve": vd.seconds[2] },
+            "rigid_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Rigid).count(),
+            "normalisation": vd.normalisation,
+            "max_shift": vd.shift.0,
+            "shift_reach": vd.shift.1,
             "warnings": crate::advice::json(&vd.warnings),
         }));
         done.push(vd);

@@ -45,7 +45,9 @@ pub struct CorrelationSettings {
     pub window: usize,
     /// Number of frame pairs (t, t + lag) averaged, spread evenly over the stack.
     pub pairs: usize,
-    /// Largest shift S computed (pixels); `None` = window / 4.
+    /// Largest shift S computed (pixels); `None` = from the data ([`shift_from_data`]):
+    /// window / 4, grown to twice the first pair's correlation peak offset plus a margin
+    /// where the motion needs it, up to window / 2.
     pub max_shift: Option<usize>,
     /// Windows whose averaged cross-correlation peak is below this are flagged as
     /// texture-poor and excluded.
@@ -96,7 +98,7 @@ impl Default for CorrelationSettings {
             max_shift: None,
             min_quality: 0.15,
             highpass: Some(2.0),
-            normalisation: crate::stack::Normalisation::MeanIntensity,
+            normalisation: crate::stack::Normalisation::Auto,
             pixel_noise: true,
             symmetric: true,
             sampling_error: true,
@@ -105,7 +107,7 @@ impl Default for CorrelationSettings {
 }
 
 impl CorrelationSettings {
-    /// The shift range S.
+    /// The shift range S (the smallest one, window / 4, when it comes from the data).
     pub fn shift(&self) -> usize {
         self.max_shift.unwrap_or(self.window / 4).max(1)
     }
@@ -250,6 +252,62 @@ pub fn correlate_stack(
         .zip(first.into_par_iter())
         .map_init(|| plan.scratch(), |sc, (acc, h)| finish(&plan, acc, sc, gains.as_deref(), spike.as_ref(), h))
         .collect())
+}
+
+/// Margin in pixels between a window's correlation peak and the support edge that
+/// [`shift_from_data`] leaves (the PDF's spread around its peak).
+pub const SHIFT_MARGIN: usize = 3;
+
+/// Share of the textured windows whose motion the shift range chosen from the data must
+/// hold (the rest are taken as spurious peaks of texture-poor windows).
+pub const SHIFT_QUANTILE: f64 = 0.9;
+
+/// The shift range S for `settings.max_shift = None`: the first pair `(t, t + lag)`
+/// correlated at S = window / 2; over the windows whose cross-correlation peak reaches
+/// `min_quality`, the [`SHIFT_QUANTILE`] of `2 (|d|∞ + SHIFT_MARGIN)` with d the peak's
+/// offset; clamped to `[window / 4, window / 2]`. Returns that S and the quantile's
+/// offset `|d|∞` (`None` where no window was textured).
+///
+/// Why: the support M is chosen within S/2 (the valid model keeps a fitted region
+/// `|m| ≤ S − M` at least as wide as the support), so a fixed S = window/4 caps the motion
+/// a PDF can hold at window/8: 4 px on 32 px windows, where a real PIV pair moves 5 px.
+/// The first pair's peak says how far the motion reaches before any PDF is fitted. A
+/// given `max_shift` is kept as it is.
+///
+/// # Errors
+/// Frame errors; a stack too short for one pair.
+pub fn shift_from_data(
+    norm: &mut Normalised,
+    windows: &[Window],
+    settings: &CorrelationSettings,
+    lag: usize,
+) -> Result<(usize, Option<usize>)> {
+    if let Some(s) = settings.max_shift {
+        return Ok((s.max(1), None));
+    }
+    let (low, high) = (settings.shift(), (settings.window / 2).max(settings.shift()));
+    let starts = pair_starts(norm.len(), lag, 1)?;
+    let (l1, l2) = (norm.frame(starts[0])?, norm.frame(starts[0] + lag)?);
+    let corrs = correlate_pair(l1.view(), l2.view(), windows, high, settings.symmetric);
+    let mut reach: Vec<usize> = windows
+        .iter()
+        .zip(&corrs)
+        .filter(|(w, c)| w.excluded.is_none() && c.pairs > 0 && c.quality >= settings.min_quality)
+        .map(|(_, c)| {
+            let peak = c
+                .cross
+                .indexed_iter()
+                .fold(((high, high), f64::NEG_INFINITY), |b, (ij, &v)| if v > b.1 { (ij, v) } else { b })
+                .0;
+            peak.0.abs_diff(high).max(peak.1.abs_diff(high))
+        })
+        .collect();
+    if reach.is_empty() {
+        return Ok((low, None));
+    }
+    reach.sort_unstable();
+    let d = reach[((SHIFT_QUANTILE * reach.len() as f64).ceil() as usize).clamp(1, reach.len()) - 1];
+    Ok(((2 * (d + SHIFT_MARGIN)).clamp(low, high), Some(d)))
 }
 
 #[cfg(test)]

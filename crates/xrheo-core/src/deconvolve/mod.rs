@@ -35,6 +35,7 @@ mod fista;
 mod interior;
 mod operator;
 mod problem;
+mod rigid;
 mod simplex;
 
 pub use problem::auto_support;
@@ -81,6 +82,40 @@ impl std::str::FromStr for Support {
     }
 }
 
+/// Which model of the displacement PDF a window gets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Model {
+    /// The one-point model where the data cannot support more: a single pair, whose
+    /// correlation cannot tell a PDF's spread from the sampled cross terms between grains
+    /// (the pipeline decides, `pipeline::velocimetry`); the full PDF otherwise.
+    ///
+    /// Why not by residual: the full PDF has (2M+1)² free points and fits part of the noise
+    /// the point leaves, so the two residuals differ even for rigid motion. Measured
+    /// ratios rigid/full: a public PIV pair (one pair, 32 px windows) 1.00 / 1.13 / 1.46
+    /// at the 10th / 50th / 90th percentile of its windows; the example antisymmetric flow
+    /// (10 pairs) 3.4 / 6.7–7.4 / 9.6–10.3. A ratio threshold that took most of the PIV
+    /// pair (1.5) also took windows of the demo's rotating scene, whose PDFs are spread
+    /// through the depth, and the quick demo's matched rotation fell from above 0.6 to 0.59
+    /// of the truth; at 1.05 it still read 0.585. A test that knows the noise of C (from
+    /// the spread of the pairs) is what a choice between the two needs.
+    #[default]
+    Auto,
+    /// Always the full, regularised PDF of eq. 3.12.
+    Full,
+    /// Always the one-point model.
+    Rigid,
+}
+
+/// The one-point model's fit of a window ([`Model`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RigidFit {
+    /// The displacement, pixels per lag (rows, columns).
+    pub displacement: [f64; 2],
+    /// `‖C − A * δ(d)‖ / ‖C‖` over the fitted shifts.
+    pub residual: f64,
+}
+
 /// Deconvolution parameters (thesis defaults: α = 0.01, p = 2).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -101,6 +136,8 @@ pub struct DeconvolveSettings {
     /// Stopping tolerance of the fast solver: the Frank–Wolfe duality gap relative to the
     /// objective, an upper bound on `(F(f) − F*) / F(f)`.
     pub tol: f64,
+    /// Which model a window gets ([`Model`]).
+    pub model: Model,
 }
 
 impl Default for DeconvolveSettings {
@@ -113,6 +150,7 @@ impl Default for DeconvolveSettings {
             edge_mass: 0.02,
             max_iter: 20_000,
             tol: 1e-4,
+            model: Model::Auto,
         }
     }
 }
@@ -186,6 +224,10 @@ pub struct Deconvolution {
     pub support: [usize; 2],
     /// Kernel half-widths K (rows, columns) of A used.
     pub kernel: [usize; 2],
+    /// The model `f` is: [`Model::Full`] or [`Model::Rigid`].
+    pub model: Model,
+    /// The one-point fit, where it was kept.
+    pub rigid: Option<RigidFit>,
 }
 
 /// Deconvolves one window: `a` and `c` are the averaged correlations on `(2S+1)` shifts
@@ -254,6 +296,8 @@ fn deconvolve_with(
             seconds: 0.0,
             support: p.m,
             kernel: p.k,
+            model: Model::Full,
+            rigid: None,
         });
     }
     // One FFT operator (plans, Â and the preconditioner) serves the solve and the report.
@@ -263,6 +307,7 @@ fn deconvolve_with(
         Solver::Fast => solve_fast_near(&p, &mut op, set.max_iter, set.tol, true, near.map(|n| n.1)),
     };
     let (objective, residual) = p.objective_by(&mut op, &f);
+    let (f, objective, residual, model, rigid) = choose_model(&p, &mut op, set, f, objective, residual, &status);
     let edge_mass = edge(&f);
     let edge_peak = edge_peak(&f);
     Ok(Deconvolution {
@@ -276,7 +321,32 @@ fn deconvolve_with(
         seconds: t0.elapsed().as_secs_f64(),
         support: p.m,
         kernel: p.k,
+        model,
+        rigid,
     })
+}
+
+/// What a solved window keeps: the full PDF `f`, or under [`Model::Rigid`] the one-point
+/// model fitted from its mean (a point on the support's edge then shows as a pile-up).
+fn choose_model(
+    p: &problem::Problem,
+    op: &mut Conv,
+    set: &DeconvolveSettings,
+    f: Array2<f64>,
+    objective: f64,
+    residual: f64,
+    status: &Status,
+) -> (Array2<f64>, f64, f64, Model, Option<RigidFit>) {
+    if set.model != Model::Rigid || !status.usable() {
+        return (f, objective, residual, Model::Full, None);
+    }
+    let mean: [f64; 2] = std::array::from_fn(|k| {
+        f.indexed_iter().map(|(ij, v)| ([ij.0, ij.1][k] as f64 - p.m[k] as f64) * v).sum::<f64>()
+    });
+    let (d, r) = rigid::fit(p, mean);
+    let point = rigid::point_pdf(p.m, d);
+    let (o, r2) = p.objective_by(op, &point);
+    (point, o, r2, Model::Rigid, Some(RigidFit { displacement: d, residual: r }))
 }
 
 /// Whether `(i, j)` is on the outermost ring of an `h × w` support (per non-trivial axis).

@@ -3,6 +3,7 @@
 //! Origin = grid lower + half a cell and Spacing = cell size (docs/formats.md). Format
 //! independent: [`super::vtk`] and [`super::hdf5`] write what these build.
 
+use crate::deconvolve::Model;
 use crate::error::Result;
 use crate::fabric::FabricField;
 use crate::field::{DataArray, ImageData, field_image};
@@ -26,6 +27,7 @@ pub fn view_image(g: &Grid, vd: &ViewDeconvolution) -> ImageData {
     let lookup: HashMap<[usize; 2], usize> = vd.pdfs.windows.iter().enumerate().map(|(i, w)| (w.index, i)).collect();
     let (mut mean, mut std, mut quality, mut noise) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut sampling = Vec::new();
+    let mut rigid = Vec::new();
     for k in 0..dims[2] {
         for j in 0..dims[1] {
             for i in 0..dims[0] {
@@ -39,6 +41,8 @@ pub fn view_image(g: &Grid, vd: &ViewDeconvolution) -> ImageData {
                 let se = w.zip(pdf).and_then(|(w, p)| vd.sampling_error[w].map(|e| p.velocity_spread(e)));
                 sampling.extend(se.unwrap_or([f64::NAN; 3]));
                 noise.push(w.map_or(f64::NAN, |w| vd.pixel_noise[w]));
+                let model = w.zip(pdf).and_then(|(w, _)| vd.results[w].as_ref()).map(|r| r.model);
+                rigid.push(model.map_or(f64::NAN, |m| if m == Model::Rigid { 1.0 } else { 0.0 }));
             }
         }
     }
@@ -52,6 +56,7 @@ pub fn view_image(g: &Grid, vd: &ViewDeconvolution) -> ImageData {
             DataArray { name: "quality".into(), components: 1, values: quality },
             DataArray { name: "pixel_noise".into(), components: 1, values: noise },
             DataArray { name: "sampling_error".into(), components: 3, values: sampling },
+            DataArray { name: "rigid".into(), components: 1, values: rigid },
         ],
     }
 }

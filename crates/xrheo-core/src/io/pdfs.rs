@@ -13,7 +13,11 @@
 //!     sampling error of each PDF's mean along (rows, columns) in pixels per lag, from the
 //!     two halves of the pairs (NaN where not estimated);
 //!   - attribute `meta` (JSON): the view, its windows (grid index, pixel ranges, exclusion),
-//!     which windows are usable, solver statuses, pixel size, dt and lag.
+//!     which windows are usable, solver statuses, pixel size, dt and lag;
+//!   - attribute `choices` (JSON): what the settings left to the data came to:
+//!     `normalisation` (asked, used, and under `auto` the share of a frame's high-passed
+//!     power the temporal mean keeps), `max_shift` with the peak offset it holds, and
+//!     `models`: per window the PDF model kept (`"rigid"` or `"full"`, null if unsolved).
 
 use super::hdf5::h5err;
 use crate::correlate::Window;
@@ -122,6 +126,10 @@ pub fn write_pdfs(path: &Path, exp: &Experiment, views: &[ViewDeconvolution]) ->
                 radius,
             };
             put_str(&gv, "meta", &serde_json::to_string(&meta).map_err(|e| Error::file(path, e.to_string()))?, path)?;
+            let models: Vec<Option<crate::deconvolve::Model>> =
+                vd.results.iter().map(|r| r.as_ref().map(|r| r.model)).collect();
+            let how = serde_json::json!({ "normalisation": vd.normalisation, "max_shift": vd.shift.0, "shift_reach": vd.shift.1, "models": models });
+            put_str(&gv, "choices", &how.to_string(), path)?;
         }
         Ok(())
     })

@@ -1,13 +1,13 @@
 //! Stages 2–4 for one view: stack → normalised frames → window correlations → PDFs,
 //! with the quality flags and warnings of the failure regimes in docs/design.md.
 
-use crate::correlate::{CorrelationSettings, correlate_stack, grid_windows};
-use crate::deconvolve::{Deconvolution, DeconvolveSettings, PILE_UP, Status, deconvolve, deconvolve_near};
+use crate::correlate::{CorrelationSettings, correlate_stack, grid_windows, shift_from_data};
+use crate::deconvolve::{Deconvolution, DeconvolveSettings, Model, PILE_UP, Status, deconvolve, deconvolve_near};
 use crate::error::Result;
 use crate::geom::{Grid, View};
 use crate::pdf::Pdf;
 use crate::rheography::ViewPdfs;
-use crate::stack::{FrameSource, Normalised};
+use crate::stack::{FrameSource, NormalisationChoice, Normalised};
 use crate::warning::{Warning, Windows};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -70,6 +70,11 @@ pub struct ViewDeconvolution {
     pub edge_tail: Vec<bool>,
     /// What the user should know of this view ([`Warning`]).
     pub warnings: Vec<Warning>,
+    /// The normalisation the frames were given, and under `auto` why.
+    pub normalisation: NormalisationChoice,
+    /// The shift range S the correlations were computed on, and where it came from the
+    /// data the first pair's peak offset it holds ([`crate::correlate::shift_from_data`]).
+    pub shift: (usize, Option<usize>),
     /// Seconds spent normalising (the temporal-mean pass), correlating, deconvolving.
     pub seconds: [f64; 3],
 }
@@ -151,6 +156,15 @@ pub fn deconvolve_view(
     let t0 = std::time::Instant::now();
     let mut norm = Normalised::with(src, corr.normalisation, &|d, t| progress(Stage::Mean, d, t))?;
     let t1 = std::time::Instant::now();
+    let normalisation = norm.choice();
+    let (shift, reach) = shift_from_data(&mut norm, &windows, corr, lag)?;
+    // One pair cannot tell a PDF's spread from the sampled cross terms between grains
+    // (there is nothing to average them over): the one-point model is all it supports.
+    let dec = &DeconvolveSettings {
+        model: if corr.pairs == 1 && dec.model == Model::Auto { Model::Rigid } else { dec.model },
+        ..*dec
+    };
+    let corr = &CorrelationSettings { max_shift: Some(shift), ..*corr };
     let corrs = correlate_stack(&mut norm, &windows, corr, lag, &|d, t| progress(Stage::Correlate, d, t))?;
     let t2 = std::time::Instant::now();
     let n = windows.len();
@@ -225,6 +239,15 @@ pub fn deconvolve_view(
     if !w.is_empty() {
         warnings.push(Warning::OutsideImage { view: vname(), windows: w, total: n });
     }
+    let s = corr.shift();
+    let w = list(&|i| {
+        let win = &windows[i];
+        flags[i].is_none()
+            && (win.rows.0 < s || win.cols.0 < s || win.rows.1 + s > shape[0] || win.cols.1 + s > shape[1])
+    });
+    if !w.is_empty() {
+        warnings.push(Warning::SearchOutside { view: vname(), windows: w, shift: s });
+    }
     let w = list(&|i| flags[i] == Some(Flag::NotConverged));
     if !w.is_empty() {
         warnings.push(Warning::NotConverged { view: vname(), windows: w });
@@ -254,6 +277,8 @@ pub fn deconvolve_view(
         edge,
         edge_tail,
         warnings,
+        normalisation,
+        shift: (shift, reach),
         seconds: [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64()],
     };
     if let Some((rms, k)) = vd.sampling_error_rms()
