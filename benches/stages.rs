@@ -3,7 +3,8 @@
 //! - projection: 20 000 spheres of radius 6–14 px on 1536×1920 ( numpy: 0.32 s);
 //!   2 000 "jasmine rice" ellipsoids (a = 3.6, b = 1.0, c = 0.85 mm);
 //! - correlation: one 1536×1920 pair, 180² windows at 50 % overlap (320 windows);
-//! - deconvolution: one 41×41-support problem with a 17×17 kernel, Clarabel and fast;
+//! - deconvolution: one 41×41-support problem with a 17×17 kernel, Clarabel and fast; a
+//!   rigid window (17×17 support) by the one-point model and by both QP solvers;
 //! - matching: one 21×21 slice with 5000 paths (×63 slices for a 21³ field, 3 components);
 //! - fabric: one 1536×1920 radiograph of 2000 rice grains, 64 px patches every 32 px
 //!   ( PynamiX 0.35: 0.59 s per frame plus 32 s on first use), planning included;
@@ -15,13 +16,13 @@
 
 mod common;
 
-use common::qp_case;
+use common::{qp_case, rigid_case};
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 use std::hint::black_box;
 use xrheo_core::coarse::coarse_grain;
 use xrheo_core::correlate::{correlate_pair, regular_windows};
-use xrheo_core::deconvolve::{DeconvolveSettings, Solver, Support, deconvolve};
+use xrheo_core::deconvolve::{DeconvolveSettings, Model, Solver, Support, deconvolve};
 use xrheo_core::fabric::{FabricSettings, PatchGrid, fabric_image};
 use xrheo_core::geom::View;
 use xrheo_core::geom::{Axis, Grid};
@@ -109,6 +110,19 @@ fn bench_deconvolution(c: &mut Criterion) {
     for solver in [Solver::Clarabel, Solver::Fast] {
         let set = DeconvolveSettings { solver, support: Support::Fixed(20), kernel: Some(8), ..Default::default() };
         g.bench_function(format!("41x41 support, 17x17 kernel, {solver:?}"), |b| {
+            b.iter(|| black_box(deconvolve(a.view(), cc.view(), &set).unwrap()))
+        });
+    }
+    // A window that moves as one body: the one-point model against the full PDF's QP.
+    let (a, cc) = rigid_case([3.3, -2.6], 0.01, 1);
+    for (name, model, solver) in [
+        ("rigid one-point", Model::Rigid, Solver::Fast),
+        ("full, fast", Model::Full, Solver::Fast),
+        ("full, Clarabel", Model::Full, Solver::Clarabel),
+    ] {
+        let set =
+            DeconvolveSettings { solver, model, support: Support::Fixed(8), kernel: Some(8), ..Default::default() };
+        g.bench_function(format!("rigid window, 17x17 support, {name}"), |b| {
             b.iter(|| black_box(deconvolve(a.view(), cc.view(), &set).unwrap()))
         });
     }

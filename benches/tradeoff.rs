@@ -3,17 +3,17 @@
 //! `docs/tradeoff.csv` and one SVG chart per knob (`docs/tradeoff_<knob>.svg`).
 //!
 //! Knobs: projection supersampling; correlation frame pairs and window size;
-//! deconvolution solver × α and support; matching paths and best-k; fabric patch size. Times are medians of repeats on this machine (2 cores); compare ratios within
+//! deconvolution solver × α, support, and the one-point model against the full PDF; matching paths and best-k; fabric patch size. Times are medians of repeats on this machine (2 cores); compare ratios within
 //! one run.
 
 mod common;
 #[path = "../tests/common/mod.rs"]
 mod scenes;
 
-use common::qp_case;
+use common::{qp_case, rigid_case};
 use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 use std::time::Instant;
-use xrheo_core::deconvolve::{DeconvolveSettings, Solver, Support, deconvolve};
+use xrheo_core::deconvolve::{DeconvolveSettings, Model, Solver, Support, deconvolve};
 use xrheo_core::geom::{Grid, View};
 use xrheo_core::io::picture::{TradePoint, tradeoff_svg};
 use xrheo_core::matching::MatchSettings;
@@ -91,6 +91,38 @@ fn deconvolution(rows: &mut Vec<String>) -> Vec<TradePoint> {
                 error: l1,
                 label: format!("{} α={alpha}", if solver == Solver::Fast { "fast" } else { "QP" }),
             });
+        }
+    }
+    out
+}
+
+/// A rigid window (`C = A * δ(d)` plus white noise of 0, 1 and 3 % of A(0), three seeds and
+/// displacements each) by the one-point model and by the full PDF with either solver: the
+/// RMS error of the mean displacement against d, pixels.
+fn model(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    let cases: Vec<[f64; 2]> = vec![[3.3, -2.6], [-1.45, 0.8], [0.2, 4.7]];
+    let mut out = Vec::new();
+    for noise in [0.0, 0.01, 0.03] {
+        for (name, model, solver) in [
+            ("rigid", Model::Rigid, Solver::Fast),
+            ("fast", Model::Full, Solver::Fast),
+            ("QP", Model::Full, Solver::Clarabel),
+        ] {
+            let set =
+                DeconvolveSettings { solver, model, support: Support::Fixed(8), kernel: Some(8), ..Default::default() };
+            let (mut t, mut e2) = (0.0, 0.0);
+            for (seed, d) in cases.iter().enumerate() {
+                let (a, c) = rigid_case(*d, noise, seed as u64 + 1);
+                let (ti, r) = median_time(3, || deconvolve(a.view(), c.view(), &set).unwrap());
+                let mean: [f64; 2] = std::array::from_fn(|k| {
+                    r.f.indexed_iter().map(|(ij, v)| ([ij.0, ij.1][k] as f64 - r.support[k] as f64) * v).sum::<f64>()
+                });
+                t += ti / cases.len() as f64;
+                e2 += ((mean[0] - d[0]).powi(2) + (mean[1] - d[1]).powi(2)) / cases.len() as f64;
+            }
+            let e = e2.sqrt();
+            rows.push(format!("deconvolution,model {name} noise,{noise},{t:.6},{e:.4}"));
+            out.push(TradePoint { seconds: t, error: e, label: format!("{name} {}%", noise * 100.0) });
         }
     }
     out
@@ -246,6 +278,12 @@ fn main() {
             correlation(&mut rows, "px"),
         ),
         ("support", "Deconvolution: PDF support half-width (fast, α = 0.01)", "L1 error of f", support(&mut rows)),
+        (
+            "model",
+            "Deconvolution: one-point model against the full PDF (rigid window, noise on C)",
+            "RMS mean-displacement error (px)",
+            model(&mut rows),
+        ),
         ("best", "Matching: best paths averaged (3000 paths, ch. 3 at 45°)", "RMS(w) / U_max", best_k(&mut rows)),
         (
             "fabric",

@@ -3,15 +3,24 @@
 //! the rows), analysed with xrheo's *defaults* and compared window by window with
 //! OpenPIV's own correlation peak on the same 32 px blocks.
 //!
+//! And a real radiograph of grains (DynamiX lab, shipped in PynamiX's repository; a crop of it
+//! and of its flat field in `tests/data/dynamix/`) moved as one body by known sub-pixel
+//! steps under its static flat, with Poisson counts at its own levels.
+//!
 //! `scripts/peer_venv.sh` installs OpenPIV 0.26.1 in a virtual environment and
 //! `XRHEO_PEER_PYTHON` points to it (`make test` and `.ci/run` set it); without it the test
 //! says it is skipped and why on a developer's machine, and fails under `CI=true`.
 
 mod util;
 
+use ndarray::Array2;
+use rustfft::{FftPlanner, num_complex::Complex};
 use std::path::Path;
 use util::{in_ci, root, xrheo};
 use xrheo_core::io::pdfs::read_pdfs;
+use xrheo_core::io::tiff::{TiffFormat, TiffStack, write_stack};
+use xrheo_core::project::shot_noise;
+use xrheo_core::stack::FrameSource;
 
 /// The experiment of the pair: one view along +X, columns +Y, rows −Z, 1 px = 1 length
 /// unit and dt = 1 (velocities in px per frame); the grid's cells project onto OpenPIV's
@@ -136,4 +145,138 @@ fn compare(pdfs: &Path, peer: &serde_json::Value) -> Agreement {
         along: q(diffs.iter().map(|d| d.0).collect()),
         across: q(diffs.iter().map(|d| d.1).collect()),
     }
+}
+
+/// The radiograph's experiment: the 224 px centre of the 256 px crop (the Fourier shift
+/// wraps at most 16 px in from the crop's edge), 3 × 3 cells of 64 px whose windows' search
+/// regions stay inside the frames.
+const RADIOGRAPH_EXPERIMENT: &str = r#"
+[time]
+dt = 1.0
+
+[grid]
+lower = [-0.5, 16.0, 16.0]
+upper = [0.5, 208.0, 208.0]
+cells = [1, 3, 3]
+
+[[views]]
+name = "x"
+stack = "stack.tif"
+beam = "+X"
+columns = "+Y"
+rows = "-Z"
+pixel_size = 1.0
+origin = [0.0, 223.0]
+size = [224, 224]
+"#;
+
+/// `img` moved by `d` (rows, columns; pixels, any fraction) by the shift theorem: exact for
+/// a band-limited image, periodic at the border.
+fn fourier_shift(img: &Array2<f64>, d: [f64; 2]) -> Array2<f64> {
+    let (h, w) = img.dim();
+    let mut planner = FftPlanner::<f64>::new();
+    let (fr, fc) = (planner.plan_fft_forward(w), planner.plan_fft_forward(h));
+    let (ir, ic) = (planner.plan_fft_inverse(w), planner.plan_fft_inverse(h));
+    let mut z: Vec<Complex<f64>> = img.iter().map(|&v| Complex::new(v, 0.0)).collect();
+    let transpose = |z: &[Complex<f64>], h: usize, w: usize| {
+        let mut t = vec![Complex::new(0.0, 0.0); h * w];
+        for r in 0..h {
+            for c in 0..w {
+                t[c * h + r] = z[r * w + c];
+            }
+        }
+        t
+    };
+    fr.process(&mut z);
+    let mut t = transpose(&z, h, w);
+    fc.process(&mut t);
+    let freq = |k: usize, n: usize| if k <= n / 2 { k as f64 / n as f64 } else { k as f64 / n as f64 - 1.0 };
+    for c in 0..w {
+        for r in 0..h {
+            let phase = -2.0 * std::f64::consts::PI * (freq(r, h) * d[0] + freq(c, w) * d[1]);
+            t[c * h + r] *= Complex::from_polar(1.0, phase);
+        }
+    }
+    ic.process(&mut t);
+    let mut z = transpose(&t, w, h);
+    ir.process(&mut z);
+    let n = (h * w) as f64;
+    Array2::from_shape_fn((h, w), |(r, c)| z[r * w + c].re / n)
+}
+
+fn read_fixture(name: &str) -> Array2<f64> {
+    let mut s = TiffStack::open_file(&root().join("tests/data/dynamix").join(name)).unwrap();
+    s.frame(0).unwrap().mapv(f64::from)
+}
+
+/// Mean displacements (rows, columns) of every window of `pdfs.h5`, pixels per frame.
+fn window_means(pdfs: &Path) -> Vec<Option<[f64; 2]>> {
+    let (_, views) = read_pdfs(pdfs).unwrap();
+    views[0].pdfs.iter().map(|p| p.as_ref().map(|p| p.moments_px().map(|m| m.0))).collect()
+}
+
+#[test]
+fn a_real_radiograph_moved_by_known_sub_pixel_steps_reads_them_with_the_defaults() {
+    let (top, flat) = (read_fixture("top.tif"), read_fixture("top_flat.tif"));
+    let absorption = (&top / &flat).mapv(f64::ln);
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("experiment.toml"), RADIOGRAPH_EXPERIMENT).unwrap();
+    let (mut worst, mut worst_one) = (0.0f64, 0.0f64);
+    for (seed, step) in [(1u64, [0.3, 0.45]), (2, [-0.7, 0.2]), (3, [1.35, -0.55])] {
+        // 21 frames (the default 20 pairs): the sample moved k·step under the static flat.
+        let frames = (0..21).map(|k| {
+            let moved = fourier_shift(&absorption, [k as f64 * step[0], k as f64 * step[1]]);
+            let mut f = (&flat * &moved.mapv(f64::exp)).slice(ndarray::s![16..240, 16..240]).mapv(|v| v as f32);
+            shot_noise(&mut f, 1.0, 1.0, seed * 1000 + k as u64);
+            Ok(f)
+        });
+        write_stack(&d.path().join("stack.tif"), TiffFormat::F32, frames).unwrap();
+        let j = xrheo(
+            d.path(),
+            &["deconvolve", "--experiment", "experiment.toml", "--out", "pdfs.h5", "--window", "64", "--json"],
+        )
+        .json();
+        let view = &j["views"][0];
+        assert_eq!(view["rigid_windows"], 0, "20 pairs get the full PDF: {view}");
+        let means = window_means(&d.path().join("pdfs.h5"));
+        assert!(means.iter().all(Option::is_some), "step {step:?}: every window usable: {view}");
+        let errors: Vec<[f64; 2]> = means.iter().flatten().map(|m| [m[0] - step[0], m[1] - step[1]]).collect();
+        let max = errors.iter().flatten().fold(0.0f64, |a, e| a.max(e.abs()));
+        eprintln!(
+            "DynamiX radiograph, step {step:?} px per frame, normalisation {}: 9 windows, worst |mean − step| {max:.3} px \
+             (rows, columns per window: {:?}); reported sampling error RMS {}",
+            view["normalisation"]["used"],
+            errors
+                .iter()
+                .map(|e| [(e[0] * 1000.0).round() / 1000.0, (e[1] * 1000.0).round() / 1000.0])
+                .collect::<Vec<_>>(),
+            view["sampling_error_px_rms"],
+        );
+        worst = worst.max(max);
+        // The first pair alone: the defaults give it the one-point model.
+        let j = xrheo(
+            d.path(),
+            &[
+                "deconvolve",
+                "--experiment",
+                "experiment.toml",
+                "--out",
+                "one.h5",
+                "--window",
+                "64",
+                "--pairs",
+                "1",
+                "--json",
+            ],
+        )
+        .json();
+        assert_eq!(j["views"][0]["rigid_windows"], 9, "one pair, the one-point model: {j}");
+        let one = window_means(&d.path().join("one.h5"));
+        let max1 =
+            one.iter().flatten().flat_map(|m| [m[0] - step[0], m[1] - step[1]]).fold(0.0f64, |a, e| a.max(e.abs()));
+        eprintln!("  the first pair alone (one-point model): worst |mean − step| {max1:.3} px");
+        worst_one = worst_one.max(max1);
+    }
+    assert!(worst < 0.1, "at 20 pairs a window's mean is {worst:.3} px off the known step (bar 0.1 px)");
+    assert!(worst_one < 0.3, "from one pair a window's mean is {worst_one:.3} px off the known step (bar 0.3 px)");
 }

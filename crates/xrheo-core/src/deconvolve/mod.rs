@@ -300,6 +300,9 @@ fn deconvolve_with(
             rigid: None,
         });
     }
+    if set.model == Model::Rigid {
+        return Ok(rigid_only(&p, c, t0));
+    }
     // One FFT operator (plans, Â and the preconditioner) serves the solve and the report.
     let mut op = Conv::new(&p);
     let (f, status, iterations) = match set.solver {
@@ -307,7 +310,6 @@ fn deconvolve_with(
         Solver::Fast => solve_fast_near(&p, &mut op, set.max_iter, set.tol, true, near.map(|n| n.1)),
     };
     let (objective, residual) = p.objective_by(&mut op, &f);
-    let (f, objective, residual, model, rigid) = choose_model(&p, &mut op, set, f, objective, residual, &status);
     let edge_mass = edge(&f);
     let edge_peak = edge_peak(&f);
     Ok(Deconvolution {
@@ -321,32 +323,43 @@ fn deconvolve_with(
         seconds: t0.elapsed().as_secs_f64(),
         support: p.m,
         kernel: p.k,
-        model,
-        rigid,
+        model: Model::Full,
+        rigid: None,
     })
 }
 
-/// What a solved window keeps: the full PDF `f`, or under [`Model::Rigid`] the one-point
-/// model fitted from its mean (a point on the support's edge then shows as a pile-up).
-fn choose_model(
-    p: &problem::Problem,
-    op: &mut Conv,
-    set: &DeconvolveSettings,
-    f: Array2<f64>,
-    objective: f64,
-    residual: f64,
-    status: &Status,
-) -> (Array2<f64>, f64, f64, Model, Option<RigidFit>) {
-    if set.model != Model::Rigid || !status.usable() {
-        return (f, objective, residual, Model::Full, None);
+/// The one-point model alone ([`Model::Rigid`]), without the QP: started from C's highest
+/// point within the support (C = A * δ(d) peaks at d, A at zero shift) and fitted by
+/// [`rigid::fit`]. A point on the support's edge then shows as a pile-up.
+fn rigid_only(p: &problem::Problem, c: ArrayView2<f64>, t0: std::time::Instant) -> Deconvolution {
+    let (s, m) = ([c.nrows() / 2, c.ncols() / 2], p.m);
+    let (mut best, mut start) = (f64::NEG_INFINITY, [0.0; 2]);
+    for i in s[0] - m[0]..=s[0] + m[0] {
+        for j in s[1] - m[1]..=s[1] + m[1] {
+            if c[[i, j]] > best {
+                best = c[[i, j]];
+                start = [i as f64 - s[0] as f64, j as f64 - s[1] as f64];
+            }
+        }
     }
-    let mean: [f64; 2] = std::array::from_fn(|k| {
-        f.indexed_iter().map(|(ij, v)| ([ij.0, ij.1][k] as f64 - p.m[k] as f64) * v).sum::<f64>()
-    });
-    let (d, r) = rigid::fit(p, mean);
-    let point = rigid::point_pdf(p.m, d);
-    let (o, r2) = p.objective_by(op, &point);
-    (point, o, r2, Model::Rigid, Some(RigidFit { displacement: d, residual: r }))
+    let (d, r) = rigid::fit(p, start);
+    let f = rigid::point_pdf(m, d);
+    let (objective, residual) = rigid::objective(p, d);
+    let status = if residual.is_finite() { Status::Solved } else { Status::Failed("non-finite residual".into()) };
+    Deconvolution {
+        edge_mass: edge(&f),
+        edge_peak: edge_peak(&f),
+        f,
+        status,
+        iterations: 0,
+        objective,
+        residual,
+        seconds: t0.elapsed().as_secs_f64(),
+        support: m,
+        kernel: p.k,
+        model: Model::Rigid,
+        rigid: Some(RigidFit { displacement: d, residual: r }),
+    }
 }
 
 /// Whether `(i, j)` is on the outermost ring of an `h × w` support (per non-trivial axis).
