@@ -342,9 +342,11 @@ fn rigid_only(p: &problem::Problem, c: ArrayView2<f64>, t0: std::time::Instant) 
             }
         }
     }
-    let (d, r) = rigid::fit(p, start);
+    let (d, rr) = rigid::fit(p, start);
     let f = rigid::point_pdf(m, d);
-    let (objective, residual) = rigid::objective(p, d);
+    // Eq. 3.12 at the point, its residual by the direct sum over the point's four shifts.
+    let objective = rr + p.alpha * problem::Problem::smooth(&f).0;
+    let residual = (rr / p.c.iter().map(|v| v * v).sum::<f64>().max(1e-300)).sqrt();
     let status = if residual.is_finite() { Status::Solved } else { Status::Failed("non-finite residual".into()) };
     Deconvolution {
         edge_mass: edge(&f),
@@ -358,7 +360,7 @@ fn rigid_only(p: &problem::Problem, c: ArrayView2<f64>, t0: std::time::Instant) 
         support: m,
         kernel: p.k,
         model: Model::Rigid,
-        rigid: Some(RigidFit { displacement: d, residual: r }),
+        rigid: Some(RigidFit { displacement: d, residual }),
     }
 }
 

@@ -53,10 +53,9 @@ fn sparse_residual(p: &Problem, pts: &[(usize, usize, f64)]) -> f64 {
 }
 
 /// The rigid fit started from `start` (pixels from the support's centre, e.g. C's highest
-/// point): `(d, ‖C − A * δ(d)‖ / ‖C‖)`, by golden sections along each axis in turn
-/// within ±1.5 px of the start.
+/// point): `(d, ‖C − A * δ(d)‖²)`, by golden sections along each axis in turn within
+/// ±1.5 px of the start.
 pub(super) fn fit(p: &Problem, start: [f64; 2]) -> ([f64; 2], f64) {
-    let cc = p.c.iter().map(|v| v * v).sum::<f64>().max(1e-300);
     let cost = |d: [f64; 2]| sparse_residual(p, &bilinear(p.m, d));
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let mut d = start;
@@ -91,15 +90,7 @@ pub(super) fn fit(p: &Problem, start: [f64; 2]) -> ([f64; 2], f64) {
             d[k] = if f1 <= f2 { x1 } else { x2 };
         }
     }
-    (d, (cost(d) / cc).sqrt())
-}
-
-/// The objective of eq. 3.12 and `‖C − A * f‖ / ‖C‖` at the point `δ(d)`, by the direct
-/// sum over its four points.
-pub(super) fn objective(p: &Problem, d: [f64; 2]) -> (f64, f64) {
-    let rr = sparse_residual(p, &bilinear(p.m, d));
-    let (sm, _) = Problem::smooth(&point_pdf(p.m, d));
-    (rr + p.alpha * sm, (rr / p.c.iter().map(|v| v * v).sum::<f64>().max(1e-300)).sqrt())
+    (d, cost(d))
 }
 
 /// `δ(d)` on the support as an array.
@@ -113,80 +104,7 @@ pub(super) fn point_pdf(m: [usize; 2], d: [f64; 2]) -> Array2<f64> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::{DeconvolveSettings, Model, Support, deconvolve};
     use super::*;
-
-    /// A Gaussian A (width 1.6 px) on ±12 shifts and C = A * f for a PDF `f` on ±6, plus
-    /// white noise of `noise` × A(0) from a fixed linear congruential sequence.
-    fn window(f: &Array2<f64>, noise: f64) -> (Array2<f64>, Array2<f64>) {
-        let (s, m) = (12isize, (f.nrows() / 2) as isize);
-        let g = |r: f64, c: f64| (-(r * r + c * c) / (2.0 * 1.6 * 1.6)).exp();
-        let a = Array2::from_shape_fn((25, 25), |(i, j)| g(i as f64 - s as f64, j as f64 - s as f64));
-        let mut state = 12345u64;
-        let c = Array2::from_shape_fn((25, 25), |(i, j)| {
-            let mut v = 0.0;
-            for ((p, q), &fv) in f.indexed_iter() {
-                v += fv
-                    * g(i as f64 - s as f64 - (p as isize - m) as f64, j as f64 - s as f64 - (q as isize - m) as f64);
-            }
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            v + noise * ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 12f64.sqrt()
-        });
-        (a, c)
-    }
-
-    fn mean(f: &Array2<f64>) -> [f64; 2] {
-        let m = [(f.nrows() / 2) as f64, (f.ncols() / 2) as f64];
-        std::array::from_fn(|k| f.indexed_iter().map(|(ij, v)| ([ij.0, ij.1][k] as f64 - m[k]) * v).sum::<f64>())
-    }
-
-    fn solve(a: &Array2<f64>, c: &Array2<f64>, model: Model) -> super::super::Deconvolution {
-        let set = DeconvolveSettings { model, support: Support::Fixed(6), ..Default::default() };
-        deconvolve(a.view(), c.view(), &set).unwrap()
-    }
-
-    #[test]
-    fn a_rigid_window_gets_its_sub_pixel_shift_from_the_point_without_a_qp() {
-        for (d, noise) in [([2.3, -1.6], 0.0), ([-3.7, 0.45], 0.01), ([0.2, 4.05], 0.03)] {
-            let (a, c) = window(&point_pdf([6, 6], d), noise);
-            let (rigid, full) = (solve(&a, &c, Model::Rigid), solve(&a, &c, Model::Full));
-            assert_eq!(rigid.model, Model::Rigid);
-            assert!(rigid.status.usable() && rigid.iterations == 0, "no QP is solved: {:?}", rigid.status);
-            let err = |f: &Array2<f64>| {
-                let m = mean(f);
-                (m[0] - d[0]).hypot(m[1] - d[1])
-            };
-            let (er, ef) = (err(&rigid.f), err(&full.f));
-            assert!(er < 0.05, "{d:?} at noise {noise}: the point's mean is {er:.4} px off");
-            // As good as the full PDF here, to a hundredth of a pixel (the point wins where
-            // the full PDF spreads mass onto the edge: one pair of a real image).
-            assert!(er <= ef + 0.01, "{d:?} at noise {noise}: point {er:.4} px, full PDF {ef:.4} px");
-            let fit = rigid.rigid.unwrap();
-            assert!((fit.displacement[0] - d[0]).hypot(fit.displacement[1] - d[1]) < 0.05, "{fit:?}");
-        }
-    }
-
-    #[test]
-    fn a_spread_window_forced_to_a_point_shows_it_in_the_residual() {
-        // Two bodies 4 px apart in one window (a mixed window), and a wide Gaussian spread.
-        let mut two = Array2::zeros((13, 13));
-        two[[6, 4]] = 0.5;
-        two[[6, 8]] = 0.5;
-        let wide = Array2::from_shape_fn((13, 13), |(i, j)| {
-            (-((i as f64 - 6.0).powi(2) + (j as f64 - 7.0).powi(2)) / (2.0 * 1.5 * 1.5)).exp()
-        });
-        let wide = &wide / wide.sum();
-        for (name, f) in [("two bodies", two), ("spread", wide)] {
-            let (a, c) = window(&f, 0.0);
-            let (rigid, full) = (solve(&a, &c, Model::Rigid), solve(&a, &c, Model::Full));
-            assert!(
-                rigid.residual > 5.0 * full.residual && rigid.residual > 0.1,
-                "{name}: the point's residual {:.4} against the full PDF's {:.4}",
-                rigid.residual,
-                full.residual
-            );
-        }
-    }
 
     #[test]
     fn the_bilinear_point_has_unit_mass_and_its_mean_at_d() {

@@ -405,3 +405,69 @@ fn an_isolated_edge_point_is_not_a_pile_up() {
     approx::assert_abs_diff_eq!(edge_peak(&line), 1.0);
     approx::assert_abs_diff_eq!(edge_peak(&Array2::zeros((3, 3))), 0.0);
 }
+
+/// C = A * f for a Gaussian A (width 1.6 px) on ±12 shifts and a PDF `f` on ±6
+/// ([`synth`]), plus white noise of `noise` × A(0) from a fixed linear congruential
+/// sequence.
+fn rigid_window(f: &Array2<f64>, noise: f64) -> (Array2<f64>, Array2<f64>) {
+    let (a, mut c) = synth(f, 12, 12, 1.6);
+    let mut state = 12345u64;
+    for v in c.iter_mut() {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *v += noise * ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 12f64.sqrt();
+    }
+    (a, c)
+}
+
+fn pdf_mean(f: &Array2<f64>) -> [f64; 2] {
+    let m = [(f.nrows() / 2) as f64, (f.ncols() / 2) as f64];
+    std::array::from_fn(|k| f.indexed_iter().map(|(ij, v)| ([ij.0, ij.1][k] as f64 - m[k]) * v).sum::<f64>())
+}
+
+fn solve_model(a: &Array2<f64>, c: &Array2<f64>, model: Model) -> Deconvolution {
+    let set = DeconvolveSettings { model, support: Support::Fixed(6), ..Default::default() };
+    deconvolve(a.view(), c.view(), &set).unwrap()
+}
+
+#[test]
+fn a_rigid_window_gets_its_sub_pixel_shift_from_the_point_without_a_qp() {
+    for (d, noise) in [([2.3, -1.6], 0.0), ([-3.7, 0.45], 0.01), ([0.2, 4.05], 0.03)] {
+        let (a, c) = rigid_window(&rigid::point_pdf([6, 6], d), noise);
+        let (rigid, full) = (solve_model(&a, &c, Model::Rigid), solve_model(&a, &c, Model::Full));
+        assert_eq!(rigid.model, Model::Rigid);
+        assert!(rigid.status.usable() && rigid.iterations == 0, "no QP is solved: {:?}", rigid.status);
+        let err = |f: &Array2<f64>| {
+            let m = pdf_mean(f);
+            (m[0] - d[0]).hypot(m[1] - d[1])
+        };
+        let (er, ef) = (err(&rigid.f), err(&full.f));
+        assert!(er < 0.05, "{d:?} at noise {noise}: the point's mean is {er:.4} px off");
+        // As good as the full PDF here, to a hundredth of a pixel (the point wins where
+        // the full PDF spreads mass onto the edge: one pair of a real image).
+        assert!(er <= ef + 0.01, "{d:?} at noise {noise}: point {er:.4} px, full PDF {ef:.4} px");
+        let fit = rigid.rigid.unwrap();
+        assert!((fit.displacement[0] - d[0]).hypot(fit.displacement[1] - d[1]) < 0.05, "{fit:?}");
+    }
+}
+
+#[test]
+fn a_spread_window_forced_to_a_point_shows_it_in_the_residual() {
+    // Two bodies 4 px apart in one window (a mixed window), and a wide Gaussian spread.
+    let mut two = Array2::zeros((13, 13));
+    two[[6, 4]] = 0.5;
+    two[[6, 8]] = 0.5;
+    let wide = Array2::from_shape_fn((13, 13), |(i, j)| {
+        (-((i as f64 - 6.0).powi(2) + (j as f64 - 7.0).powi(2)) / (2.0 * 1.5 * 1.5)).exp()
+    });
+    let wide = &wide / wide.sum();
+    for (name, f) in [("two bodies", two), ("spread", wide)] {
+        let (a, c) = rigid_window(&f, 0.0);
+        let (rigid, full) = (solve_model(&a, &c, Model::Rigid), solve_model(&a, &c, Model::Full));
+        assert!(
+            rigid.residual > 5.0 * full.residual && rigid.residual > 0.1,
+            "{name}: the point's residual {:.4} against the full PDF's {:.4}",
+            rigid.residual,
+            full.residual
+        );
+    }
+}
