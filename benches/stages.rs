@@ -4,7 +4,8 @@
 //!   2 000 "jasmine rice" ellipsoids (a = 3.6, b = 1.0, c = 0.85 mm);
 //! - correlation: one 1536×1920 pair, 180² windows at 50 % overlap (320 windows);
 //! - deconvolution: one 41×41-support problem with a 17×17 kernel, Clarabel and fast; a
-//!   rigid window (17×17 support) by the one-point model and by both QP solvers;
+//!   rigid window (17×17 support) by the one-point model and by both QP solvers; the
+//!   sampling error of the 41×41 window (residual and eight blocks) against two more solves;
 //! - matching: one 21×21 slice with 5000 paths (×63 slices for a 21³ field, 3 components);
 //! - fabric: one 1536×1920 radiograph of 2000 rice grains, 64 px patches every 32 px
 //!   ( PynamiX 0.35: 0.59 s per frame plus 32 s on first use), planning included;
@@ -126,6 +127,54 @@ fn bench_deconvolution(c: &mut Criterion) {
             b.iter(|| black_box(deconvolve(a.view(), cc.view(), &set).unwrap()))
         });
     }
+    g.finish();
+    bench_sampling_error(c);
+}
+
+/// The sampling error of one window's mean on the 41×41 case at Clarabel's default
+/// solver settings: the residual and eight blocks (first-order, no solve) against the two
+/// extra solves, warm-started, that two halves of the pairs would need.
+fn bench_sampling_error(c: &mut Criterion) {
+    use rand::{SeedableRng, rngs::Xoshiro256PlusPlus};
+    use rand_distr::{Distribution, StandardNormal};
+    use xrheo_core::deconvolve::{Block, deconvolve_near, mean_error};
+    let mut g = c.benchmark_group("sampling error");
+    g.sample_size(10);
+    let (a, c0, _) = qp_case();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    let a0 = a[[a.nrows() / 2, a.ncols() / 2]];
+    let blocks: Vec<_> = (0..8)
+        .map(|_| {
+            c0.mapv(|v| {
+                let e: f64 = StandardNormal.sample(&mut rng);
+                v + 0.01 * a0 * e
+            })
+        })
+        .collect();
+    let whole = blocks.iter().fold(ndarray::Array2::zeros(c0.dim()), |s, b| s + b) / 8.0;
+    let set = DeconvolveSettings {
+        solver: Solver::Clarabel,
+        support: Support::Fixed(20),
+        kernel: Some(8),
+        ..Default::default()
+    };
+    let d = deconvolve(a.view(), whole.view(), &set).unwrap();
+    let views: Vec<Block> = blocks.iter().map(|b| (a.view(), b.view(), 1)).collect();
+    g.bench_function("41x41 support: the whole's solve", |b| {
+        b.iter(|| black_box(deconvolve(a.view(), whole.view(), &set).unwrap()))
+    });
+    g.bench_function("41x41 support: residual and 8 blocks", |b| {
+        b.iter(|| black_box(mean_error(a.view(), whole.view(), &views, &d, &set).unwrap()))
+    });
+    let halves =
+        [&blocks[..4], &blocks[4..]].map(|h| h.iter().fold(ndarray::Array2::zeros(c0.dim()), |s, b| s + b) / 4.0);
+    g.bench_function("41x41 support: two halves solved near the whole", |b| {
+        b.iter(|| {
+            for h in &halves {
+                black_box(deconvolve_near(a.view(), h.view(), &set, &d).unwrap());
+            }
+        })
+    });
     g.finish();
 }
 

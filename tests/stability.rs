@@ -139,7 +139,7 @@ fn clean_texture_is_measured_everywhere() {
 #[test]
 fn noise_sweep_never_returns_a_silent_wrong_displacement() {
     // Noise relative to the intensity; the grains' own contrast is ~1 − e^−0.4 ≈ 0.33.
-    let (mut report, mut estimates) = (Vec::new(), Vec::new());
+    let (mut report, mut estimates, mut worsts) = (Vec::new(), Vec::new(), Vec::new());
     for noise in [0.0, 0.05, 0.1, 0.2, 0.4, 0.8] {
         let r = run(&grains(2, noise), 6);
         let m = means(&r);
@@ -161,12 +161,16 @@ fn noise_sweep_never_returns_a_silent_wrong_displacement() {
             );
         } else {
             estimates.push(sampling.expect("an estimate where all windows are usable"));
+            worsts.push(worst);
         }
     }
-    // Where every window is usable (0, 5 and 10 % noise) the split-half sampling error
-    // grows with the noise (measured 2026-12-14: 0.0001, 0.006, 0.012 px, against worst
-    // mean errors of 0.000, 0.010, 0.020 px) and stays below its warning level.
-    assert!(estimates.len() == 3 && estimates.windows(2).all(|w| w[1] > 1.5 * w[0]), "{estimates:?}");
+    // Where every window is usable (0, 5 and 10 % noise) the sampling error grows with the
+    // noise, covers the worst mean error within a factor of 2 and stays below its warning
+    // level. Measured: 0.0135, 0.0140, 0.0165 px against worst mean errors of 0.000, 0.010,
+    // 0.020 px. Without noise it is the residual the regulariser leaves on the whole-pixel
+    // shift, read as noise: an over-statement, never an under-statement.
+    assert!(estimates.len() == 3 && estimates.windows(2).all(|w| w[1] > w[0]), "{estimates:?}");
+    assert!(estimates.iter().zip(&worsts).all(|(e, w)| *w <= 2.0 * e), "{estimates:?} against {worsts:?}");
     assert!(estimates.iter().all(|&e| e < xrheo_core::pipeline::velocimetry::SAMPLING_WARNING), "{estimates:?}");
     eprintln!("{}", report.join("\n"));
     // Quality falls with noise, and the noisiest film is rejected, not measured.

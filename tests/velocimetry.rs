@@ -68,8 +68,8 @@ fn grain_truth(
 /// The std bar (0.1 px) is met against the grains; the mean bar (0.05 px) is not, against
 /// either truth: at 20 pairs it is the sampling of the cross terms, and
 /// [`layered_shear_meets_the_bar_from_200_decorrelated_pairs_and_not_from_20`] meets it from
-/// 200 decorrelated pairs. The deconvolution says so itself: its split-half sampling error
-/// is 0.072 px (RMS) against a measured RMS mean error of 0.042 px (2026-12-14; one way 0.079 against 0.050 px). The
+/// 200 decorrelated pairs. The deconvolution says so itself: its sampling error is 0.074 px
+/// (RMS) against a measured RMS mean error of 0.042 px (one way 0.085 against 0.050 px). The
 /// assertions guard those figures and that the symmetric pairs are what lowers the spread
 /// error.
 #[test]
@@ -108,7 +108,7 @@ fn layered_shear_mean_and_spread_match_the_exact_pdf() {
     };
     let ([[cm, cs, cl], [gm, gs, gl]], rms, se, warnings) = measure(&corr());
     let ([_, [_, one_way_std, one_way_l1]], ..) = measure(&CorrelationSettings { symmetric: false, ..corr() });
-    // The split-half sampling error tracks the measured RMS error, and stays below the
+    // The sampling error tracks the measured RMS error, and stays below the
     // warning level (0.1 px) at 20 pairs.
     assert!(se > 0.5 * rms && se < 2.0 * rms, "sampling error {se} against a measured {rms}");
     assert!(warnings.iter().all(|w| !matches!(w, Warning::SamplingError { .. })), "{warnings:?}");
@@ -137,8 +137,8 @@ fn worst_errors(r: &ViewDeconvolution, truth: &[ndarray::Array2<f64>]) -> [f64; 
 }
 
 /// Too few pairs: 4 pairs over 21 frames of the layered shear leave the per-window means
-/// uncertain by more than 0.1 px (measured 2026-12-14: a split-half RMS of 0.126 px), and the
-/// deconvolution says so, with the pairs it would take; with the halves off there is no
+/// uncertain by more than 0.1 px (measured: an RMS sampling error of 0.137 px), and the
+/// deconvolution says so, with the pairs it would take; with the estimate off there is no
 /// estimate and no warning. (At 20 pairs the same scene stays silent:
 /// [`layered_shear_mean_and_spread_match_the_exact_pdf`].)
 #[test]
@@ -159,12 +159,12 @@ fn too_few_pairs_raise_the_sampling_warning() {
     let off = run(false);
     assert!(off.sampling_error.iter().all(Option::is_none) && off.sampling_error_rms().is_none());
     assert!(off.warnings.iter().all(|w| !matches!(w, Warning::SamplingError { .. })), "{:?}", off.warnings);
-    // The halves change nothing else: the same PDFs with and without them, up to the f32
-    // rounding of summing the two halves' correlations instead of all pairs' spectra.
+    // The blocks change nothing else: the same PDFs with and without them, up to the f32
+    // rounding of summing the blocks' correlations instead of all pairs' spectra.
     for (a, b) in r.pdfs.pdfs.iter().zip(&off.pdfs.pdfs) {
         let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
         let d = (&a.f - &b.f).iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        assert!(d < 1e-4, "PDFs differ by {d} with the halves on");
+        assert!(d < 1e-4, "PDFs differ by {d} with the blocks on");
     }
 }
 
@@ -235,15 +235,15 @@ fn rigid_translation_under_shot_noise_meets_the_bar_with_the_noise_spike_removed
 /// where nothing moves, the mean within 0.023 px), 50–90 s on 2 cores. The standard
 /// deviation along the rows is not asserted: its truth is a single bin, which α = 0.01
 /// widens to 0.49 px at 200 pairs (0.86 px at 20) — the regulariser's own width. The RMS mean errors (windows × both image axes) are 0.014 px at 200 pairs and
-/// 0.053 px at 20, and the deconvolution's own split-half estimate of them
-/// ([`ViewDeconvolution::sampling_error_rms`]) 0.015 and 0.035 px.
+/// 0.053 px at 20, and the deconvolution's own estimate of them
+/// ([`ViewDeconvolution::sampling_error_rms`]) 0.016 and 0.063 px.
 #[test]
 fn layered_shear_meets_the_bar_from_200_decorrelated_pairs_and_not_from_20() {
     let [wm, ws, rows, rms, se] = independent_layered_shear(200);
     assert!(wm < 0.05 && ws < 0.1 && rows < 0.05, "200 pairs: mean {wm}, std {ws}, rows {rows}");
     let [wm20, ws20, _, rms20, se20] = independent_layered_shear(20);
     assert!(wm20 > 1.5 * wm && wm20 > 0.05, "20 pairs: mean {wm20} against {wm} at 200 (std {ws20})");
-    // The split-half estimate tells the user so: it tracks the measured RMS error within
+    // The estimate tells the user so: it tracks the measured RMS error within
     // a factor of 2 at both counts, and falls with the pairs.
     for (pairs, rms, se) in [(200, rms, se), (20, rms20, se20)] {
         assert!(se > 0.5 * rms && se < 2.0 * rms, "{pairs} pairs: sampling error {se} against a measured {rms}");
@@ -282,4 +282,86 @@ fn independent_layered_shear(pairs: usize) -> [f64; 5] {
         "{pairs} independent pairs: worst |mean error| {wm:.3} px, |std error| {ws:.3} px; RMS mean error {rms:.3} px, sampling error estimated {se:.3} px"
     );
     [wm, ws, rows, rms, se]
+}
+
+/// The layered shear's box and grains turning about an axis along Z through its back face
+/// (`x = −10` mm), 8 px per lag at the front: the displacement seen along the columns
+/// grows through the depth as in the shear, while the grains also cross the depth (along
+/// the beam), so each window's PDF changes over the stack.
+fn rotation(frames: usize) -> Scene {
+    let (mut scene, v, grid) = layered_shear(8.0, frames);
+    let omega = 8.0 * v.pixel_size / scene.dt / 20.0;
+    scene.flows = vec![xrheo_core::synthetic::Flow::Rotation { omega, center: [-10.0, 0.0] }];
+    (scene, v, grid)
+}
+
+/// What [`streamed_errors`] measures of one streamed scene.
+struct Streamed {
+    /// Per window and image axis: the mean's error against the grain truth, and the
+    /// reported error, px per lag.
+    errors: Vec<(f64, f64)>,
+    /// The worst |std error| along the columns against the grains, px per lag.
+    worst_std: f64,
+    /// The blocks' growth ([`ViewDeconvolution::blocking`]).
+    growth: Option<f64>,
+    /// Warnings raised.
+    warnings: usize,
+}
+
+/// Renders and deconvolves `scene` with `seed` and measures it against its grains.
+fn streamed_errors(scene: Scene, seed: u64) -> Streamed {
+    let (scene, v, grid) = scene;
+    let scene = SceneSpec { seed, ..scene };
+    let corr = corr();
+    let (scene, v, r) = run((scene, v, grid), &corr, None);
+    let truth = grain_truth(&scene, &v, &r, &corr);
+    let (mut errors, mut worst_std) = (Vec::new(), 0.0f64);
+    for (i, pdf) in r.pdfs.pdfs.iter().enumerate() {
+        let Some(pdf) = pdf else { panic!("window {i} unusable: {:?}", r.flags[i]) };
+        let t = xrheo_core::pdf::Pdf { f: truth[i].clone(), ..pdf.clone() }.moments_px();
+        let m = pdf.moments_px();
+        let e = r.sampling_error[i].expect("an error estimate");
+        for k in 0..2 {
+            errors.push((m[k].0 - t[k].0, e[k]));
+        }
+        worst_std = worst_std.max((m[1].1 - t[1].1).abs());
+    }
+    Streamed { errors, worst_std, growth: r.blocking.as_ref().map(|b| b.1), warnings: r.warnings.len() }
+}
+
+/// Streamed scenes, one packing advected as in a real stack (44 frames, 20 pairs, 180 px
+/// windows), five seeds each of the layered shear and of a rotation: the reported
+/// sampling error covers the error of the mean against the grains. Pooled over the seeds
+/// (90 windows × axes a flow), at least 90 % of the errors lie within twice the reported
+/// error, and the reported RMS is within 0.5–2× of the RMS error.
+#[test]
+fn streamed_scenes_get_error_bars_that_cover_the_error() {
+    for (name, scene) in [("layered shear", layered_shear(8.0, 44)), ("rotation", rotation(44))] {
+        let (mut all, mut worst_std) = (Vec::new(), 0.0f64);
+        for seed in 1..=5 {
+            let Streamed { errors: pairs, worst_std: ws, growth, warnings } = streamed_errors(scene.clone(), seed);
+            let (e2, r2) = pairs.iter().fold((0.0, 0.0), |(a, b), (e, r)| (a + e * e, b + r * r));
+            let n = pairs.len() as f64;
+            let within = pairs.iter().filter(|(e, r)| e.abs() <= 2.0 * r).count();
+            worst_std = worst_std.max(ws);
+            eprintln!(
+                "{name}, seed {seed}: RMS error {:.3} px, reported {:.3} px, {within}/{} within 2×; blocks' growth {growth:?}; worst |std error| {ws:.3} px; {} warnings",
+                (e2 / n).sqrt(),
+                (r2 / n).sqrt(),
+                pairs.len(),
+                warnings
+            );
+            all.extend(pairs);
+        }
+        let n = all.len() as f64;
+        let (e2, r2) = all.iter().fold((0.0, 0.0), |(a, b), (e, r)| (a + e * e, b + r * r));
+        let (rms, rep) = ((e2 / n).sqrt(), (r2 / n).sqrt());
+        let within = all.iter().filter(|(e, r)| e.abs() <= 2.0 * r).count() as f64 / n;
+        eprintln!(
+            "{name}: RMS error {rms:.3} px, reported {rep:.3} px, {:.1} % within 2×; worst |std error| {worst_std:.3} px",
+            100.0 * within
+        );
+        assert!(within >= 0.9, "{name}: {:.1} % within twice the reported error", 100.0 * within);
+        assert!(rep > 0.5 * rms && rep < 2.0 * rms, "{name}: reported {rep} against an RMS error {rms}");
+    }
 }

@@ -16,6 +16,7 @@ pub fn flags(w: &Warning) -> Option<String> {
         Warning::Flat { .. }
         | Warning::OutsideImage { .. }
         | Warning::EdgeTail { .. }
+        | Warning::SharedConfiguration { .. }
         | Warning::NonUnique { .. }
         | Warning::FlatPatches { .. } => return None,
     })

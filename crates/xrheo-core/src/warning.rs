@@ -123,6 +123,18 @@ pub enum Warning {
         /// The share of the peak that would make it a pile-up.
         pile_up: f64,
     },
+    /// The blocks' sampling error grows with the block length: pairs close in time share
+    /// their grains' configuration over more than the shortest block.
+    SharedConfiguration {
+        /// The view.
+        view: String,
+        /// The largest ratio of the blocks' RMS error at a longer block to the shortest's.
+        growth: f64,
+        /// Pairs in the shortest block (about).
+        block: usize,
+        /// Pairs averaged.
+        pairs: usize,
+    },
     /// The per-window means carry a sampling error above the warning level.
     SamplingError {
         /// The view.
@@ -211,9 +223,13 @@ impl fmt::Display for Warning {
                 100.0 * edge_mass,
                 100.0 * pile_up
             ),
+            Warning::SharedConfiguration { view, growth, block, pairs } => write!(
+                f,
+                "view {view}: the sampling error of the means grows {growth:.2}× from blocks of about {block} of the {pairs} pairs to longer blocks: pairs close in time share their grains' configuration, and the reported errors were raised by that factor; what the whole stack shares no block can show, so they may still be low — a longer stack, or pairs spread over it, renews the configuration"
+            ),
             Warning::SamplingError { view, rms, windows, pairs, level, needed } => write!(
                 f,
-                "view {view}: the per-window mean displacements carry a sampling error of about {rms:.2} px per lag (RMS over {windows} windows, from the two halves of the {pairs} pairs): the sampled cross terms between grains, which averaging over decorrelated pairs lowers as 1/√pairs — about {needed} pairs (`correlation.pairs`) for {level} px, spread over a stack long enough for the grains to rearrange between them (pairs that share a configuration do not count); larger windows or finer pixels help too"
+                "view {view}: the per-window mean displacements carry a sampling error of about {rms:.2} px per lag (RMS over {windows} windows, from the fit's residual and from blocks of the {pairs} pairs): the sampled cross terms between grains, which averaging over decorrelated pairs lowers as 1/√pairs — about {needed} pairs (`correlation.pairs`) for {level} px, spread over a stack long enough for the grains to rearrange between them (pairs that share a configuration do not count); larger windows or finer pixels help too"
             ),
             Warning::NonUnique { component, slices } => {
                 let s: Vec<String> = slices.iter().map(|s| s.to_string()).collect();

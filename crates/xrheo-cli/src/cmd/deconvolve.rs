@@ -49,8 +49,8 @@ pub struct Args {
     /// (default) or off (the thesis' one-way eqs. 4.6/4.7).
     #[arg(long, value_enum)]
     pub symmetric: Option<Switch>,
-    /// Sampling error of each window's mean from the two halves of the pairs: on (default;
-    /// the deconvolution solves each window twice more) or off.
+    /// Sampling error of each window's mean, from the fit's residual and from blocks of the
+    /// pairs: on (default; no second solve, a few conjugate-gradient solves a window) or off.
     #[arg(long, value_enum)]
     pub sampling_error: Option<Switch>,
     /// Normalisation: auto (default: chosen per view from the data), mean-intensity

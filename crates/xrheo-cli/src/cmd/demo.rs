@@ -223,7 +223,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     let views: Vec<_> = dec.iter().map(|d| d.pdfs.clone()).collect();
     let we = xrheo_core::synthetic::window_errors(&sf.scene, &views, corr.pairs, corr.symmetric, 60.0)?;
     let (px, pdf_mean_err, pdf_grain_err) = (we.px, we.mean_vs_exact, we.mean_vs_grains);
-    // The sampling error the deconvolution estimates from the halves of the pairs, against
+    // The sampling error the deconvolution estimates (residual and blocks of the pairs), against
     // the mean error measured above (both RMS over windows and image axes, px per lag).
     let (se_sum, se_n) = dec
         .iter()
@@ -261,7 +261,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
          Cylinder R = {r} mm, {} grains of 1.5 mm, {frames} frames of {npx}² px at {ps} mm/px per view, {ng}³ grid, {win} px windows, {pairs} pairs.\n\n\
          | stage | result | seconds |\n|---|---|---|\n\
          | project | 3 stacks of {frames} frames; solid volume shown against the grains', worst view: {:.2e} relative (one ray per pixel; goal: < 1e-3 at 4×4) | {t_project:.1} |\n\
-         | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max; vs the grains' PDF (the window's own grains in the frames the {pairs} pairs read): {pdf_grain_err:.3}; in pixels per lag against the grains, per window and image axis, mean RMS {:.3} / worst {:.3} px, standard deviation RMS {:.3} / worst {:.3} px; sampling error the deconvolution estimates for the means from the two halves of the pairs: {} | {t_dec:.1} |\n\
+         | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max; vs the grains' PDF (the window's own grains in the frames the {pairs} pairs read): {pdf_grain_err:.3}; in pixels per lag against the grains, per window and image axis, mean RMS {:.3} / worst {:.3} px, standard deviation RMS {:.3} / worst {:.3} px; sampling error the deconvolution estimates for the means (the fit's residual and blocks of the pairs): {} | {t_dec:.1} |\n\
          | match | RMS error / v_max: u {:.3}, v {:.3}, w {:.3} | {t_match:.1} |\n\n![velocity slices](three_view/velocity_mid_height.png)\n\n![velocity errors](three_view/velocity_error_mid_height.png)\n\n",
         sf.scene.grains.count,
         volume_error,
@@ -339,7 +339,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
 /// `xrheo fabric` in lab coordinates and compared with the prescribed directors.
 /// (d) The rendered layered shear over independent packings: what a number of
 /// decorrelated pairs buys against its 0.05 px (mean) / 0.1 px (std) bar, and what the
-/// split-half sampling error says about it.
+/// deconvolution's sampling error says about it.
 fn pairs_demo(
     a: &Args,
     p: &Progress,
@@ -356,7 +356,6 @@ fn pairs_demo(
     let v = view("x", "+X", "+Y", "-Z", ps, 600, [0.0, 0.0, 0.0])?;
     let grid = Grid { lower: [-10.0, -15.0, -15.0], upper: [10.0, 15.0, 15.0], cells: [1, 3, 3] };
     // Clarabel: on rendered 180 px windows its working set is the faster solver (docs/results.md);
-    // 4.0 s against 11.6 s for these nine windows and their halves at 20 pairs.
     let dec = DeconvolveSettings {
         support: Support::Fixed(12),
         solver: xrheo_core::deconvolve::Solver::Clarabel,
@@ -428,7 +427,7 @@ fn pairs_demo(
     }
     md.push_str(
         "\nThe mean's error is the sampling of the cross terms between grains and falls as 1/√pairs; at the thesis' 20 pairs it \
-         misses the bar, and the split-half estimate of `xrheo deconvolve` (its `sampling_error`) says so. A real flow's pairs \
+         misses the bar, and the sampling error `xrheo deconvolve` estimates (its `sampling_error`) says so. A real flow's pairs \
          decorrelate as its grains rearrange; the pairs must be spread over a stack long enough for that.\n",
     );
     if a.quick {

@@ -2,13 +2,13 @@
 
 use super::pixel_noise::pixel_noise_spike;
 use super::plan::{CorrelationPlan, Scratch};
-use super::{HalfCorrelation, Window, WindowCorrelation};
+use super::{BlockCorrelation, Window, WindowCorrelation};
 use ndarray::{Array2, ArrayView2, s};
 use rustfft::num_complex::Complex32;
 
 /// A window's correlations summed over some pairs, filtered, back at the shifts `|m| ≤ S`
 /// but not yet normalised: sums over disjoint pairs add ([`Sums::plus`]), which is how the
-/// first half of the pairs is kept while the accumulator goes on with the second.
+/// blocks of the pairs are kept while the accumulator goes on with the next.
 pub(super) struct Sums {
     /// Σ A before the high-pass, where the pixel-noise spike is measured.
     pub(super) raw_auto: Option<Array2<f64>>,
@@ -218,15 +218,16 @@ pub(super) fn normalise(
 
 /// The averaged, filtered and normalised correlations of one window. `gains` is the
 /// high-pass of [`highpass_gains`] (none: no filter); `spike` the filtered unit spike of
-/// [`spike_image`] when the pixel-noise spike is to be removed; `first` the sums of the
-/// first half of the pairs when `acc` was reset after them ([`Accumulator::split`]).
+/// [`spike_image`] when the pixel-noise spike is to be removed; `before` the sums of the
+/// earlier blocks of the pairs, `acc` reset after each ([`Accumulator::split`]); `acc`
+/// holds the last.
 pub(super) fn finish(
     plan: &CorrelationPlan,
     acc: &Accumulator,
     sc: &mut Scratch,
     gains: Option<&[f32]>,
     spike: Option<&Array2<f64>>,
-    first: Option<Sums>,
+    before: Vec<Sums>,
 ) -> WindowCorrelation {
     let n = 2 * plan.s + 1;
     if acc.pairs == 0 {
@@ -238,7 +239,7 @@ pub(super) fn finish(
             quality: 0.0,
             pixel_noise: 0.0,
             static_fraction: None,
-            halves: None,
+            blocks: Vec::new(),
         };
     }
     let (mut still, mut total) = (0.0f64, 0.0f64);
@@ -249,20 +250,22 @@ pub(super) fn finish(
     }
     let p = acc.pairs as f64;
     let (still, total) = (still / (p * p), total / p);
-    let second = sums(plan, acc, sc, gains, spike.is_some());
-    let (all, halves) = match first {
-        Some(first) => {
-            let all = first.plus(&second);
-            let halves = (first.pairs > 0 && second.pairs > 0).then(|| {
-                Box::new([first, second].map(|h| {
-                    let pairs = h.pairs;
-                    let (auto, cross, _, _) = normalise(plan, h, spike);
-                    HalfCorrelation { auto, cross, pairs }
-                }))
-            });
-            (all, halves)
-        }
-        None => (second, None),
+    let last = sums(plan, acc, sc, gains, spike.is_some());
+    let (all, blocks) = if before.is_empty() {
+        (last, Vec::new())
+    } else {
+        let all = before.iter().skip(1).fold(before[0].plus(&last), |a, b| a.plus(b));
+        let blocks = before
+            .into_iter()
+            .chain([last])
+            .filter(|b| b.pairs > 0)
+            .map(|b| {
+                let pairs = b.pairs;
+                let (auto, cross, _, _) = normalise(plan, b, spike);
+                BlockCorrelation { auto, cross, pairs }
+            })
+            .collect();
+        (all, blocks)
     };
     let (auto, cross, quality, pixel_noise) = normalise(plan, all, spike);
     let static_fraction = (acc.pairs > 1 && total > 0.0).then(|| still / total);
@@ -274,7 +277,7 @@ pub(super) fn finish(
         quality,
         pixel_noise,
         static_fraction,
-        halves,
+        blocks,
     }
 }
 

@@ -79,14 +79,16 @@ pub struct CorrelationSettings {
     /// 0.52 to 0.38, more than the √2 of twice the samples (`tests/velocimetry.rs`). Cost:
     /// a fourth window spectrum per pair.
     pub symmetric: bool,
-    /// Also correlates the first and the second half of the pairs on their own
-    /// ([`WindowCorrelation::halves`]), so that the deconvolution can estimate each window's
-    /// sampling error from the two halves' PDFs. Why: with 20 pairs the sampled cross terms
-    /// between grains move a PDF's mean by ~0.1 px (the layered shear: 0.109 px worst
-    /// over 20 decorrelated pairs, 0.035 over 200), and nothing else in the output shows it.
-    /// The halves are the two ends of the stack, the most decorrelated split the pairs
-    /// allow. Cost: two more (2S+1)² inverse transforms per window, none per pair; the
-    /// deconvolution solves each usable window twice more.
+    /// Also correlates [`BLOCKS`] consecutive blocks of the pairs on their own
+    /// ([`WindowCorrelation::blocks`]), so that the deconvolution can estimate each window's
+    /// sampling error from how the blocks' correlations move its mean. Why: with 20 pairs
+    /// the sampled cross terms between grains move a PDF's mean by ~0.1 px (the layered
+    /// shear: 0.109 px worst over 20 decorrelated pairs, 0.035 over 200), and nothing else
+    /// in the output shows it. Blocks of consecutive pairs, not pairs one by one: pairs
+    /// close in time share their grain configuration, and comparing the estimates of
+    /// blocks of 1/8, 1/4 and 1/2 of the stack shows how far that reaches
+    /// (`deconvolve::mean_error`). Cost: [`BLOCKS`] more (2S+1)² inverse transforms per
+    /// window, none per pair, and memory for [`BLOCKS`] pairs of correlations per window.
     pub sampling_error: bool,
 }
 
@@ -160,16 +162,21 @@ pub struct WindowCorrelation {
     /// the stack is long. `None` where it is undetermined rather than a NaN: from
     /// [`correlate_pair`] (one frame says nothing) and for windows with no textured pair.
     pub static_fraction: Option<f64>,
-    /// A and C of the first and of the second half of the pairs, normalised alike
-    /// (`A[S, S] = 1`), when [`CorrelationSettings::sampling_error`] asks and each half has
-    /// a textured pair.
+    /// A and C of consecutive blocks of the pairs, in time order, each normalised alike
+    /// (`A[S, S] = 1`), when [`CorrelationSettings::sampling_error`] asks and there are at
+    /// least two pairs (at most [`BLOCKS`] blocks, as even as the pairs allow; a block
+    /// whose pairs were all flat is left out). Empty otherwise.
     #[serde(default)]
-    pub halves: Option<Box<[HalfCorrelation; 2]>>,
+    pub blocks: Vec<BlockCorrelation>,
 }
 
-/// The correlations of one half of a window's pairs ([`CorrelationSettings::sampling_error`]).
+/// Blocks of consecutive pairs a window's correlations are also kept for
+/// ([`CorrelationSettings::sampling_error`]).
+pub const BLOCKS: usize = 8;
+
+/// The correlations of one block of a window's pairs ([`CorrelationSettings::sampling_error`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct HalfCorrelation {
+pub struct BlockCorrelation {
     /// `A`, `(2S+1)²`, `A[S, S] = 1`.
     pub auto: Array2<f64>,
     /// `C`, `(2S+1)²`.
@@ -197,7 +204,7 @@ pub fn correlate_pair(
             |sc, win| {
                 let mut acc = Accumulator::new(plan.spectrum_len(), false);
                 accumulate(&plan, l1, l2, win, symmetric, &mut acc, sc);
-                finish(&plan, &acc, sc, None, None, None)
+                finish(&plan, &acc, sc, None, None, Vec::new())
             },
         )
         .collect()
@@ -223,20 +230,21 @@ pub fn correlate_stack(
         windows.iter().map(|_| Accumulator::new(plan.spectrum_len(), starts.len() > 1)).collect();
     let gains = settings.highpass.map(|sigma| highpass_gains(&plan, sigma));
     let spike = settings.pixel_noise.then(|| spike_image(&plan, gains.as_deref(), &mut plan.scratch()));
-    // The first half of the pairs: the first ⌊P/2⌋ starts, the early end of the stack.
-    let split = (settings.sampling_error && starts.len() >= 2).then_some(starts.len() / 2);
-    let mut first: Vec<Option<Sums>> = windows.iter().map(|_| None).collect();
+    // Blocks of consecutive starts: block b begins at start ⌊b·P/K⌋.
+    let k = if settings.sampling_error && starts.len() >= 2 { BLOCKS.min(starts.len()) } else { 1 };
+    let boundary = |i: usize| i > 0 && (1..k).any(|b| b * starts.len() / k == i);
+    let mut blocks: Vec<Vec<Sums>> = windows.iter().map(|_| Vec::new()).collect();
     let active = |w: &Window| w.excluded.is_none();
     for (i, &t) in starts.iter().enumerate() {
-        if split == Some(i) {
-            first
+        if boundary(i) {
+            blocks
                 .par_iter_mut()
                 .zip(accs.par_iter_mut())
                 .zip(windows.par_iter())
                 .filter(|(_, w)| active(w))
                 .for_each_init(
                     || plan.scratch(),
-                    |sc, ((h, acc), _)| *h = Some(acc.split(&plan, sc, gains.as_deref(), spike.is_some())),
+                    |sc, ((h, acc), _)| h.push(acc.split(&plan, sc, gains.as_deref(), spike.is_some())),
                 );
         }
         let l1 = norm.frame(t)?;
@@ -249,8 +257,8 @@ pub fn correlate_stack(
     }
     Ok(accs
         .par_iter()
-        .zip(first.into_par_iter())
-        .map_init(|| plan.scratch(), |sc, (acc, h)| finish(&plan, acc, sc, gains.as_deref(), spike.as_ref(), h))
+        .zip(blocks.into_par_iter())
+        .map_init(|| plan.scratch(), |sc, (acc, b)| finish(&plan, acc, sc, gains.as_deref(), spike.as_ref(), b))
         .collect())
 }
 

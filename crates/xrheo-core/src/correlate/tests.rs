@@ -126,13 +126,14 @@ fn flat_window_is_excluded_not_nan() {
 }
 
 #[test]
-fn halves_are_the_correlations_of_the_two_ends_of_the_stack() {
-    // 7 pairs at lag 2 on 9 frames start at 0…6: the halves are pairs 0–2 and 3–6. With
-    // `log` normalisation a frame does not depend on the others, so each half must equal
-    // the same stack cut to its own frames (bit for bit: the same sums in the same
-    // order), and the whole must equal the run without halves (to f32 rounding).
+fn blocks_are_the_correlations_of_consecutive_pairs() {
+    // 7 pairs at lag 2 on 9 frames start at 0…6, and 16 pairs on 18 frames at 0…15. With
+    // `log` normalisation a frame does not depend on the others, so each block must equal
+    // the same stack cut to its own frames (bit for bit: the same sums in the same order),
+    // and the whole must equal the run without blocks (to f32 rounding). Fewer pairs than
+    // blocks: one block a pair; more: blocks of ⌊b·P/8⌋… (16 pairs: two each).
     use crate::stack::{MemoryStack, Normalisation};
-    let frames: Vec<Array2<f32>> = (0..9).map(|k| noise(40, 48, 10 + k).mapv(|v| (v + 2.0).exp())).collect();
+    let frames: Vec<Array2<f32>> = (0..18).map(|k| noise(40, 48, 10 + k).mapv(|v| (v + 2.0).exp())).collect();
     let windows = regular_windows([40, 48], 24, 12);
     let set = CorrelationSettings {
         window: 24,
@@ -147,20 +148,24 @@ fn halves_are_the_correlations_of_the_two_ends_of_the_stack() {
         correlate_stack(&mut norm, &windows, &CorrelationSettings { pairs, sampling_error, ..set }, 2, &|_, _| {})
             .unwrap()
     };
-    let (whole, plain) = (run(&frames, 7, true), run(&frames, 7, false));
-    let (first, second) = (run(&frames[..5], 3, false), run(&frames[3..], 4, false));
-    assert!(plain.iter().all(|w| w.halves.is_none()));
-    for (i, w) in whole.iter().enumerate() {
-        let h = w.halves.as_ref().unwrap();
-        for (half, alone) in h.iter().zip([&first[i], &second[i]]) {
-            assert_eq!((&half.auto, &half.cross, half.pairs), (&alone.auto, &alone.cross, alone.pairs));
+    for (n, pairs, per_block) in [(9usize, 7usize, 1usize), (18, 16, 2)] {
+        let (whole, plain) = (run(&frames[..n], pairs, true), run(&frames[..n], pairs, false));
+        assert!(plain.iter().all(|w| w.blocks.is_empty()));
+        let alone: Vec<_> = (0..pairs / per_block)
+            .map(|b| run(&frames[b * per_block..b * per_block + per_block + 2], per_block, false))
+            .collect();
+        for (i, w) in whole.iter().enumerate() {
+            assert_eq!(w.blocks.len(), pairs.min(BLOCKS), "window {i}");
+            for (block, alone) in w.blocks.iter().zip(&alone) {
+                assert_eq!((&block.auto, &block.cross, block.pairs), (&alone[i].auto, &alone[i].cross, alone[i].pairs));
+            }
+            let close = |a: &Array2<f64>, b: &Array2<f64>| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-5);
+            assert!(close(&w.auto, &plain[i].auto) && close(&w.cross, &plain[i].cross), "window {i}");
+            assert_eq!((w.pairs, w.static_fraction), (plain[i].pairs, plain[i].static_fraction));
         }
-        let close = |a: &Array2<f64>, b: &Array2<f64>| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-5);
-        assert!(close(&w.auto, &plain[i].auto) && close(&w.cross, &plain[i].cross), "window {i}");
-        assert_eq!((w.pairs, w.static_fraction), (plain[i].pairs, plain[i].static_fraction));
     }
-    // One pair has no halves.
-    assert!(run(&frames[..3], 1, true).iter().all(|w| w.halves.is_none()));
+    // One pair has no blocks.
+    assert!(run(&frames[..3], 1, true).iter().all(|w| w.blocks.is_empty()));
 }
 
 #[test]

@@ -37,8 +37,10 @@ mod operator;
 mod problem;
 mod rigid;
 mod simplex;
+mod uncertainty;
 
 pub use problem::auto_support;
+pub use uncertainty::{Block, MeanError, mean_error};
 
 use crate::error::{Error, Result};
 use fista::solve_fast_near;
@@ -259,9 +261,9 @@ pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettin
 
 /// [`deconvolve`] near an earlier solution `near` of a similar problem: on its support
 /// ([`Deconvolution::support`]), whatever `set.support` says, and with the fast solver
-/// started from its PDF. Why: PDFs that are to be compared — the two halves of a window's
-/// pairs against each other, for its sampling error — must share one support, where
-/// [`Support::Auto`] picks each its own; and a half's optimum lies close to the whole's.
+/// started from its PDF. Why: PDFs that are to be compared — a window's PDF over part of
+/// its pairs against the whole's — must share one support, where
+/// [`Support::Auto`] picks each its own; and the part's optimum lies close to the whole's.
 ///
 /// # Errors
 /// As [`deconvolve`].

@@ -410,13 +410,18 @@ fn an_isolated_edge_point_is_not_a_pile_up() {
 /// ([`synth`]), plus white noise of `noise` × A(0) from a fixed linear congruential
 /// sequence.
 fn rigid_window(f: &Array2<f64>, noise: f64) -> (Array2<f64>, Array2<f64>) {
-    let (a, mut c) = synth(f, 12, 12, 1.6);
-    let mut state = 12345u64;
-    for v in c.iter_mut() {
+    let (a, c) = synth(f, 12, 12, 1.6);
+    (a, noisy(&c, noise, 12345))
+}
+
+/// `c` plus white noise of standard deviation `noise` from the linear congruential
+/// sequence started at `seed`.
+fn noisy(c: &Array2<f64>, noise: f64, seed: u64) -> Array2<f64> {
+    let mut state = seed;
+    c.mapv(|v| {
         state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        *v += noise * ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 12f64.sqrt();
-    }
-    (a, c)
+        v + noise * ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 12f64.sqrt()
+    })
 }
 
 fn pdf_mean(f: &Array2<f64>) -> [f64; 2] {
@@ -469,5 +474,81 @@ fn a_spread_window_forced_to_a_point_shows_it_in_the_residual() {
             rigid.residual,
             full.residual
         );
+    }
+}
+
+/// Standard deviation over draws of the means, and the RMS of the reported errors, per axis.
+fn spread_and_reported(means: &[[f64; 2]], reported: &[[f64; 2]]) -> [(f64, f64); 2] {
+    let n = means.len() as f64;
+    std::array::from_fn(|k| {
+        let mu = means.iter().map(|m| m[k]).sum::<f64>() / n;
+        let sd = (means.iter().map(|m| (m[k] - mu).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        (sd, (reported.iter().map(|e| e[k] * e[k]).sum::<f64>() / n).sqrt())
+    })
+}
+
+#[test]
+fn the_residual_error_matches_the_spread_of_the_mean_over_noise_draws() {
+    // 40 draws of white noise (1 % of A(0)) on C of a point and of a Gaussian spread: the
+    // residual's first-order error of the mean against the standard deviation of the
+    // means over the draws, for the one-point model and the full PDF.
+    let wide = Array2::from_shape_fn((13, 13), |(i, j)| {
+        (-((i as f64 - 7.0).powi(2) + (j as f64 - 5.0).powi(2)) / (2.0 * 1.2 * 1.2)).exp()
+    });
+    let wide = &wide / wide.sum();
+    for (name, f, model) in
+        [("point", rigid::point_pdf([6, 6], [1.3, -2.6]), Model::Rigid), ("spread", wide, Model::Full)]
+    {
+        let (a, c0) = synth(&f, 12, 12, 1.6);
+        let set = DeconvolveSettings { model, support: Support::Fixed(6), ..Default::default() };
+        let (mut means, mut reported) = (Vec::new(), Vec::new());
+        for draw in 0..40u64 {
+            let c = noisy(&c0, 0.01, 1000 + draw);
+            let d = deconvolve(a.view(), c.view(), &set).unwrap();
+            means.push(pdf_mean(&d.f));
+            reported.push(mean_error(a.view(), c.view(), &[], &d, &set).unwrap().unwrap().residual);
+        }
+        for (k, (sd, rep)) in spread_and_reported(&means, &reported).into_iter().enumerate() {
+            eprintln!("{name}, axis {k}: spread of the means {sd:.4} px, reported {rep:.4} px");
+            assert!(rep > 0.6 * sd && rep < 1.6 * sd, "{name}, axis {k}: reported {rep} against a spread {sd}");
+        }
+    }
+}
+
+#[test]
+fn the_blocks_error_matches_the_spread_of_the_whole_mean() {
+    // Eight blocks, each C with its own noise (3 % of A(0)), averaged into the whole: over
+    // 30 repeats the blocks' error of the whole's mean against the standard deviation of
+    // the whole's means; merged blocks estimate the same, and identical blocks give 0.
+    let wide = Array2::from_shape_fn((13, 13), |(i, j)| {
+        (-((i as f64 - 5.0).powi(2) + (j as f64 - 6.5).powi(2)) / (2.0 * 1.4 * 1.4)).exp()
+    });
+    let f = &wide / wide.sum();
+    let (a, c0) = synth(&f, 12, 12, 1.6);
+    let set = DeconvolveSettings { model: Model::Full, support: Support::Fixed(6), ..Default::default() };
+    let (mut means, mut reported, mut merged) = (Vec::new(), Vec::new(), Vec::new());
+    for repeat in 0..30u64 {
+        let blocks: Vec<Array2<f64>> = (0..8).map(|b| noisy(&c0, 0.03, 7 + 8 * repeat + b)).collect();
+        let c = blocks.iter().fold(Array2::zeros(c0.dim()), |s, b| s + b) / 8.0;
+        let d = deconvolve(a.view(), c.view(), &set).unwrap();
+        let views: Vec<Block> = blocks.iter().map(|b| (a.view(), b.view(), 1)).collect();
+        let e = mean_error(a.view(), c.view(), &views, &d, &set).unwrap().unwrap();
+        assert_eq!(e.blocks.len(), 3, "8, 4 and 2 blocks");
+        means.push(pdf_mean(&d.f));
+        reported.push(e.blocks[0]);
+        merged.push(e.blocks[1]);
+        if repeat == 0 {
+            let same: Vec<Block> = (0..8).map(|_| (a.view(), c.view(), 1)).collect();
+            let z = mean_error(a.view(), c.view(), &same, &d, &set).unwrap().unwrap();
+            assert!(z.blocks.iter().flatten().all(|&v| v < 1e-12), "{:?}", z.blocks);
+        }
+    }
+    let spread = spread_and_reported(&means, &reported);
+    let four = spread_and_reported(&means, &merged);
+    for k in 0..2 {
+        let ((sd, rep), (_, rep4)) = (spread[k], four[k]);
+        eprintln!("axis {k}: spread of the whole's means {sd:.4} px, blocks of 1/8 {rep:.4} px, of 1/4 {rep4:.4} px");
+        assert!(rep > 0.6 * sd && rep < 1.6 * sd, "axis {k}: reported {rep} against a spread {sd}");
+        assert!(rep4 > 0.6 * sd && rep4 < 1.6 * sd, "axis {k}: merged {rep4} against a spread {sd}");
     }
 }

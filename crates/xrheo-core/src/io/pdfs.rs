@@ -10,8 +10,8 @@
 //!   - `window_centers`: `[windows, 2]` pixel (row, column); `quality`, `pixel_noise` (the
 //!     share of A(0) removed as pixel noise), `edge_mass`, `edge_peak` (the edge's highest
 //!     density over the PDF's peak): `[windows]`; `sampling_error`: `[windows, 2]` the
-//!     sampling error of each PDF's mean along (rows, columns) in pixels per lag, from the
-//!     two halves of the pairs (NaN where not estimated);
+//!     sampling error of each PDF's mean along (rows, columns) in pixels per lag, the larger
+//!     of the residual's and the blocks' estimates (NaN where not estimated);
 //!   - attribute `meta` (JSON): the view, its windows (grid index, pixel ranges, exclusion),
 //!     which windows are usable, solver statuses, pixel size, dt and lag;
 //!   - attribute `choices` (JSON): what the settings left to the data came to:

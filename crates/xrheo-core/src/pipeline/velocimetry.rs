@@ -2,7 +2,7 @@
 //! with the quality flags and warnings of the failure regimes in docs/design.md.
 
 use crate::correlate::{CorrelationSettings, correlate_stack, grid_windows, shift_from_data};
-use crate::deconvolve::{Deconvolution, DeconvolveSettings, Model, PILE_UP, Status, deconvolve, deconvolve_near};
+use crate::deconvolve::{Deconvolution, DeconvolveSettings, MeanError, Model, PILE_UP, Status, deconvolve, mean_error};
 use crate::error::Result;
 use crate::geom::{Grid, View};
 use crate::pdf::Pdf;
@@ -15,6 +15,13 @@ use serde::{Deserialize, Serialize};
 /// Static fraction above which a window's texture is reported as not moving, when it also
 /// exceeds `3/pairs` (renewing texture averages to about `1/pairs`).
 pub const STATIC_WARNING: f64 = 0.25;
+
+/// Growth of the blocks' sampling error with the block length
+/// ([`ViewDeconvolution::blocking`]) above which a warning says that pairs share their
+/// configuration. Under independent pairs the ratio of two RMS estimates over a view's
+/// windows scatters by some 10–30 % (the independent layered shear: 1.0 at 20 and 80
+/// pairs); streamed stacks of 21 frames read 1.7–2.2.
+pub const BLOCK_GROWTH: f64 = 1.5;
 
 /// RMS sampling error of a view's per-window means (px per lag) above which a warning says
 /// so: the means are then not good to a tenth of a pixel.
@@ -49,17 +56,17 @@ pub struct ViewDeconvolution {
     /// [`crate::correlate::WindowCorrelation::static_fraction`]).
     pub static_fraction: Vec<Option<f64>>,
     /// Per-window sampling error of the PDF's mean, pixels per lag along (rows, columns):
-    /// half the difference of the means of two PDFs deconvolved from the first and from the
-    /// second half of the pairs on the window's support
-    /// ([`crate::correlate::CorrelationSettings::sampling_error`]). For two halves of
-    /// independent pairs, `var(m₁ − m₂) = 2 var(m_half) = 4 var(m)`, so |m₁ − m₂|/2
-    /// estimates the standard error of the whole-stack mean m — one sample of it per window
-    /// and axis, so read the view's RMS ([`ViewDeconvolution::sampling_error_rms`]) rather
-    /// than single windows. Pairs that share grain configurations (a stack shorter than the
-    /// grains take to rearrange) are not independent, and what both halves share it cannot
-    /// see. `None` where a PDF is not usable, the halves were off or a half had no textured
-    /// pair or did not converge.
+    /// the larger of the two estimates of [`MeanError`] — the residual's, and the blocks'
+    /// times the view's [`ViewDeconvolution::blocking`] growth — each a lower bound under
+    /// its own blind spot. `None` where a PDF is not usable, the estimate was off
+    /// ([`crate::correlate::CorrelationSettings::sampling_error`]) or singular.
     pub sampling_error: Vec<Option<[f64; 2]>>,
+    /// Per-window estimates behind [`ViewDeconvolution::sampling_error`].
+    pub mean_errors: Vec<Option<MeanError>>,
+    /// RMS over the windows (and axes) of the blocks' error at each block length, shortest
+    /// first ([`MeanError::blocks`]), and its largest ratio to the first, at least 1: how far
+    /// pairs close in time share their grains' configuration. `None` without blocks.
+    pub blocking: Option<(Vec<f64>, f64)>,
     /// Per-window flags (empty = usable).
     pub flags: Vec<Option<Flag>>,
     /// Per-window motion beyond the support: probability on the support edge above the
@@ -169,7 +176,8 @@ pub fn deconvolve_view(
     let t2 = std::time::Instant::now();
     let n = windows.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let solved: Vec<(Option<Deconvolution>, Option<[f64; 2]>)> = windows
+    let estimate = corr.sampling_error;
+    let solved: Vec<(Option<Deconvolution>, Option<MeanError>)> = windows
         .par_iter()
         .zip(corrs.par_iter())
         .map(|(w, c)| {
@@ -178,18 +186,30 @@ pub fn deconvolve_view(
             } else {
                 deconvolve(c.auto.view(), c.cross.view(), dec).ok()
             };
-            // The halves only where the PDF will be used.
-            let half_error = match (&r, &c.halves) {
-                (Some(d), Some(h)) if d.status.usable() && c.quality >= corr.min_quality => {
-                    sampling_error(d, &h[0], &h[1], dec)
+            // The errors only where the PDF will be used.
+            let error = match &r {
+                Some(d) if estimate && d.status.usable() && c.quality >= corr.min_quality => {
+                    let blocks: Vec<_> = c.blocks.iter().map(|b| (b.auto.view(), b.cross.view(), b.pairs)).collect();
+                    mean_error(c.auto.view(), c.cross.view(), &blocks, d, dec).ok().flatten()
                 }
                 _ => None,
             };
             progress(Stage::Deconvolve, done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, n);
-            (r, half_error)
+            (r, error)
         })
         .collect();
-    let (results, sampling_error): (Vec<_>, Vec<_>) = solved.into_iter().unzip();
+    let (results, mean_errors): (Vec<_>, Vec<_>) = solved.into_iter().unzip();
+    let blocking = blocking(&mean_errors, &results);
+    let growth = blocking.as_ref().map_or(1.0, |b| b.1);
+    let sampling_error: Vec<Option<[f64; 2]>> = mean_errors
+        .iter()
+        .map(|e| {
+            e.as_ref().map(|e| {
+                let b = e.blocks.first().copied().unwrap_or([0.0; 2]);
+                std::array::from_fn(|k| e.residual[k].max(growth * b[k]))
+            })
+        })
+        .collect();
     let t3 = std::time::Instant::now();
     let (cu, ru) = view.in_plane();
     let mut flags = Vec::with_capacity(n);
@@ -273,6 +293,8 @@ pub fn deconvolve_view(
         pixel_noise: corrs.iter().map(|c| c.pixel_noise).collect(),
         static_fraction: corrs.iter().map(|c| c.static_fraction).collect(),
         sampling_error,
+        mean_errors,
+        blocking,
         flags,
         edge,
         edge_tail,
@@ -281,6 +303,16 @@ pub fn deconvolve_view(
         shift: (shift, reach),
         seconds: [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64()],
     };
+    if let Some((_, growth)) = vd.blocking.as_ref()
+        && *growth > BLOCK_GROWTH
+    {
+        vd.warnings.push(Warning::SharedConfiguration {
+            view: view.name.clone(),
+            growth: *growth,
+            block: (corr.pairs / crate::correlate::BLOCKS.min(corr.pairs)).max(1),
+            pairs: corr.pairs,
+        });
+    }
     if let Some((rms, k)) = vd.sampling_error_rms()
         && rms > SAMPLING_WARNING
     {
@@ -298,23 +330,26 @@ pub fn deconvolve_view(
     Ok(vd)
 }
 
-/// The sampling error of a window's mean from the two halves of its pairs, solved near the
-/// whole's PDF `full` ([`ViewDeconvolution::sampling_error`]); `None` if a half does not
-/// converge.
-fn sampling_error(
-    full: &Deconvolution,
-    first: &crate::correlate::HalfCorrelation,
-    second: &crate::correlate::HalfCorrelation,
-    dec: &DeconvolveSettings,
-) -> Option<[f64; 2]> {
-    let mean = |h: &crate::correlate::HalfCorrelation| {
-        let d = deconvolve_near(h.auto.view(), h.cross.view(), dec, full).ok().filter(|d| d.status.usable())?;
-        let support = d.support;
-        let m = |axis: usize| {
-            d.f.indexed_iter().map(|(ij, v)| ([ij.0, ij.1][axis] as f64 - support[axis] as f64) * v).sum::<f64>()
-        };
-        Some([m(0), m(1)])
-    };
-    let (a, b) = (mean(first)?, mean(second)?);
-    Some([0.5 * (a[0] - b[0]).abs(), 0.5 * (a[1] - b[1]).abs()])
+/// [`ViewDeconvolution::blocking`] from the windows' estimates: per block length, the RMS
+/// over the windows and their axes with a support wider than one pixel.
+fn blocking(errors: &[Option<MeanError>], results: &[Option<Deconvolution>]) -> Option<(Vec<f64>, f64)> {
+    let levels = errors.iter().flatten().map(|e| e.blocks.len()).max().filter(|&l| l > 0)?;
+    let rms: Vec<f64> = (0..levels)
+        .map(|l| {
+            let (mut sum, mut n) = (0.0, 0usize);
+            for (e, r) in errors.iter().zip(results) {
+                if let (Some(e), Some(r)) = (e, r)
+                    && let Some(b) = e.blocks.get(l)
+                {
+                    for (v, _) in b.iter().zip(r.support).filter(|&(_, m)| m > 0) {
+                        sum += v * v;
+                        n += 1;
+                    }
+                }
+            }
+            (sum / n.max(1) as f64).sqrt()
+        })
+        .collect();
+    let growth = if rms[0] > 0.0 { rms.iter().fold(1.0f64, |g, &v| g.max(v / rms[0])) } else { 1.0 };
+    Some((rms, growth))
 }

@@ -1,0 +1,368 @@
+//! The standard error of a PDF's mean, from the noise its own residual shows and from how
+//! blocks of the pairs move it.
+//!
+//! To first order the mean `m = Σ x f(x)` of the solution responds linearly to a change
+//! `δc` of C: `δm = gᵀ δc`. For the full PDF, with the points of zero probability held at
+//! zero (the active set) and `Σ f = 1`, the KKT conditions of eq. 3.12 give
+//! `δf = (P H P)⁺ P Kᵀ δc` on the free set (`H = KᵀK + α DᵀD`, `P` the projection onto
+//! zero-sum changes of the free points), so `g = K (P H P)⁺ P x`. For the one-point model
+//! (Gauss–Newton) `g = J (JᵀJ)⁻¹ e_k`, `J = ∂(A * δ(d))/∂d`. A change of A enters as
+//! `δc − δA * f`.
+//!
+//! Two estimates, each blind where the other sees ([`MeanError`]):
+//!
+//! - **the residual**: the part of C the model does not explain, `r = K f − c`, holds the
+//!   cross terms between grains that the pairs did not average out, and pixel noise —
+//!   whether or not the pairs share them. Taken as stationary over the shifts with the
+//!   autocovariance `R̂(τ) = (1/N) Σ_u r(u) r(u+τ)` (the biased, positive-definite
+//!   estimate), `var(δm) = Σ_{u,v} g(u) g(v) R̂(v − u)`, computed on a zero-padded grid as
+//!   `Σ_k |ĝ(k)|² |r̂(k)|² / (N N_p)`. The fit takes up part of the noise; probes with the
+//!   residual's spectrum and random phases, fitted by the same linearised model, measure
+//!   how much, and their ratio `‖z‖² / ‖z − fit(z)‖²` scales the variance back up. Blind
+//!   to noise the model can fit: cross terms shaped like a grain's own term at a
+//!   displacement inside the support.
+//! - **the blocks**: each block of consecutive pairs moves the mean by `gᵀ` of its excess
+//!   over the whole; the batch-means error of those moves, at the blocks' length and with
+//!   neighbouring blocks merged. Blind to what all blocks share.
+//!
+//! Why both, and not the PDFs of two halves of the pairs: pairs of one stack share their
+//! grain configuration for as long as the grains take to rearrange, and two halves of a
+//! short stack carry the same cross terms (a streamed layered shear, 44 frames: the
+//! split-half estimate read half the error it was meant to bound); a half's PDF also
+//! costs a second solve. Measured on streamed scenes (44 frames, 20 pairs, five seeds
+//! each; `tests/velocimetry.rs`): the residual alone read 0.46–0.95 of the RMS error, the
+//! larger of the two (with the blocks' growth) 1.05–1.28 of it, 90–93 % of the errors
+//! within twice it. Cost: a few conjugate-gradient solves and FFTs per window.
+
+use super::fista::face_cg;
+use super::operator::Conv;
+use super::problem::{Problem, problem_on};
+use super::{Deconvolution, DeconvolveSettings, Model, rigid};
+use crate::error::Result;
+use ndarray::{Array2, ArrayView2};
+use rustfft::FftPlanner;
+use rustfft::num_complex::Complex64;
+use serde::{Deserialize, Serialize};
+
+/// Points below this share of the PDF's highest count as held at zero (the active set):
+/// the fast solver's projection gives exact zeros, an interior point tiny positive values.
+const ACTIVE: f64 = 1e-6;
+
+/// Step in pixels of the central differences of the one-point model's Jacobian (the model
+/// is bilinear in `d` within a pixel, so any step inside one is exact there).
+const STEP: f64 = 1e-3;
+
+/// The standard errors of one window's PDF mean, pixels per lag along (rows, columns);
+/// 0 on an axis of one support point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeanError {
+    /// From the noise the residual `C − A*f` shows, propagated to first order (see the
+    /// module's text). Blind to noise the model can fit: cross terms shaped like a grain's
+    /// own term at a displacement inside the support.
+    pub residual: [f64; 2],
+    /// From the blocks of the pairs: the batch-means error of the mean with the blocks as
+    /// given (first), then with neighbouring blocks merged in pairs, and so on while two
+    /// or more remain. Each block's mean is the whole's moved to first order by the
+    /// block's correlations, `δm_b = gᵀ((C_b − C) − (A_b − A) * f)`; with weights `w_b`
+    /// (their pairs' share) `var = B/(B−1) Σ w_b² (δm_b − Σ w δm)²` over B blocks. Blind to
+    /// what all blocks share (a configuration the grains keep for longer than a block);
+    /// where the errors grow from one entry to the next, blocks that long still share it.
+    /// Empty without blocks.
+    pub blocks: Vec<[f64; 2]>,
+}
+
+/// The correlations of one block of a window's pairs: A, C (normalised as the whole's)
+/// and its pairs.
+pub type Block<'a> = (ArrayView2<'a, f64>, ArrayView2<'a, f64>, usize);
+
+/// The standard errors of the mean of the deconvolution `d` of `a`, `c` (as
+/// [`super::deconvolve`] gave it with `set`), from its residual and from `blocks` of the
+/// pairs ([`MeanError`]). `None` where `d` is not usable or the propagation is singular.
+///
+/// # Errors
+/// As [`super::deconvolve`], for blocks whose shape differs from `a`'s.
+pub fn mean_error(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    blocks: &[Block],
+    d: &Deconvolution,
+    set: &DeconvolveSettings,
+) -> Result<Option<MeanError>> {
+    if !d.status.usable() {
+        return Ok(None);
+    }
+    let p = problem_on(a, c, set, Some(d.support))?;
+    let mut op = Conv::new(&p);
+    let rigid = (d.model == Model::Rigid).then(|| d.rigid.map(|r| r.displacement)).flatten();
+    let Some((residual, gains)) = residual_error(&p, &mut op, &d.f, rigid) else { return Ok(None) };
+    // Each block moves the mean by −gᵀ r_b, r_b the residual of f on the block's excess
+    // over the whole (A_b − A, C_b − C).
+    let total = blocks.iter().map(|b| b.2).sum::<usize>().max(1) as f64;
+    let mut shifts = Vec::with_capacity(blocks.len());
+    for (ab, cb, pairs) in blocks {
+        let pb = problem_on((ab - &a).view(), (cb - &c).view(), set, Some(d.support))?;
+        let mut r = Array2::zeros(pb.c.dim());
+        Conv::new(&pb).apply(&d.f, &mut r);
+        r -= &pb.c;
+        let dm: [f64; 2] = std::array::from_fn(|k| gains[k].as_ref().map_or(0.0, |g| -(g * &r).sum()));
+        shifts.push((*pairs as f64 / total, dm));
+    }
+    let mut levels = Vec::new();
+    while shifts.len() >= 2 {
+        levels.push(batch_error(&shifts));
+        shifts = shifts
+            .chunks(2)
+            .map(|ch| {
+                let w: f64 = ch.iter().map(|x| x.0).sum();
+                (w, std::array::from_fn(|k| ch.iter().map(|x| x.0 * x.1[k]).sum::<f64>() / w.max(1e-300)))
+            })
+            .collect();
+    }
+    Ok(Some(MeanError { residual, blocks: levels }))
+}
+
+/// The batch-means standard error of weighted block shifts `(w_b, δm_b)`.
+fn batch_error(shifts: &[(f64, [f64; 2])]) -> [f64; 2] {
+    let b = shifts.len() as f64;
+    let wsum: f64 = shifts.iter().map(|x| x.0).sum();
+    std::array::from_fn(|k| {
+        let mean = shifts.iter().map(|x| x.0 * x.1[k]).sum::<f64>() / wsum;
+        let ss = shifts.iter().map(|x| (x.0 / wsum).powi(2) * (x.1[k] - mean).powi(2)).sum::<f64>();
+        (ss * b / (b - 1.0)).sqrt()
+    })
+}
+
+/// The residual error of `f` on `p` ([`MeanError::residual`]), `rigid` when `f` is the
+/// one-point model at that displacement, with the gains `g` per axis.
+fn residual_error(p: &Problem, op: &mut Conv, f: &Array2<f64>, rigid: Option<[f64; 2]>) -> Option<([f64; 2], Gains)> {
+    let mut kf = Array2::zeros(p.c.dim());
+    op.apply(f, &mut kf);
+    let r = &kf - &p.c;
+    let free = free_set(f);
+    let (gains, jac) = match rigid {
+        Some(d) => {
+            let (g, j) = rigid_gains(p, op, d)?;
+            (g, Some(j))
+        }
+        None => (full_gains(p, op, f, &free), None),
+    };
+    let n = r.len() as f64;
+    let spectrum = Spectrum::new(r.dim());
+    let rr = spectrum.power(&r);
+    // How much of noise like r's the fit takes up: probes with r's spectrum and random
+    // phases, fitted by the same linearised model.
+    let (mut total, mut left) = (0.0, 0.0);
+    for k in 0..PROBES {
+        let z = spectrum.surrogate(&rr, 0x5DEE_CE66_D1CE_u64.wrapping_add(k as u64));
+        let fit = match &jac {
+            Some(j) => project_onto(j, &z),
+            None => {
+                let mut b = Array2::zeros(f.dim());
+                op.adjoint(&z, &mut b);
+                let w = face_cg(p, op, &free, &b.mapv(|v| -v));
+                let mut out = Array2::zeros(p.c.dim());
+                op.apply(&w, &mut out);
+                out
+            }
+        };
+        total += z.iter().map(|v| v * v).sum::<f64>();
+        left += (&z - &fit).iter().map(|v| v * v).sum::<f64>();
+    }
+    let kappa = if left > 0.0 { (total / left).min(MAX_KAPPA) } else { MAX_KAPPA };
+    let mut out = [0.0; 2];
+    for (k, g) in gains.iter().enumerate() {
+        let Some(g) = g else { continue };
+        let var = spectrum.power(g).iter().zip(&rr).map(|(a, b)| a * b).sum::<f64>() / (n * spectrum.len());
+        out[k] = (var * kappa).sqrt();
+    }
+    out.iter().all(|v| v.is_finite()).then_some((out, gains))
+}
+
+/// Probes of the share of the noise the fit takes up.
+const PROBES: usize = 4;
+
+/// The largest factor the taken-up share may raise the residual's variance by (a fit that
+/// takes up nearly all of it leaves no residual to measure the noise from).
+const MAX_KAPPA: f64 = 100.0;
+
+/// The free points of `f`: above [`ACTIVE`] of its highest.
+fn free_set(f: &Array2<f64>) -> Array2<bool> {
+    let top = f.iter().cloned().fold(0.0, f64::max);
+    f.mapv(|v| v > ACTIVE * top)
+}
+
+/// The part of `z` in the span of the columns `j` (least squares).
+fn project_onto(j: &Gains, z: &Array2<f64>) -> Array2<f64> {
+    let cols: Vec<&Array2<f64>> = j.iter().flatten().collect();
+    let dot = |a: &Array2<f64>, b: &Array2<f64>| (a * b).sum();
+    match cols.as_slice() {
+        [a] => *a * (dot(a, z) / dot(a, a).max(1e-300)),
+        [a, b] => {
+            let (aa, ab, bb, az, bz) = (dot(a, a), dot(a, b), dot(b, b), dot(a, z), dot(b, z));
+            let det = (aa * bb - ab * ab).max(1e-300);
+            *a * ((bb * az - ab * bz) / det) + *b * ((aa * bz - ab * az) / det)
+        }
+        _ => Array2::zeros(z.dim()),
+    }
+}
+
+/// `g` per axis for the full PDF on the free set `free` (`None` on an axis of radius 0).
+fn full_gains(p: &Problem, op: &mut Conv, f: &Array2<f64>, free: &Array2<bool>) -> Gains {
+    let params = free.iter().filter(|&&x| x).count().saturating_sub(1);
+    std::array::from_fn(|axis| {
+        (p.m[axis] > 0 && params > 0).then(|| {
+            // `face_cg` solves P H P w = −P v: with v = −x, w = (P H P)⁺ P x.
+            let x = Array2::from_shape_fn(f.dim(), |(i, j)| p.m[axis] as f64 - [i, j][axis] as f64);
+            let w = face_cg(p, op, free, &x);
+            let mut g = Array2::zeros(p.c.dim());
+            op.apply(&w, &mut g);
+            g
+        })
+    })
+}
+
+/// One array per image axis (`None` on an axis of radius 0).
+type Gains = [Option<Array2<f64>>; 2];
+
+/// `g` per axis for the one-point model at `d`: the Gauss–Newton `J (JᵀJ)⁻¹ e_k`; and `J`.
+fn rigid_gains(p: &Problem, op: &mut Conv, d: [f64; 2]) -> Option<(Gains, Gains)> {
+    let mut model = |d: [f64; 2]| {
+        let mut out = Array2::zeros(p.c.dim());
+        op.apply(&rigid::point_pdf(p.m, d), &mut out);
+        out
+    };
+    let jac: [Option<Array2<f64>>; 2] = std::array::from_fn(|k| {
+        (p.m[k] > 0).then(|| {
+            let (mut lo, mut hi) = (d, d);
+            // A one-sided difference on the support's edge, where the point is clamped.
+            lo[k] = (d[k] - STEP).max(-(p.m[k] as f64));
+            hi[k] = (d[k] + STEP).min(p.m[k] as f64);
+            (model(hi) - model(lo)) / (hi[k] - lo[k])
+        })
+    });
+    let dot = |a: &Array2<f64>, b: &Array2<f64>| (a * b).sum();
+    let g = match &jac {
+        [Some(a), Some(b)] => {
+            let (aa, ab, bb) = (dot(a, a), dot(a, b), dot(b, b));
+            let det = aa * bb - ab * ab;
+            if det.is_nan() || det <= 0.0 {
+                return None;
+            }
+            // (JᵀJ)⁻¹ = [bb −ab; −ab aa] / det.
+            [Some((a * bb - b * ab) / det), Some((b * aa - a * ab) / det)]
+        }
+        [Some(a), None] => [Some(a / dot(a, a).max(1e-300)), None],
+        [None, Some(b)] => [None, Some(b / dot(b, b).max(1e-300))],
+        [None, None] => [None, None],
+    };
+    Some((g, jac))
+}
+
+/// Power spectra `|x̂(k)|²` of arrays of one shape on a grid padded to twice it (so the
+/// correlations they give do not wrap).
+struct Spectrum {
+    shape: (usize, usize),
+    padded: (usize, usize),
+    rows: std::sync::Arc<dyn rustfft::Fft<f64>>,
+    cols: std::sync::Arc<dyn rustfft::Fft<f64>>,
+}
+
+impl Spectrum {
+    fn new(shape: (usize, usize)) -> Self {
+        let padded = (2 * shape.0, 2 * shape.1);
+        let mut planner = FftPlanner::new();
+        Spectrum { shape, padded, rows: planner.plan_fft_forward(padded.1), cols: planner.plan_fft_forward(padded.0) }
+    }
+    /// Number of frequencies `N_p`.
+    fn len(&self) -> f64 {
+        (self.padded.0 * self.padded.1) as f64
+    }
+    /// A stationary field on the unpadded shape whose power spectrum is `power` (of
+    /// [`Spectrum::power`]) times that of white noise: Gaussian noise from `seed`,
+    /// filtered by `√power`, back-transformed and cropped.
+    fn surrogate(&self, power: &[f64], seed: u64) -> Array2<f64> {
+        let (h, w) = self.padded;
+        let mut state = seed | 1;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let noise = Array2::from_shape_fn((h, w), |_| {
+            (-2.0 * uniform().ln()).sqrt() * (2.0 * std::f64::consts::PI * uniform()).cos()
+        });
+        let mut z = self.transform(&noise, true);
+        z.iter_mut().zip(power).for_each(|(c, p)| *c *= p.sqrt());
+        let mut planner = FftPlanner::new();
+        let (rows, cols) = (planner.plan_fft_inverse(w), planner.plan_fft_inverse(h));
+        Self::pass(&mut z, (h, w), h, &*rows, &*cols);
+        Array2::from_shape_fn(self.shape, |(i, j)| z[i * w + j].re)
+    }
+    /// The 2-D transform of `x` placed at the origin of the padded grid (all rows when
+    /// `full`, else only `x`'s: the others are zero).
+    fn transform(&self, x: &Array2<f64>, full: bool) -> Vec<Complex64> {
+        let (h, w) = self.padded;
+        let mut z = vec![Complex64::default(); h * w];
+        for ((i, j), &v) in x.indexed_iter() {
+            z[i * w + j] = Complex64::new(v, 0.0);
+        }
+        let rows = if full { h } else { x.nrows() };
+        Self::pass(&mut z, (h, w), rows, &*self.rows, &*self.cols);
+        z
+    }
+    /// Row transforms of the first `rows` rows, then column transforms.
+    fn pass(
+        z: &mut [Complex64],
+        (h, w): (usize, usize),
+        rows: usize,
+        fr: &dyn rustfft::Fft<f64>,
+        fc: &dyn rustfft::Fft<f64>,
+    ) {
+        for row in z.chunks_exact_mut(w).take(rows) {
+            fr.process(row);
+        }
+        let mut col = vec![Complex64::default(); h];
+        for j in 0..w {
+            col.iter_mut().enumerate().for_each(|(i, c)| *c = z[i * w + j]);
+            fc.process(&mut col);
+            col.iter().enumerate().for_each(|(i, c)| z[i * w + j] = *c);
+        }
+    }
+    fn power(&self, x: &Array2<f64>) -> Vec<f64> {
+        self.transform(x, false).iter().map(|c| c.norm_sqr()).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The padded power spectra give the lagged sums: `Σ_k |ĝ|²|r̂|² / N_p = Σ_τ G(τ) ρ(τ)`
+    /// with `G, ρ` the linear autocorrelations, checked against the direct sums.
+    #[test]
+    fn the_spectral_form_is_the_sum_over_lags_of_the_two_autocorrelations() {
+        let (h, w) = (5usize, 7usize);
+        let g = Array2::from_shape_fn((h, w), |(i, j)| ((i * 7 + j * 3) % 5) as f64 - 2.0);
+        let r = Array2::from_shape_fn((h, w), |(i, j)| ((i * 2 + j * 5) % 7) as f64 * 0.3 - 1.0);
+        let auto = |x: &Array2<f64>, di: isize, dj: isize| {
+            let mut s = 0.0;
+            for ((i, j), &v) in x.indexed_iter() {
+                let (a, b) = (i as isize + di, j as isize + dj);
+                if a >= 0 && b >= 0 && (a as usize) < h && (b as usize) < w {
+                    s += v * x[[a as usize, b as usize]];
+                }
+            }
+            s
+        };
+        let mut direct = 0.0;
+        for di in -(h as isize - 1)..h as isize {
+            for dj in -(w as isize - 1)..w as isize {
+                direct += auto(&g, di, dj) * auto(&r, di, dj);
+            }
+        }
+        let sp = Spectrum::new((h, w));
+        let spectral = sp.power(&g).iter().zip(&sp.power(&r)).map(|(a, b)| a * b).sum::<f64>() / sp.len();
+        assert!((spectral - direct).abs() < 1e-9 * direct.abs().max(1.0), "{spectral} against {direct}");
+    }
+}
