@@ -4,20 +4,30 @@
 mod common;
 use common::*;
 use xrheo_core::matching::MatchSettings;
-use xrheo_core::rheography::reconstruct;
+use xrheo_core::rheography::{ViewPdfs, reconstruct};
 use xrheo_core::synthetic::exact_view_pdfs;
 use xrheo_core::synthetic::{Container, Flow, truth_field};
 
-fn antisymmetric_error(phi0: f64) -> (f64, usize, Vec<xrheo_core::Warning>) {
-    let u_max = 10.0;
-    let scene = antisymmetric(phi0, u_max);
-    let grid = cylinder_grid(21);
+/// The antisymmetric flow (U_max = 10) rotated by `phi0` on an `n`³ grid, its mask, and the
+/// exact PDFs of its X and Y views (180 px windows).
+fn antisymmetric_views(
+    phi0: f64,
+    n: usize,
+) -> (xrheo_core::synthetic::SceneSpec, xrheo_core::geom::Grid, xrheo_core::geom::Mask, [ViewPdfs; 2]) {
+    let scene = antisymmetric(phi0, 10.0);
+    let grid = cylinder_grid(n);
     let mask = scene.container.mask();
     let c = [0.0, 0.0, 50.0];
     let vx = view("x", "+X", "+Y", "-Z", 0.0667, 1500, c);
     let vy = view("y", "+Y", "-X", "-Z", 0.0667, 1500, c);
     let views =
         [exact_view_pdfs(&scene, &vx, &grid, 180, 1).unwrap(), exact_view_pdfs(&scene, &vy, &grid, 180, 1).unwrap()];
+    (scene, grid, mask, views)
+}
+
+fn antisymmetric_error(phi0: f64) -> (f64, usize, Vec<xrheo_core::Warning>) {
+    let u_max = 10.0;
+    let (scene, grid, mask, views) = antisymmetric_views(phi0, 21);
     let rec = reconstruct(&grid, Some(&mask), &views, &MatchSettings::default(), &|_, _| {}).unwrap();
     let truth = truth_field(&scene, &grid, Some(&mask));
     // Never filled outside the mask; u, v not matched with two views.
@@ -75,4 +85,47 @@ fn rigid_rotation_seen_by_three_views() {
     eprintln!("rotation: RMS u/vmax {:.4}, v/vmax {:.4}, w/vmax {:.4}", eu / vmax, ev / vmax, ew / vmax);
     assert!(eu / vmax < 0.10 && ev / vmax < 0.10, "u {eu} v {ev}");
     assert!(ew / vmax < 0.05, "w {ew}");
+}
+
+/// The matched velocity's uncertainty from the PDFs': the antisymmetric flow at 45° from
+/// exact PDFs, each window's mean given a sampling error of σ px per lag. Over draws of
+/// those errors the cells' matched w moves more the larger σ; by at least σ's velocity at
+/// 0.4 px (each cell holds one percentile of two windows, one a view); not at all at σ = 0;
+/// and without errors no uncertainty is written and the field is the same. Measured: the
+/// median is 0.11, 0.25, 0.51 (U_max = 10) at σ = 0.01, 0.1, 0.4 px — 16.6, 3.8 and 1.9
+/// times σ's velocity: a perturbation of a hundredth of a pixel already re-ranks the best
+/// paths, so the matching's own selection sets a floor of about 1 % of U_max.
+#[test]
+fn the_pdfs_sampling_errors_carry_through_the_matching() {
+    let (_, grid, mask, exact) = antisymmetric_views(45.0, 11);
+    let set = MatchSettings { draws: 10, ..Default::default() };
+    // The median uncertainty of w, and σ as a velocity along w.
+    let median_over = |sigma: f64| {
+        let views: Vec<_> = exact
+            .iter()
+            .map(|v| ViewPdfs {
+                mean_errors: v.pdfs.iter().map(|p| p.as_ref().map(|_| [sigma, sigma])).collect(),
+                ..v.clone()
+            })
+            .collect();
+        let rec = reconstruct(&grid, Some(&mask), &views, &set, &|_, _| {}).unwrap();
+        let u = rec.uncertainty.expect("an uncertainty");
+        let scale = views[0].pdfs.iter().flatten().next().unwrap().velocity_spread([sigma, sigma])[2];
+        let mut w: Vec<f64> = u.index_axis(ndarray::Axis(3), 2).iter().copied().filter(|v| v.is_finite()).collect();
+        w.sort_by(f64::total_cmp);
+        (w[w.len() / 2], scale, rec.velocity)
+    };
+    let runs: Vec<_> = [0.0, 0.01, 0.1, 0.4].into_iter().map(|s| (s, median_over(s))).collect();
+    for (sigma, (m, scale, _)) in &runs {
+        eprintln!("σ = {sigma} px: median uncertainty of w {m:.4} ({:.2} σ)", m / scale);
+    }
+    assert_eq!(runs[0].1.0, 0.0, "no error, no uncertainty");
+    assert!(runs.windows(2).all(|w| w[1].1.0 > w[0].1.0), "grows with σ");
+    let (m, scale, _) = &runs[3].1;
+    assert!(*m > *scale && *m < 3.0 * scale, "at 0.4 px: {m} against σ's {scale}");
+    // Without errors: no uncertainty, and the field is the match without draws.
+    let plain = reconstruct(&grid, Some(&mask), &exact, &set, &|_, _| {}).unwrap();
+    assert!(plain.uncertainty.is_none());
+    let v1 = &runs[1].1.2;
+    assert!(v1.iter().zip(&plain.velocity).all(|(a, b)| a == b || (a.is_nan() && b.is_nan())));
 }

@@ -23,7 +23,7 @@ pub fn flags(w: &Warning) -> Option<String> {
 }
 
 /// Experiment-file settings that a flag of the command line also sets.
-const SETTING_FLAGS: [(&str, &str); 13] = [
+const SETTING_FLAGS: [(&str, &str); 14] = [
     ("`correlation.window`", "--window"),
     ("`correlation.pairs`", "--pairs"),
     ("`correlation.max_shift`", "--max-shift"),
@@ -35,6 +35,7 @@ const SETTING_FLAGS: [(&str, &str); 13] = [
     ("`deconvolution.support`", "--support"),
     ("`matching.paths`", "--paths"),
     ("`matching.best`", "--best"),
+    ("`matching.draws`", "--draws"),
     ("`fabric.patch`", "--patch"),
     ("`fabric.overlap`", "--overlap"),
 ];

@@ -43,6 +43,10 @@ fn quick_demo_reports_errors_within_the_goals() {
     for c in ["u", "v", "w"] {
         let e = b["rms_over_vmax"][c].as_f64().unwrap();
         assert!(e < 0.15, "{c}: RMS/v_max {e}");
+        // The matched velocity's uncertainty from the PDFs' sampling errors is written
+        // (measured, quick: 0.044–0.051 of v_max).
+        let u = b["uncertainty_rms_over_vmax"][c].as_f64().expect("an uncertainty");
+        assert!(u > 0.0 && u.is_finite(), "{c}: uncertainty {u}");
     }
     assert!(b["slope_ratio"]["matched"].as_f64().unwrap() > 0.6, "{}", b["slope_ratio"]);
     // (c) Fabric: order ranks rice > barley > beads, beads below the white-noise floor on average.

@@ -34,11 +34,15 @@ pub struct MatchSettings {
     /// the median ratio is 0.29 with beams at 45° to the antisymmetry lines and 0.79 along
     /// them; 0.5 separates the two.
     pub spread_warning: f64,
+    /// Matches of every slice with the PDFs moved by draws of their means' errors, for
+    /// the velocity's uncertainty ([`crate::rheography::Reconstruction::uncertainty`]);
+    /// fewer than 2: none. Each draw costs one more match.
+    pub draws: usize,
 }
 
 impl Default for MatchSettings {
     fn default() -> Self {
-        MatchSettings { paths: 5000, best: 50, seed: 2018, spread_warning: 0.5 }
+        MatchSettings { paths: 5000, best: 50, seed: 2018, spread_warning: 0.5, draws: 10 }
     }
 }
 

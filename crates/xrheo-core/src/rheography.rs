@@ -10,7 +10,9 @@ use crate::geom::{Axis, Grid, Mask, View};
 use crate::matching::{MatchSettings, SliceProblem, match_slice};
 use crate::pdf::Pdf;
 use crate::warning::Warning;
-use ndarray::Array4;
+use ndarray::{Array2, Array4};
+use rand::{SeedableRng, rngs::Xoshiro256PlusPlus};
+use rand_distr::Distribution;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
@@ -23,6 +25,10 @@ pub struct ViewPdfs {
     pub windows: Vec<Window>,
     /// One PDF per window.
     pub pdfs: Vec<Option<Pdf>>,
+    /// Per window the standard error of its PDF's mean, pixels per lag along (rows,
+    /// columns), where known (the deconvolution's sampling error); empty when none is.
+    #[serde(default)]
+    pub mean_errors: Vec<Option<[f64; 2]>>,
 }
 
 /// What happened in one slice.
@@ -51,6 +57,12 @@ pub struct Reconstruction {
     pub matching_error: Array4<f64>,
     /// `[nx, ny, nz, 3]` spread of the best paths' values per component (length/s).
     pub path_spread: Array4<f64>,
+    /// `[nx, ny, nz, 3]` the velocity's uncertainty from the PDFs' (length/s): the standard
+    /// deviation over [`MatchSettings::draws`] matches of the same slices in which each
+    /// window's percentiles move together by a normal draw of its mean's error
+    /// ([`ViewPdfs::mean_errors`]), the paths' seeds kept. NaN where undetermined; `None`
+    /// when no draws were asked or no PDF has an error.
+    pub uncertainty: Option<Array4<f64>>,
     /// Which components were matched.
     pub matched: [bool; 3],
     /// Per-slice reports.
@@ -105,6 +117,7 @@ pub fn reconstruct(
         velocity: Array4::from_elem((nx, ny, nz, 3), f64::NAN),
         matching_error: Array4::from_elem((nx, ny, nz, 3), f64::NAN),
         path_spread: Array4::from_elem((nx, ny, nz, 3), f64::NAN),
+        uncertainty: None,
         matched: [false; 3],
         slices: Vec::new(),
         notes: Vec::new(),
@@ -122,6 +135,7 @@ pub fn reconstruct(
         }
     }
     let total: usize = comps.iter().map(|&c| grid.cells[c]).sum();
+    let has_errors = set.draws >= 2 && views.iter().any(|v| v.mean_errors.iter().any(Option::is_some));
     let mut done = 0;
     for &c in &comps {
         // The other two axes, ascending: view A looks along b1, view B along b2.
@@ -160,20 +174,47 @@ pub fn reconstruct(
                 ca[q] += 1;
                 cb[p] += 1;
             }
-            let cand = |v: &ViewPdfs, l: &HashMap<[usize; 2], usize>, t: usize, n: usize| -> Vec<f64> {
+            // A window's percentiles; in draw `k` moved by k's normal draw of its mean's error.
+            let cand = |v: &ViewPdfs, l: &HashMap<[usize; 2], usize>, t: usize, n: usize, k: Option<u64>| {
                 if n == 0 {
                     return Vec::new();
                 }
-                window(v, l, s, t)
-                    .and_then(|w| v.pdfs[w].as_ref())
-                    .and_then(|p| p.percentiles(c, n))
-                    .unwrap_or_default()
+                let Some(w) = window(v, l, s, t) else { return Vec::new() };
+                let Some(mut x) = v.pdfs[w].as_ref().and_then(|p| p.percentiles(c, n)) else { return Vec::new() };
+                if let (Some(k), Some(Some(e)), Some(p)) = (k, v.mean_errors.get(w), &v.pdfs[w]) {
+                    let seed = set.seed ^ (k << 40) ^ ((c as u64) << 32) ^ ((s as u64) << 16) ^ w as u64;
+                    let z: f64 = rand_distr::StandardNormal.sample(&mut Xoshiro256PlusPlus::seed_from_u64(seed));
+                    let shift = z * p.velocity_spread(*e)[c];
+                    x.iter_mut().for_each(|v| *v += shift);
+                }
+                x
             };
-            // View A has its beam along b1: its window q (along b2) covers cells (·, q).
-            let a: Vec<Vec<f64>> = (0..nq).map(|q| cand(va, &la, q, ca[q])).collect();
-            let b: Vec<Vec<f64>> = (0..np).map(|p| cand(vb, &lb, p, cb[p])).collect();
-            let prob = SliceProblem { shape: [np, nq], a, b, cells: cells.clone() };
-            let m = match_slice(&prob, set, (c * 100_003 + s) as u64)?;
+            let slice = |k: Option<u64>| {
+                // View A has its beam along b1: its window q (along b2) covers cells (·, q).
+                let a: Vec<Vec<f64>> = (0..nq).map(|q| cand(va, &la, q, ca[q], k)).collect();
+                let b: Vec<Vec<f64>> = (0..np).map(|p| cand(vb, &lb, p, cb[p], k)).collect();
+                let prob = SliceProblem { shape: [np, nq], a, b, cells: cells.clone() };
+                match_slice(&prob, set, (c * 100_003 + s) as u64)
+            };
+            let m = slice(None)?;
+            if has_errors {
+                let mut sums = Array2::<f64>::zeros((np, nq));
+                let mut squares = Array2::<f64>::zeros((np, nq));
+                for k in 1..=set.draws as u64 {
+                    let d = slice(Some(k))?;
+                    ndarray::Zip::from(&mut sums).and(&mut squares).and(&d.value).for_each(|s, q, &v| {
+                        *s += v;
+                        *q += v * v;
+                    });
+                }
+                let n = set.draws as f64;
+                let u = out.uncertainty.get_or_insert_with(|| Array4::from_elem((nx, ny, nz, 3), f64::NAN));
+                for &(p, q) in &cells {
+                    let idx = at(p, q);
+                    let var = (squares[[p, q]] - sums[[p, q]].powi(2) / n) / (n - 1.0);
+                    u[[idx[0], idx[1], idx[2], c]] = var.max(0.0).sqrt();
+                }
+            }
             let mut undetermined = 0;
             for &(p, q) in &cells {
                 let idx = at(p, q);

@@ -213,6 +213,16 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     let truth = truth_field(&sf.scene, &sf.grid, Some(&mask));
     let vmax = sf.scene.max_speed();
     let errs: Vec<f64> = (0..3).map(|c| rms_difference(&rec.velocity, &truth, c).0 / vmax).collect();
+    // The matched velocity's uncertainty from the PDFs' sampling errors, RMS over the
+    // cells, against the RMS error above (both over v_max).
+    let unc: Vec<Option<f64>> = (0..3)
+        .map(|c| {
+            rec.uncertainty.as_ref().and_then(|u| {
+                let v: Vec<f64> = u.index_axis(ndarray::Axis(3), c).iter().copied().filter(|x| x.is_finite()).collect();
+                (!v.is_empty()).then(|| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() / vmax)
+            })
+        })
+        .collect();
     let usable: usize = dec.iter().map(|d| d.pdfs.pdfs.iter().filter(|p| p.is_some()).count()).sum();
     let windows: usize = dec.iter().map(|d| d.pdfs.windows.len()).sum();
     // Per-window mean velocity against two truths: the flow averaged along the beam (the
@@ -317,7 +327,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     }
     report.insert(
         "three_view".into(),
-        serde_json::json!({ "rms_over_vmax": { "u": errs[0], "v": errs[1], "w": errs[2] }, "slope_ratio": { "truth": m_truth, "matched": m_rec }, "pdf_mean_error_over_vmax": pdf_mean_err, "pdf_grain_error_over_vmax": pdf_grain_err,
+        serde_json::json!({ "rms_over_vmax": { "u": errs[0], "v": errs[1], "w": errs[2] }, "uncertainty_rms_over_vmax": { "u": unc[0], "v": unc[1], "w": unc[2] }, "slope_ratio": { "truth": m_truth, "matched": m_rec }, "pdf_mean_error_over_vmax": pdf_mean_err, "pdf_grain_error_over_vmax": pdf_grain_err,
             "projected_volume_error": volume_error, "pdf_grain_error_px": { "mean_rms": px.rms(0), "mean_worst": px.worst[0], "std_rms": px.rms(1), "std_worst": px.worst[1], "sampling_error_estimate_rms": sampling_rms }, "windows": windows, "usable": usable,
             "seconds": { "project": t_project, "deconvolve": t_dec, "match": t_match }, "warnings": warnings }),
     );

@@ -27,6 +27,10 @@ pub struct Args {
     /// Seed of the paths.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Matches with the PDFs moved by draws of their means' sampling errors, for each
+    /// cell's velocity uncertainty (default 10; below 2: none).
+    #[arg(long)]
+    pub draws: Option<usize>,
     /// Print a JSON summary on stdout.
     #[arg(long)]
     pub json: bool,
@@ -43,6 +47,9 @@ pub fn settings(a: &Args, exp: &config::Experiment) -> anyhow::Result<MatchSetti
     }
     if let Some(v) = a.seed {
         m.seed = v;
+    }
+    if let Some(v) = a.draws {
+        m.draws = v;
     }
     m.validate()?;
     Ok(m)
@@ -74,7 +81,8 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
             .map(|c| {
                 let s: Vec<_> = rec.slices.iter().filter(|s| s.component == c).collect();
                 let name = ["u", "v", "w"][c];
-                serde_json::json!({ "component": name, "total_error": s.iter().map(|x| x.total_error).sum::<f64>(), "slices": s })
+                let u = rec.uncertainty.as_ref().and_then(|u| median_finite(u.index_axis(ndarray::Axis(3), c).iter()));
+                serde_json::json!({ "component": name, "total_error": s.iter().map(|x| x.total_error).sum::<f64>(), "uncertainty_median": u, "slices": s })
             })
             .collect();
         println!(
@@ -83,6 +91,13 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// The median of the finite values, if any.
+fn median_finite<'a>(x: impl Iterator<Item = &'a f64>) -> Option<f64> {
+    let mut v: Vec<f64> = x.copied().filter(|v| v.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    (!v.is_empty()).then(|| v[v.len() / 2])
 }
 
 /// Matches the job's PDFs, writes the velocity field and returns the reconstruction and
@@ -114,6 +129,20 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Reconstruction, f64)>
         p.say(&format!("note: {n}"));
     }
     crate::advice::print(&rec.non_unique_warnings());
+    if let Some(u) = &rec.uncertainty {
+        let per: Vec<String> = (0..3)
+            .filter(|&c| rec.matched[c])
+            .filter_map(|c| {
+                median_finite(u.index_axis(ndarray::Axis(3), c).iter())
+                    .map(|m| format!("{} {m:.3}", ["u", "v", "w"][c]))
+            })
+            .collect();
+        p.say(&format!(
+            "velocity uncertainty from the PDFs' sampling errors ({} draws), median: {}",
+            set.draws,
+            per.join(", ")
+        ));
+    }
     io::vtk::write_vti(job.out, &xrheo_core::io::images::velocity_image(&exp.grid, &rec))?;
     let secs = t0.elapsed().as_secs_f64();
     p.say(&format!("wrote {} in {secs:.1} s", job.out.display()));

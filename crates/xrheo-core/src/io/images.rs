@@ -63,10 +63,12 @@ pub fn view_image(g: &Grid, vd: &ViewDeconvolution) -> ImageData {
 
 /// The `velocity.vti` image of a reconstruction.
 pub fn velocity_image(grid: &Grid, r: &Reconstruction) -> ImageData {
-    field_image(
-        grid,
-        vec![("velocity", &r.velocity), ("matching_error", &r.matching_error), ("path_spread", &r.path_spread)],
-    )
+    let mut arrays =
+        vec![("velocity", &r.velocity), ("matching_error", &r.matching_error), ("path_spread", &r.path_spread)];
+    if let Some(u) = &r.uncertainty {
+        arrays.push(("uncertainty", u));
+    }
+    field_image(grid, arrays)
 }
 
 /// The scene's truth velocity on its grid as image data (`velocity`, NaN outside the mask),

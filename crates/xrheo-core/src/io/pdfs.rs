@@ -175,7 +175,17 @@ pub fn read_pdfs(path: &Path) -> Result<(Experiment, Vec<ViewPdfs>)> {
                 })
             })
             .collect();
-        out.push(ViewPdfs { view: meta.view, windows: meta.windows, pdfs });
+        // Older files have no `sampling_error`: no errors, not an error.
+        let mean_errors = match gv.dataset("sampling_error").and_then(|d| d.read_2d::<f64>()) {
+            Ok(e) if e.dim() == (meta.windows.len(), 2) => (0..meta.windows.len())
+                .map(|i| {
+                    let (r, c) = (e[[i, 0]], e[[i, 1]]);
+                    (r.is_finite() && c.is_finite()).then_some([r, c])
+                })
+                .collect(),
+            _ => Vec::new(),
+        };
+        out.push(ViewPdfs { view: meta.view, windows: meta.windows, pdfs, mean_errors });
     }
     Ok((exp, out))
 }

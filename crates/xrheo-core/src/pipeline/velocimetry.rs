@@ -287,7 +287,7 @@ pub fn deconvolve_view(
         warnings.push(Warning::EdgeTail { view: vname(), windows: w, edge_mass: dec.edge_mass, pile_up: PILE_UP });
     }
     let mut vd = ViewDeconvolution {
-        pdfs: ViewPdfs { view: view.clone(), windows, pdfs },
+        pdfs: ViewPdfs { view: view.clone(), windows, pdfs, mean_errors: sampling_error.clone() },
         results,
         quality: corrs.iter().map(|c| c.quality).collect(),
         pixel_noise: corrs.iter().map(|c| c.pixel_noise).collect(),

@@ -233,5 +233,5 @@ pub fn exact_view_pdfs(scene: &SceneSpec, view: &View, grid: &Grid, window: usiz
             })
         })
         .collect();
-    Ok(ViewPdfs { view: view.clone(), windows, pdfs })
+    Ok(ViewPdfs { view: view.clone(), windows, pdfs, mean_errors: Vec::new() })
 }
