@@ -278,8 +278,15 @@ fn motion_beyond_the_support_is_warned_about() {
 
 #[test]
 fn a_solve_stopped_short_is_excluded_with_advice() {
-    // Three iterations cannot certify an optimum: every window is flagged, none is a PDF.
-    let dec = DeconvolveSettings { support: Support::Fixed(6), max_iter: 3, ..Default::default() };
+    // Three iterations of the fast solver cannot certify an optimum: every window is
+    // flagged, none is a PDF. (The iteration limit is the fast solver's; under the default
+    // `auto` these windows' working sets certify in Clarabel and the limit is never met.)
+    let dec = DeconvolveSettings {
+        solver: xrheo_core::deconvolve::Solver::Fast,
+        support: Support::Fixed(6),
+        max_iter: 3,
+        ..Default::default()
+    };
     let r = run_settings(&grains(2, 0.0), Normalisation::Log, dec);
     assert!(r.flags.iter().all(|f| *f == Some(Flag::NotConverged)), "{:?}", r.flags);
     assert!(r.pdfs.pdfs.iter().all(|p| p.is_none()));

@@ -14,6 +14,8 @@ pub enum SolverArg {
     Clarabel,
     /// FISTA with Newton steps on its free set.
     Fast,
+    /// Clarabel where its working set certifies, the fast solver where it does not.
+    Auto,
 }
 
 impl From<SolverArg> for Solver {
@@ -21,6 +23,7 @@ impl From<SolverArg> for Solver {
         match s {
             SolverArg::Clarabel => Solver::Clarabel,
             SolverArg::Fast => Solver::Fast,
+            SolverArg::Auto => Solver::Auto,
         }
     }
 }

@@ -33,7 +33,8 @@ pub struct Args {
     /// Regularisation α of eq. 3.12.
     #[arg(long)]
     pub alpha: Option<f64>,
-    /// Solver.
+    /// Solver: auto (default: Clarabel where its working set certifies, the fast solver
+    /// where it does not), clarabel or fast.
     #[arg(long, value_enum)]
     pub solver: Option<SolverArg>,
     /// PDF support half-width in pixels, or `auto`.
@@ -214,6 +215,10 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
         let sampling = vd
             .sampling_error_rms()
             .map_or(String::new(), |(e, _)| format!(", means ±{e:.3} px per lag (sampling, RMS)"));
+        let sampling = match &vd.blocking {
+            Some((_, g)) if !sampling.is_empty() => format!("{sampling}, blocks' growth {g:.2}×"),
+            _ => sampling,
+        };
         p.say(&format!("view {name}: {}", describe(&vd.normalisation)));
         if let (s, Some(d)) = vd.shift {
             p.say(&format!("view {name}: shift range ±{s} px (auto: the first pair's correlation peaks reach {d} px)"));
@@ -232,6 +237,8 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "edge_tail_warnings": vd.edge_tail.iter().filter(|e| **e).count(),
             "pixel_noise_median": vd.median_pixel_noise(),
             "sampling_error_px_rms": vd.sampling_error_rms().map(|e| e.0),
+            "sampling_error_blocks_px_rms": vd.blocking.as_ref().map(|b| &b.0),
+            "sampling_error_blocks_growth": vd.blocking.as_ref().map(|b| b.1),
             "seconds": { "mean": vd.seconds[0], "correlate": vd.seconds[1], "deconvolve": vd.seconds[2] },
             "rigid_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Rigid).count(),
             "normalisation": vd.normalisation,

@@ -42,7 +42,15 @@ pub(super) const MAX_SET: usize = 2500;
 /// 7.9 s; the whole-support QP 152 s), moments equal to 5 decimals, certified to ~1e-10.
 /// With `H_SS` cut to the pairs within the kernel's reach: bench case
 /// 0.293–0.345 s (criterion medians of four rounds).
-pub(super) fn solve_clarabel(p: &Problem, op: &mut Conv) -> (Array2<f64>, Status, usize) {
+///
+/// `fallback = Some((max_iter, tol))` ([`super::Solver::Auto`]): where the working set does
+/// not certify, the fast solver with those limits, started from the working set's best,
+/// instead of the full residual-form QP.
+pub(super) fn solve_clarabel(
+    p: &Problem,
+    op: &mut Conv,
+    fallback: Option<(usize, f64)>,
+) -> (Array2<f64>, Status, usize) {
     let n = p.n();
     let all = n[0] * n[1];
     let (f0, _, _) = solve_fast(p, op, SCREEN_ITER, 0.0, false);
@@ -80,12 +88,17 @@ pub(super) fn solve_clarabel(p: &Problem, op: &mut Conv) -> (Array2<f64>, Status
             break;
         }
     }
-    if let Some((f, fval)) = best
+    if let Some((f, fval)) = &best
         && (fval - bound) / fval <= ALMOST_GAP
     {
-        return (f, Status::AlmostSolved, iterations);
+        return (f.clone(), Status::AlmostSolved, iterations);
     }
-    let (f, status, it) = solve_clarabel_full(p);
+    let (f, status, it) = match fallback {
+        Some((max_iter, tol)) => {
+            super::fista::solve_fast_near(p, op, max_iter, tol, true, Some(best.as_ref().map_or(&f0, |b| &b.0)))
+        }
+        None => solve_clarabel_full(p),
+    };
     (f, status, iterations + it)
 }
 

@@ -89,11 +89,35 @@ fn solvers_agree_at_the_default_alpha() {
     let (_, f_true) = &cases()[1];
     let (a, c) = synth(f_true, 11, 5, 1.2);
     let mut set = DeconvolveSettings { support: Support::Fixed(6), kernel: Some(5), ..Default::default() };
-    let fast = deconvolve(a.view(), c.view(), &set).unwrap();
     set.solver = Solver::Clarabel;
     let qp = deconvolve(a.view(), c.view(), &set).unwrap();
-    let rel = (fast.objective - qp.objective) / qp.objective;
-    assert!(rel.abs() < 1e-4, "fast {} vs clarabel {}", fast.objective, qp.objective);
+    for solver in [Solver::Fast, Solver::Auto] {
+        set.solver = solver;
+        let d = deconvolve(a.view(), c.view(), &set).unwrap();
+        let rel = (d.objective - qp.objective) / qp.objective;
+        assert!(rel.abs() < 1e-4, "{solver:?} {} vs clarabel {}", d.objective, qp.objective);
+    }
+}
+
+#[test]
+fn auto_falls_back_to_the_fast_solver_where_the_working_set_is_the_whole_support() {
+    // A PDF spread over the whole support: the working set would be all of it, so Auto
+    // runs the fast solver (iterations counted) where Clarabel solves the whole-support
+    // QP; both reach the same optimum.
+    let wide = Array2::from_shape_fn((13, 13), |(i, j)| {
+        (-((i as f64 - 6.0).powi(2) + (j as f64 - 6.0).powi(2)) / (2.0 * 5.0 * 5.0)).exp()
+    });
+    let wide = &wide / wide.sum();
+    let (a, c) = synth(&wide, 12, 5, 1.2);
+    let set = |solver| DeconvolveSettings { solver, support: Support::Fixed(6), kernel: Some(5), ..Default::default() };
+    let (qp, auto) = (
+        deconvolve(a.view(), c.view(), &set(Solver::Clarabel)).unwrap(),
+        deconvolve(a.view(), c.view(), &set(Solver::Auto)).unwrap(),
+    );
+    assert!(auto.status.usable(), "{:?}", auto.status);
+    let rel = (auto.objective - qp.objective) / qp.objective;
+    assert!(rel.abs() < 1e-4, "auto {} vs clarabel {}", auto.objective, qp.objective);
+    assert!(auto.iterations > qp.iterations, "auto {} iterations, clarabel {}", auto.iterations, qp.iterations);
 }
 
 #[test]
@@ -214,7 +238,7 @@ fn working_set_qp_is_certified_for_the_whole_support() {
             assert!(d < 1e-3, "full {full}: mean along {axis} differs by {d} px");
         }
         // The entry point takes this path and certifies what it returns.
-        let (fe, se, _) = solve_clarabel(&p, &mut op);
+        let (fe, se, _) = solve_clarabel(&p, &mut op, None);
         assert!(se.usable() && dual_bound(&p, &mut op, &fe).gap <= CERT_GAP);
     }
 }
@@ -228,7 +252,7 @@ fn newton_steps_reach_the_optimum_in_far_fewer_iterations() {
     let set = DeconvolveSettings::default();
     for full in [true, false] {
         let (p, _) = bench_like(14, 6, full);
-        let (fc, sc, _) = solve_clarabel(&p, &mut Conv::new(&p));
+        let (fc, sc, _) = solve_clarabel(&p, &mut Conv::new(&p), None);
         assert!(sc.usable(), "{sc:?}");
         let fref = p.objective(&fc).0;
         let (f0, s0, it0) = solve_fast(&p, &mut Conv::new(&p), set.max_iter, set.tol, false);

@@ -17,7 +17,8 @@
 //!   - attribute `choices` (JSON): what the settings left to the data came to:
 //!     `normalisation` (asked, used, and under `auto` the share of a frame's high-passed
 //!     power the temporal mean keeps), `max_shift` with the peak offset it holds, and
-//!     `models`: per window the PDF model kept (`"rigid"` or `"full"`, null if unsolved).
+//!     `models`: per window the PDF model kept (`"rigid"` or `"full"`, null if unsolved),
+//!     `blocking`: [`crate::pipeline::velocimetry::ViewDeconvolution::blocking`].
 
 use super::hdf5::h5err;
 use crate::correlate::Window;
@@ -128,7 +129,7 @@ pub fn write_pdfs(path: &Path, exp: &Experiment, views: &[ViewDeconvolution]) ->
             put_str(&gv, "meta", &serde_json::to_string(&meta).map_err(|e| Error::file(path, e.to_string()))?, path)?;
             let models: Vec<Option<crate::deconvolve::Model>> =
                 vd.results.iter().map(|r| r.as_ref().map(|r| r.model)).collect();
-            let how = serde_json::json!({ "normalisation": vd.normalisation, "max_shift": vd.shift.0, "shift_reach": vd.shift.1, "models": models });
+            let how = serde_json::json!({ "normalisation": vd.normalisation, "max_shift": vd.shift.0, "shift_reach": vd.shift.1, "models": models, "blocking": vd.blocking });
             put_str(&gv, "choices", &how.to_string(), path)?;
         }
         Ok(())
