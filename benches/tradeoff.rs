@@ -137,7 +137,12 @@ fn support(rows: &mut Vec<String>) -> Vec<TradePoint> {
     [6usize, 10, 14, 20]
         .into_iter()
         .map(|m| {
-            let set = DeconvolveSettings { support: Support::Fixed(m), kernel: Some(8), ..Default::default() };
+            let set = DeconvolveSettings {
+                solver: Solver::Fast,
+                support: Support::Fixed(m),
+                kernel: Some(8),
+                ..Default::default()
+            };
             let (t, d) = median_time(3, || deconvolve(a.view(), c.view(), &set).unwrap());
             let mut full = ndarray::Array2::<f64>::zeros(f.dim());
             full.slice_mut(ndarray::s![m0 - m..=m0 + m, m0 - m..=m0 + m]).assign(&d.f);
