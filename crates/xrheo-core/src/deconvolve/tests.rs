@@ -562,6 +562,8 @@ fn the_blocks_error_matches_the_spread_of_the_whole_mean() {
         reported.push(e.blocks[0]);
         merged.push(e.blocks[1]);
         if repeat == 0 {
+            let small = Array2::<f64>::zeros((3, 3));
+            assert!(mean_error(a.view(), c.view(), &[(small.view(), small.view(), 1)], &d, &set).is_err());
             let same: Vec<Block> = (0..8).map(|_| (a.view(), c.view(), 1)).collect();
             let z = mean_error(a.view(), c.view(), &same, &d, &set).unwrap().unwrap();
             assert!(z.blocks.iter().flatten().all(|&v| v < 1e-12), "{:?}", z.blocks);

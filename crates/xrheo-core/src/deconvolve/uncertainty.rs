@@ -80,7 +80,8 @@ pub type Block<'a> = (ArrayView2<'a, f64>, ArrayView2<'a, f64>, usize);
 /// pairs ([`MeanError`]). `None` where `d` is not usable or the propagation is singular.
 ///
 /// # Errors
-/// As [`super::deconvolve`], for blocks whose shape differs from `a`'s.
+/// As [`super::deconvolve`]; [`crate::Error::Invalid`] for a block whose shape differs
+/// from `a`'s.
 pub fn mean_error(
     a: ArrayView2<f64>,
     c: ArrayView2<f64>,
@@ -88,6 +89,12 @@ pub fn mean_error(
     d: &Deconvolution,
     set: &DeconvolveSettings,
 ) -> Result<Option<MeanError>> {
+    if let Some((ab, cb, _)) = blocks.iter().find(|(ab, cb, _)| ab.dim() != a.dim() || cb.dim() != a.dim()) {
+        return Err(crate::Error::invalid(
+            "blocks",
+            format!("a block's A {:?} and C {:?} must have the whole's shape {:?}", ab.dim(), cb.dim(), a.dim()),
+        ));
+    }
     if !d.status.usable() {
         return Ok(None);
     }
