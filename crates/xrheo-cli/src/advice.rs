@@ -11,7 +11,7 @@ pub fn flags(w: &Warning) -> Option<String> {
         Warning::StaticTexture { .. } => "--normalisation mean-intensity".into(),
         Warning::EdgePileUp { support, .. } => format!("--lag (smaller) or --support {}", 2 * (*support).max(1)),
         Warning::SamplingError { needed, .. } => format!("--pairs {needed}"),
-        Warning::BelowNoiseFloor { .. } => "--patch (larger)".into(),
+        Warning::OrderWithinNoise { .. } => "--patch (larger) or more --frames".into(),
         Warning::SearchOutside { .. } => "--max-shift (smaller), or a grid inside the image".into(),
         Warning::Flat { .. }
         | Warning::OutsideImage { .. }
@@ -19,6 +19,7 @@ pub fn flags(w: &Warning) -> Option<String> {
         | Warning::SharedConfiguration { .. }
         | Warning::NonUnique { .. }
         | Warning::FlatPatches { .. } => return None,
+        Warning::UncheckedFabricErrors { .. } => "--frames (two or more)".into(),
     })
 }
 

@@ -16,7 +16,7 @@ mod util;
 use ndarray::Array2;
 use rustfft::{FftPlanner, num_complex::Complex};
 use std::path::Path;
-use util::{in_ci, root, xrheo};
+use util::{peer_python, root, xrheo};
 use xrheo_core::io::pdfs::read_pdfs;
 use xrheo_core::io::tiff::{TiffFormat, TiffStack, write_stack};
 use xrheo_core::project::shot_noise;
@@ -45,16 +45,9 @@ origin = [0.0, 368.0]
 size = [369, 511]
 "#;
 
-fn peer_python() -> Option<String> {
-    std::env::var("XRHEO_PEER_PYTHON").ok().filter(|p| !p.is_empty() && Path::new(p).exists())
-}
-
 #[test]
 fn a_public_piv_pair_with_the_defaults_agrees_with_openpiv() {
-    let Some(py) = peer_python() else {
-        let why = "XRHEO_PEER_PYTHON is not set to a Python with OpenPIV (scripts/peer_venv.sh makes one)";
-        assert!(!in_ci(), "under CI a missing peer fails: {why}");
-        eprintln!("SKIPPED: {why}");
+    let Some(py) = peer_python("OpenPIV") else {
         return;
     };
     let d = tempfile::tempdir().unwrap();

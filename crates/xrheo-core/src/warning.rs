@@ -164,14 +164,20 @@ pub enum Warning {
         /// Patches of the field.
         patches: usize,
     },
-    /// Most fabric patches show less order than one frame of white noise.
-    BelowNoiseFloor {
+    /// The fabric's error bars rest on the per-frame model alone: too few frames for their
+    /// scatter to check it.
+    UncheckedFabricErrors {
+        /// Frames averaged.
+        frames: usize,
+    },
+    /// Fabric patches whose order is within their own sampling noise.
+    OrderWithinNoise {
         /// How many.
         count: usize,
         /// Determined patches.
         determined: usize,
-        /// The white-noise floor of the patch size.
-        floor: f64,
+        /// The first of them, `[row, column]` in the patch grid.
+        first: Vec<[usize; 2]>,
         /// Patch size, pixels.
         patch: usize,
     },
@@ -243,10 +249,20 @@ impl fmt::Display for Warning {
             Warning::FlatPatches { count, patches } => {
                 write!(f, "{count} of {patches} patches are flat in every frame (no texture): left undetermined (NaN)")
             }
-            Warning::BelowNoiseFloor { count, determined, floor, patch } => write!(
+            Warning::UncheckedFabricErrors { frames } => write!(
                 f,
-                "{count} of {determined} patches show less order than one frame of white noise ({floor:.3}): the texture is too fine or too weak for {patch} px patches, or the grains are not aligned; average more frames or enlarge the patch (`fabric.patch`)"
+                "{frames} frame: the order's and director's error bars come from the spectrum's own statistics, which only the scatter between frames can check; on grain textures they under-state the error (docs/results.md, Fabric), so the debiased order reads high and the significance too strong; average at least two frames"
             ),
+            Warning::OrderWithinNoise { count, determined, first, patch } => {
+                let named: Vec<String> = first.iter().map(|[r, c]| format!("({r}, {c})")).collect();
+                let more =
+                    if *count > first.len() { format!(" and {} more", count - first.len()) } else { String::new() };
+                write!(
+                    f,
+                    "{count} of {determined} patches show no order beyond their own sampling noise (p > 0.01), at [row, column] {}{more}: the grains there are not aligned, or too few frames or too small {patch} px patches to tell; average more frames or enlarge the patch (`fabric.patch`)",
+                    named.join(", ")
+                )
+            }
         }
     }
 }

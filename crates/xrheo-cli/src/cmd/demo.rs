@@ -468,7 +468,7 @@ fn fabric_demo(
         "## (c) Fabric: slabs of aligned grains, {frames} independent packings each, 48 px patches\n\n\
          60 × 60 × 16 mm slabs at solid fraction 0.15 seen along Z (0.3 mm/px). Rice turns from 10° at x = 0 by \
          2°/mm; barley and beads at a uniform 60°. Errors are over all patches of the time-averaged field T̄.\n\n\
-         | grains | frames | mean order ‖T̄‖ | angle error RMS | worst | bias | seconds |\n|---|---|---|---|---|---|---|\n"
+         | grains | frames | mean order ‖T̄‖ | debiased | patches within noise | angle error RMS | median director uncertainty | worst | bias | seconds |\n|---|---|---|---|---|---|---|---|---|---|\n"
     ));
     let mut rows = Vec::new();
     let cases = [
@@ -492,12 +492,17 @@ fn fabric_demo(
         let field = fabric::execute(&args, p)?;
         let secs = t0.elapsed().as_secs_f64();
         let e = angle_errors(&field, &truth_angles(&field, &view, &orientation));
+        let s = field.summary();
         let spherical = matches!(shape, Shape::Sphere { .. });
         let cell = |v: f64| if spherical { "— (no long axis)".to_string() } else { format!("{v:.2}°") };
         md.push_str(&format!(
-            "| {name} | {n} | {:.3} | {} | {} | {} | {secs:.2} |\n",
+            "| {name} | {n} | {:.3} | {:+.3} | {} of {} | {} | {} | {} | {} | {secs:.2} |\n",
             e.mean_order,
+            s.mean_order_debiased,
+            s.within_noise.len(),
+            s.patches - s.undetermined,
             cell(e.rms),
+            cell(s.median_angle_error),
             cell(e.worst),
             if spherical { "—".into() } else { format!("{:+.2}°", e.bias) }
         ));
@@ -505,14 +510,16 @@ fn fabric_demo(
             "(c) fabric of {name} over {n} frames: mean order {:.3}, angle RMS {:.2}°",
             e.mean_order, e.rms
         ));
-        rows.push(serde_json::json!({ "grains": name, "frames": n, "errors": e, "seconds": secs }));
+        rows.push(serde_json::json!({ "grains": name, "frames": n, "errors": e, "summary": s, "seconds": secs }));
     }
     let floor = xrheo_core::fabric::noise_floor(48);
     md.push_str(&format!(
         "\n![rice fabric](fabric/rice_{frames}.png)\n\nOrder ranks rice > barley > beads. One frame of beads is not \
          isotropic to the eye of eq. 5.4: its few, smooth blobs fill few wavevectors, so ‖T‖ of a single patch sits \
-         well above the white-noise floor ({floor:.3} for 48 px) and only time averaging brings it down — \
-         compare the last two rows before reading order from single frames.\n\n"
+         well above the white-noise floor ({floor:.3} for 48 px). The debiased order subtracts each patch's own \
+         sampling noise (2 tr Σ from the spectrum, checked against the frames' scatter) and the patches within \
+         noise are named and drawn dim; one frame has no scatter to check the per-frame model, which on grain \
+         textures under-states the noise, so its debiased order still reads high.\n\n"
     ));
     report.insert("fabric".into(), serde_json::json!({ "cases": rows, "white_noise_floor": floor }));
     Ok(())

@@ -91,21 +91,27 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<FabricField> {
         let order = field.order();
         let top = order.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max);
         let caption = format!(
-            "fabric of {} (frames {}..{}), {} px patches, mean order {:.3}",
+            "fabric of {} (frames {}..{}), {} px patches, mean order {:.3} (dim: within noise)",
             src.name(),
             field.frames.start,
             field.frames.end,
             set.patch,
             s.mean_order
         );
-        io::picture::fabric_png(png, &caption, &field.angle(), &order, top.max(0.1))?;
+        let noise = field.order_p_value().mapv(|p| p > xrheo_core::fabric::WITHIN_NOISE);
+        io::picture::fabric_png(png, &caption, &field.angle(), &order, &noise, top.max(0.1))?;
     }
     p.say(&format!(
-        "{}×{} patches over {} frames in {seconds:.2} s: mean order {:.3}; wrote {}",
+        "{}×{} patches over {} frames in {seconds:.2} s: mean order {:.3} ({:+.3} debiased, median error {:.3}), \
+         median director uncertainty {:.1}°, {} patches within noise; wrote {}",
         field.grid.rows,
         field.grid.columns,
         field.frames.len(),
         s.mean_order,
+        s.mean_order_debiased,
+        s.median_order_error,
+        s.median_angle_error,
+        s.within_noise.len(),
         a.out.display()
     ));
     if a.json {

@@ -81,6 +81,19 @@ pub fn in_ci() -> bool {
     std::env::var("CI").is_ok_and(|v| !matches!(v.trim(), "" | "0" | "false"))
 }
 
+/// The peer Python (`XRHEO_PEER_PYTHON`, made by `scripts/peer_venv.sh`: OpenPIV and
+/// PynamiX); `None` where it is not set, which only a developer's machine may accept: under
+/// CI it panics naming `what` the test needs it for.
+pub fn peer_python(what: &str) -> Option<String> {
+    let py = std::env::var("XRHEO_PEER_PYTHON").ok().filter(|p| !p.is_empty() && Path::new(p).exists());
+    if py.is_none() {
+        let why = format!("XRHEO_PEER_PYTHON is not set to a Python with {what} (scripts/peer_venv.sh makes one)");
+        assert!(!in_ci(), "under CI a missing peer fails: {why}");
+        eprintln!("SKIPPED: {why}");
+    }
+    py
+}
+
 /// [`Run::ok`] as an owned string, for call sites that keep the output.
 #[track_caller]
 pub fn ok(r: &Run) -> String {

@@ -1,4 +1,12 @@
-//! A fabric field over a patch grid, its summary, and the white-noise floor of the order.
+//! A fabric field over a patch grid with each patch's sampling error, its summary, and the
+//! white-noise floor of the order.
+//!
+//! **Debiasing.** A patch's ‖T‖ is biased up by the sampling noise of its spectrum (few
+//! grains fill few independent wavevectors): with `T̂ = T + ε`, `E‖T̂‖² = ‖T‖² + 2 tr Σ`
+//! (‖T‖² = 2(T_cc² + T_cr²)), Σ the covariance of `(T_cc, T_cr)`. The debiased order is
+//! `sign(q)·√|q|` with `q = ‖T̂‖² − 2 tr Σ`, the noise-subtracted power of polarimetry
+//! (Wardle & Kronberg 1974) kept signed so that its mean over isotropic patches does not
+//! sit above zero: negative values say that noise explains more than the measured order.
 
 use super::plan::FabricPlan;
 use super::window::{PatchGrid, director_angle, order};
@@ -18,8 +26,95 @@ pub struct FabricField {
     pub counts: Array2<usize>,
     /// The frames averaged.
     pub frames: std::ops::Range<usize>,
+    /// The covariance of T̄ per patch, `(Var T_cc, Var T_cr, Cov)`, `[rows, columns, 3]`:
+    /// the frames' own ([`super::PatchTensor`]) over n², scaled by [`TimeStatistics::scale`].
+    pub covariance: Array3<f64>,
     /// Per-frame tensors `[frames, rows, columns, 2]`, when asked for.
     pub per_frame: Option<Array4<f32>>,
+    /// What the frames' scatter and correlation say of the per-frame error model.
+    pub time: TimeStatistics,
+}
+
+/// A patch's order is *within noise* when isotropic noise of its covariance would show at
+/// least as much with probability above this.
+pub const WITHIN_NOISE: f64 = 0.01;
+
+/// The director's uncertainty where it is not determined at all: the standard deviation
+/// of an angle uniform over 180°, `180°/√12`.
+pub const UNIFORM_ANGLE_SD: f64 = 51.961_524_227_066_32;
+
+/// What the frames of a time average say of its error, pooled over patches.
+///
+/// The per-frame covariance is a model (first order, a spectrum locally flat over the
+/// window's leakage, a Gaussian texture); the frames test it. Their scatter about T̄
+/// over the scatter the model predicts is `scatter_ratio` (≈ 1 for independent frames
+/// when the model holds); their integrated autocorrelation `1 + 2 Σ_l ρ_l` (summed while
+/// ρ_l > 0, Geyer's initial positive sequence) is `correlation`, which says how many frames
+/// share their configuration (a slowly moving packing). The covariance of T̄ is the
+/// model's over n² times `max(1, scatter_ratio) · max(1, correlation)`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct TimeStatistics {
+    /// Observed over predicted frame-to-frame variance of T (from 2 frames on).
+    pub scatter_ratio: Option<f64>,
+    /// Integrated autocorrelation time of T in frames (from 8 frames on).
+    pub correlation: Option<f64>,
+}
+
+impl TimeStatistics {
+    /// Frames needed before their scatter is used.
+    pub const MIN_SCATTER_FRAMES: usize = 2;
+    /// Frames needed before their correlation is estimated.
+    pub const MIN_CORRELATION_FRAMES: usize = 8;
+
+    /// The factor applied to the model's covariance of T̄.
+    pub fn scale(&self) -> f64 {
+        self.scatter_ratio.unwrap_or(1.0).max(1.0) * self.correlation.unwrap_or(1.0).max(1.0)
+    }
+
+    /// From every frame's tensors `[frames, rows, columns, 2]` (NaN where undetermined),
+    /// T̄, the model's covariance of T̄ (Σ V_f / n²) and the frames per patch.
+    pub fn of(per_frame: &Array4<f32>, mean: &Array3<f64>, covariance: &Array3<f64>, counts: &Array2<usize>) -> Self {
+        let n = per_frame.shape()[0];
+        let dev = |f: usize, i: usize, j: usize| -> Option<[f64; 2]> {
+            let v = [per_frame[[f, i, j, 0]] as f64, per_frame[[f, i, j, 1]] as f64];
+            (v[0].is_finite() && v[1].is_finite()).then(|| [v[0] - mean[[i, j, 0]], v[1] - mean[[i, j, 1]]])
+        };
+        let patches: Vec<(usize, usize)> = counts.indexed_iter().filter(|(_, c)| **c >= 2).map(|(ij, _)| ij).collect();
+        let scatter_ratio = (n >= Self::MIN_SCATTER_FRAMES && !patches.is_empty()).then(|| {
+            let (mut seen, mut model) = (0.0, 0.0);
+            for &(i, j) in &patches {
+                let c = counts[[i, j]] as f64;
+                let ss: f64 = (0..n).filter_map(|f| dev(f, i, j)).map(|d| d[0] * d[0] + d[1] * d[1]).sum();
+                seen += ss / (c - 1.0);
+                model += (covariance[[i, j, 0]] + covariance[[i, j, 1]]) * c;
+            }
+            seen / model
+        });
+        let correlation = (n >= Self::MIN_CORRELATION_FRAMES && !patches.is_empty()).then(|| {
+            let gamma = |l: usize| -> f64 {
+                let mut s = 0.0;
+                for &(i, j) in &patches {
+                    for f in 0..n - l {
+                        if let (Some(a), Some(b)) = (dev(f, i, j), dev(f + l, i, j)) {
+                            s += a[0] * b[0] + a[1] * b[1];
+                        }
+                    }
+                }
+                s
+            };
+            let g0 = gamma(0);
+            let mut tau = 1.0;
+            for l in 1..n / 2 {
+                let rho = gamma(l) / g0;
+                if rho.is_nan() || rho <= 0.0 {
+                    break;
+                }
+                tau += 2.0 * rho;
+            }
+            tau
+        });
+        TimeStatistics { scatter_ratio: scatter_ratio.filter(|v| v.is_finite()), correlation }
+    }
 }
 
 /// What a fabric field says in numbers (for summaries and reports).
@@ -29,8 +124,20 @@ pub struct FabricSummary {
     pub patches: usize,
     /// Patches with no value (flat in every frame).
     pub undetermined: usize,
-    /// Mean ‖T̄‖ over determined patches.
+    /// Mean ‖T̄‖ over determined patches (eq. 5.4 as printed, biased up by noise).
     pub mean_order: f64,
+    /// Mean debiased order over determined patches ([`FabricField::order_debiased`]).
+    pub mean_order_debiased: f64,
+    /// Median standard error of the order over determined patches.
+    pub median_order_error: f64,
+    /// Median director uncertainty over patches whose order is not within noise, degrees.
+    pub median_angle_error: f64,
+    /// Patches whose order is within noise ([`WITHIN_NOISE`]), as `[row, column]`.
+    pub within_noise: Vec<[usize; 2]>,
+    /// The frames' scatter and correlation.
+    pub time: TimeStatistics,
+    /// Frames averaged.
+    pub frames: usize,
     /// Patches whose ‖T̄‖ lies below the white-noise floor (no detectable orientation).
     pub below_noise_floor: usize,
     /// The floor: mean ‖T‖ of one frame of white noise at this patch size.
@@ -40,20 +147,21 @@ pub struct FabricSummary {
 }
 
 impl FabricSummary {
-    /// What a user should know of the field: patches flat in every frame, and a field whose
-    /// majority of determined patches shows less order than white noise of patch size
-    /// `patch` (px).
+    /// What a user should know of the field: patches flat in every frame, and patches
+    /// whose order is within their own noise (named, for `patch` px patches).
     pub fn warnings(&self, patch: usize) -> Vec<Warning> {
         let mut out = Vec::new();
         if self.undetermined > 0 {
             out.push(Warning::FlatPatches { count: self.undetermined, patches: self.patches });
         }
-        let determined = self.patches - self.undetermined;
-        if 2 * self.below_noise_floor > determined {
-            out.push(Warning::BelowNoiseFloor {
-                count: self.below_noise_floor,
-                determined,
-                floor: self.noise_floor,
+        if self.time.scatter_ratio.is_none() && self.patches > self.undetermined {
+            out.push(Warning::UncheckedFabricErrors { frames: self.frames });
+        }
+        if !self.within_noise.is_empty() {
+            out.push(Warning::OrderWithinNoise {
+                count: self.within_noise.len(),
+                determined: self.patches - self.undetermined,
+                first: self.within_noise.iter().take(8).copied().collect(),
                 patch,
             });
         }
@@ -78,16 +186,74 @@ impl FabricField {
             if k == 0 { t.cos() } else { t.sin() }
         })
     }
+    /// The debiased order `sign(q)·√|q|`, `q = ‖T̄‖² − 2 tr Σ` (see the module's notes).
+    pub fn order_debiased(&self) -> Array2<f64> {
+        self.map_cov(|t, c| {
+            let q = 2.0 * (t[0] * t[0] + t[1] * t[1]) - 2.0 * (c[0] + c[1]);
+            q.signum() * q.abs().sqrt()
+        })
+    }
+    /// Standard error of the order: `√(2 uᵀΣu)`, u the unit vector along `(T_cc, T_cr)`
+    /// (`δ‖T‖ = √2 u·δT`); `√(tr Σ)` where T̄ = 0.
+    pub fn order_error(&self) -> Array2<f64> {
+        self.map_cov(|t, c| {
+            let n2 = t[0] * t[0] + t[1] * t[1];
+            if n2 > 0.0 {
+                (2.0 * (t[0] * t[0] * c[0] + t[1] * t[1] * c[1] + 2.0 * t[0] * t[1] * c[2]) / n2).sqrt()
+            } else {
+                (c[0] + c[1]).sqrt()
+            }
+        })
+    }
+    /// The director's standard uncertainty in degrees: the angle is `½ atan2(T_cr, T_cc)`,
+    /// so `δθ = ½ (T_cc δT_cr − T_cr δT_cc) / (T_cc² + T_cr²)`; capped at
+    /// [`UNIFORM_ANGLE_SD`], where the linearisation has long stopped meaning anything.
+    pub fn angle_error(&self) -> Array2<f64> {
+        self.map_cov(|t, c| {
+            let n2 = t[0] * t[0] + t[1] * t[1];
+            let v = t[1] * t[1] * c[0] + t[0] * t[0] * c[1] - 2.0 * t[0] * t[1] * c[2];
+            let sd = (0.5 * v.max(0.0).sqrt() / n2).to_degrees();
+            if sd.is_finite() { sd.min(UNIFORM_ANGLE_SD) } else { UNIFORM_ANGLE_SD }
+        })
+    }
+    /// The chance that noise of the patch's covariance about an isotropic patch shows at
+    /// least the measured order: `exp(−m²/2)`, m² = T̄ᵀΣ⁻¹T̄ (χ² with 2 degrees of freedom).
+    pub fn order_p_value(&self) -> Array2<f64> {
+        self.map_cov(|t, c| {
+            let det = c[0] * c[1] - c[2] * c[2];
+            let m2 = if det > 0.0 {
+                (c[1] * t[0] * t[0] - 2.0 * c[2] * t[0] * t[1] + c[0] * t[1] * t[1]) / det
+            } else {
+                2.0 * (t[0] * t[0] + t[1] * t[1]) / (c[0] + c[1])
+            };
+            if m2.is_nan() { 1.0 } else { (-0.5 * m2).exp() }
+        })
+    }
+    fn map_cov(&self, f: impl Fn([f64; 2], [f64; 3]) -> f64) -> Array2<f64> {
+        Array2::from_shape_fn((self.grid.rows, self.grid.columns), |(i, j)| {
+            let t = [self.tensor[[i, j, 0]], self.tensor[[i, j, 1]]];
+            let c = [self.covariance[[i, j, 0]], self.covariance[[i, j, 1]], self.covariance[[i, j, 2]]];
+            if t.iter().chain(&c).all(|v| v.is_finite()) { f(t, c) } else { f64::NAN }
+        })
+    }
     fn map(&self, f: fn([f64; 2]) -> f64) -> Array2<f64> {
         Array2::from_shape_fn((self.grid.rows, self.grid.columns), |(i, j)| {
             let t = [self.tensor[[i, j, 0]], self.tensor[[i, j, 1]]];
             if t[0].is_finite() && t[1].is_finite() { f(t) } else { f64::NAN }
         })
     }
-    /// Mean order, the noise floor and the angle histogram.
+    /// Mean order raw and debiased, the errors, the patches within noise, the white-noise
+    /// floor and the angle histogram.
     pub fn summary(&self) -> FabricSummary {
         let floor = noise_floor(self.grid.patch);
         let (o, a) = (self.order(), self.angle());
+        let (d, oe, ae, p) = (self.order_debiased(), self.order_error(), self.angle_error(), self.order_p_value());
+        let within: Vec<[usize; 2]> =
+            p.indexed_iter().filter(|(_, p)| **p > WITHIN_NOISE).map(|((i, j), _)| [i, j]).collect();
+        let finite = |a: &Array2<f64>| a.iter().copied().filter(|v| v.is_finite()).collect::<Vec<f64>>();
+        let significant_angle_errors: Vec<f64> =
+            ae.iter().zip(p.iter()).filter(|(e, p)| e.is_finite() && **p <= WITHIN_NOISE).map(|(e, _)| *e).collect();
+        let deb = finite(&d);
         let det: Vec<(f64, f64)> =
             o.iter().zip(a.iter()).filter(|(o, _)| o.is_finite()).map(|(&o, &a)| (o, a)).collect();
         let mut hist = vec![0; 18];
@@ -98,11 +264,27 @@ impl FabricField {
             patches: self.grid.len(),
             undetermined: self.grid.len() - det.len(),
             mean_order: det.iter().map(|d| d.0).sum::<f64>() / det.len().max(1) as f64,
+            mean_order_debiased: deb.iter().sum::<f64>() / deb.len().max(1) as f64,
+            median_order_error: median(finite(&oe)),
+            median_angle_error: median(significant_angle_errors),
+            within_noise: within,
+            time: self.time,
+            frames: self.frames.len(),
             below_noise_floor: det.iter().filter(|d| d.0 < floor).count(),
             noise_floor: floor,
             angle_histogram: hist,
         }
     }
+}
+
+/// The median of finite values (NaN for none).
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 { v[m] } else { 0.5 * (v[m - 1] + v[m]) }
 }
 
 /// Mean ‖T‖ of one frame of white noise in `w` px patches: 64 patches of a fixed-seed

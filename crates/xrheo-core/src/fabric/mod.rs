@@ -33,7 +33,8 @@ mod field;
 mod plan;
 mod window;
 
-pub use field::{FabricField, FabricSummary, noise_floor};
+pub use field::{FabricField, FabricSummary, TimeStatistics, UNIFORM_ANGLE_SD, WITHIN_NOISE, noise_floor};
+pub use plan::PatchTensor;
 pub use window::{PatchGrid, cell_tensor, director_angle, hann_window, order, structure_tensors};
 
 use crate::error::{Error, Result};
@@ -87,9 +88,17 @@ pub fn fabric_image(img: &ArrayView2<f32>, settings: &FabricSettings) -> Result<
     let (h, w) = img.dim();
     let grid = PatchGrid::new([h, w], settings)?;
     check_finite("image", 0, img)?;
-    let tensor = FabricPlan::new(grid.patch).frame_tensors(img, &grid)?;
-    let counts = tensor.index_axis(ndarray::Axis(2), 0).mapv(|v| usize::from(v.is_finite()));
-    Ok(FabricField { grid, tensor, counts, frames: 0..1, per_frame: None })
+    let t = FabricPlan::new(grid.patch).frame_tensors(img, &grid)?;
+    let counts = t.index_axis(ndarray::Axis(2), 0).mapv(|v| usize::from(v.is_finite()));
+    Ok(FabricField {
+        grid,
+        tensor: t.slice(ndarray::s![.., .., 0..2]).to_owned(),
+        covariance: t.slice(ndarray::s![.., .., 2..5]).to_owned(),
+        counts,
+        frames: 0..1,
+        per_frame: None,
+        time: TimeStatistics::default(),
+    })
 }
 
 /// [`Error::Frame`] naming the first NaN/Inf pixel of frame `k` of `name`.
@@ -132,34 +141,49 @@ pub fn fabric_stack(
         other => other,
     })?;
     let plan = FabricPlan::new(grid.patch);
-    let mut sum = Array3::<f64>::zeros((grid.rows, grid.columns, 2));
+    let mut sum = Array3::<f64>::zeros((grid.rows, grid.columns, 5));
     let mut counts = Array2::<usize>::zeros((grid.rows, grid.columns));
-    let mut per_frame =
-        keep_frames.then(|| Array4::<f32>::from_elem((frames.len(), grid.rows, grid.columns, 2), f32::NAN));
+    // Every frame's tensors are kept (8 bytes a patch a frame: 40 MB for 1000 frames of
+    // 5000 patches) for the frames' scatter and correlation ([`TimeStatistics`]).
+    let mut per_frame = Array4::<f32>::from_elem((frames.len(), grid.rows, grid.columns, 2), f32::NAN);
     for (done, k) in frames.clone().enumerate() {
         let img = src.frame(k)?;
         crate::stack::check_shape(&src.name(), k, &img.view(), shape)?;
         check_finite(&src.name(), k, &img.view())?;
         let t = plan.frame_tensors(&img.view(), &grid)?;
         for ((i, j), c) in counts.indexed_iter_mut() {
-            let v = [t[[i, j, 0]], t[[i, j, 1]]];
-            if v[0].is_finite() && v[1].is_finite() {
+            let v = t.slice(ndarray::s![i, j, ..]);
+            if v.iter().all(|x| x.is_finite()) {
                 *c += 1;
-                sum[[i, j, 0]] += v[0];
-                sum[[i, j, 1]] += v[1];
-                if let Some(pf) = per_frame.as_mut() {
-                    pf[[done, i, j, 0]] = v[0] as f32;
-                    pf[[done, i, j, 1]] = v[1] as f32;
+                for (s, x) in sum.slice_mut(ndarray::s![i, j, ..]).iter_mut().zip(v) {
+                    *s += x;
                 }
+                per_frame[[done, i, j, 0]] = v[0] as f32;
+                per_frame[[done, i, j, 1]] = v[1] as f32;
             }
         }
         progress(done + 1, frames.len());
     }
-    let tensor = Array3::from_shape_fn(sum.dim(), |(i, j, k)| {
-        let c = counts[[i, j]];
-        if c == 0 { f64::NAN } else { sum[[i, j, k]] / c as f64 }
-    });
-    Ok(FabricField { grid, tensor, counts, frames, per_frame })
+    // T̄ = Σ T_f / n; the covariance of T̄ from the frames' own: Σ V_f / n² (frames taken
+    // as independent here; [`TimeStatistics`] corrects for what they share).
+    let (mut tensor, mut covariance) = (
+        Array3::from_elem((grid.rows, grid.columns, 2), f64::NAN),
+        Array3::from_elem((grid.rows, grid.columns, 3), f64::NAN),
+    );
+    for ((i, j), &c) in counts.indexed_iter() {
+        if c > 0 {
+            let n = c as f64;
+            for k in 0..2 {
+                tensor[[i, j, k]] = sum[[i, j, k]] / n;
+            }
+            for k in 0..3 {
+                covariance[[i, j, k]] = sum[[i, j, k + 2]] / (n * n);
+            }
+        }
+    }
+    let time = TimeStatistics::of(&per_frame, &tensor, &covariance, &counts);
+    covariance.mapv_inplace(|v| v * time.scale());
+    Ok(FabricField { grid, tensor, covariance, counts, frames, per_frame: keep_frames.then_some(per_frame), time })
 }
 
 #[cfg(test)]

@@ -139,7 +139,10 @@ fn two_patches_in_one_fft_equal_one_at_a_time() {
     let [a1, _] = plan.tensors(&img.view(), (0, 0), None, &mut sc);
     let [b1, _] = plan.tensors(&img.view(), (40, 17), None, &mut sc);
     for (x, y) in [(a.unwrap(), a1.unwrap()), (b.unwrap(), b1.unwrap())] {
-        assert!((x[0] - y[0]).abs() < 1e-4 && (x[1] - y[1]).abs() < 1e-4, "{x:?} vs {y:?}");
+        assert!((x.t[0] - y.t[0]).abs() < 1e-4 && (x.t[1] - y.t[1]).abs() < 1e-4, "{x:?} vs {y:?}");
+        for k in 0..3 {
+            assert!((x.cov[k] - y.cov[k]).abs() < 1e-3 * x.cov[0].abs(), "{x:?} vs {y:?}");
+        }
     }
 }
 
@@ -191,4 +194,83 @@ fn time_averaging_averages_tensors_and_keeps_frames_on_request() {
     assert!(f.order().iter().all(|&o| o < 0.05), "{}", f.order());
     assert_eq!(f.per_frame.as_ref().unwrap().dim(), (2, 3, 3, 2));
     assert!(f.counts.iter().all(|&c| c == 2));
+}
+
+/// `n` frames of independent white noise (`independent`) or one noise frame repeated.
+fn noise_stack(n: usize, independent: bool) -> crate::stack::MemoryStack {
+    let frames = (0..n).map(|k| noise(240, if independent { 101 + 2 * k as u64 } else { 101 })).collect();
+    crate::stack::MemoryStack::new(frames, "noise").unwrap()
+}
+
+#[test]
+fn the_tensor_covariance_matches_the_scatter_of_white_noise() {
+    // Over 20 × 100 independent patches of white noise (T = 0), the mean of T² per
+    // component against the mean predicted variance.
+    let settings = FabricSettings { patch: 48, overlap: 0.0 };
+    let (mut seen, mut model) = (0.0, 0.0);
+    for seed in 0..20 {
+        let f = fabric_image(&noise(480, 2 * seed + 7).view(), &settings).unwrap();
+        for ((i, j, k), &v) in f.tensor.indexed_iter() {
+            seen += v * v;
+            model += f.covariance[[i, j, k]];
+        }
+    }
+    let ratio = seen / model;
+    eprintln!("white noise: scatter of T over the predicted variance {ratio:.3}");
+    assert!((0.9..1.1).contains(&ratio), "{ratio}");
+}
+
+#[test]
+fn the_frames_scatter_and_correlation_are_read_from_the_frames() {
+    let settings = FabricSettings { patch: 48, overlap: 0.0 };
+    let f = fabric_stack(&mut noise_stack(16, true), &settings, None, false, &|_, _| {}).unwrap();
+    let (r, tau) = (f.time.scatter_ratio.unwrap(), f.time.correlation.unwrap());
+    eprintln!("independent frames: scatter ratio {r:.3}, correlation {tau:.3}");
+    assert!((0.85..1.15).contains(&r) && tau < 1.3, "{:?}", f.time);
+    // One frame sixteen times over: no scatter, and the frames fully correlated — the
+    // error of T̄ is one frame's (up to the estimator's first 8 lags), not a sixteenth.
+    let g = fabric_stack(&mut noise_stack(16, false), &settings, None, false, &|_, _| {}).unwrap();
+    assert!(g.time.scatter_ratio.unwrap() < 1e-6, "{:?}", g.time);
+    let one = fabric_image(&noise(240, 101).view(), &settings).unwrap();
+    let ratio = g.covariance[[1, 1, 0]] / one.covariance[[1, 1, 0]];
+    assert!(ratio > 0.5, "repeated frames: covariance of T̄ {ratio:.3} of one frame's ({:?})", g.time);
+    // One frame estimates neither.
+    let h = fabric_stack(&mut noise_stack(1, true), &settings, None, false, &|_, _| {}).unwrap();
+    assert_eq!(h.time, TimeStatistics::default());
+}
+
+#[test]
+fn debiased_order_errors_and_p_value_follow_the_covariance() {
+    let grid = PatchGrid { rows: 1, columns: 2, patch: 48, step: 48 };
+    // Patch 0: T = (0.3, 0.4) (‖T‖ = 0.707), Var = 0.01 each; patch 1: T = 0, Var 0.01.
+    let tensor = Array3::from_shape_vec((1, 2, 2), vec![0.3, 0.4, 0.0, 0.0]).unwrap();
+    let covariance = Array3::from_shape_vec((1, 2, 3), vec![0.01, 0.01, 0.0, 0.01, 0.01, 0.0]).unwrap();
+    let f = FabricField {
+        grid,
+        tensor,
+        covariance,
+        counts: Array2::from_elem((1, 2), 1),
+        frames: 0..1,
+        per_frame: None,
+        time: TimeStatistics::default(),
+    };
+    let (d, e, a, p) = (f.order_debiased(), f.order_error(), f.angle_error(), f.order_p_value());
+    assert!((d[[0, 0]] - (0.5f64 - 0.04).sqrt()).abs() < 1e-12, "{d}");
+    assert!((d[[0, 1]] + 0.2).abs() < 1e-12, "{d}");
+    assert!((e[[0, 0]] - (0.02f64).sqrt()).abs() < 1e-12, "{e}");
+    // δθ = ½ |v|σ/|t|² = ½·0.5·0.1/0.25 rad.
+    assert!((a[[0, 0]] - (0.1f64).to_degrees()).abs() < 1e-9, "{a}");
+    assert_eq!(a[[0, 1]], UNIFORM_ANGLE_SD);
+    assert!((p[[0, 0]] - (-0.5f64 * 25.0).exp()).abs() < 1e-15 && p[[0, 1]] == 1.0, "{p}");
+    let s = f.summary();
+    assert_eq!(s.within_noise, vec![[0, 1]]);
+    // One frame: the error model is unchecked, and the isotropic patch is named.
+    assert!(
+        matches!(
+            s.warnings(48).as_slice(),
+            [crate::Warning::UncheckedFabricErrors { frames: 1 }, crate::Warning::OrderWithinNoise { count: 1, .. }]
+        ),
+        "{:?}",
+        s.warnings(48)
+    );
 }

@@ -81,7 +81,10 @@ pub fn truth_image(sf: &SceneFile) -> ImageData {
 
 /// The fabric field as image data (the `xrheo fabric` `.vti` contract): `director` (unit
 /// long axis), `angle` (degrees in [0, 180), `atan2(row, column)` in the image), `order`
-/// (‖T̄‖) and `frames` (frames that contributed), NaN where undetermined.
+/// (‖T̄‖, eq. 5.4), `order_debiased` (signed, see [`crate::fabric`]'s field notes),
+/// `order_error` (standard error of the order), `angle_error` (the director's standard
+/// uncertainty, degrees), `order_p_value` (the chance that noise alone shows this much
+/// order) and `frames` (frames that contributed), NaN where undetermined.
 ///
 /// Without a view the points are the patch centres in pixel coordinates (x = column,
 /// y = row, z = 0) and the director is `(column, row, 0)`. With an axis-aligned view they
@@ -93,7 +96,10 @@ pub fn truth_image(sf: &SceneFile) -> ImageData {
 /// from the field's image.
 pub fn fabric_image_data(field: &FabricField, view: Option<&View>, image: [usize; 2]) -> Result<ImageData> {
     let g = &field.grid;
-    let (angle, order, dir) = (field.angle(), field.order(), field.director());
+    let (angle, dir) = (field.angle(), field.director());
+    let scalars =
+        [field.order(), field.order_debiased(), field.order_error(), field.angle_error(), field.order_p_value()];
+    let at = |i: usize, j: usize| scalars.each_ref().map(|a| a[[i, j]]);
     let (c0, r0) = (g.centre(0, 0).1, g.centre(0, 0).0);
     let Some(v) = view else {
         let mut arrays = arrays_with_capacity(g.len());
@@ -103,7 +109,7 @@ pub fn fabric_image_data(field: &FabricField, view: Option<&View>, image: [usize
                     &mut arrays,
                     [dir[[i, j, 0]], dir[[i, j, 1]], 0.0],
                     angle[[i, j]],
-                    order[[i, j]],
+                    at(i, j),
                     field.counts[[i, j]],
                 );
             }
@@ -153,17 +159,22 @@ pub fn fabric_image_data(field: &FabricField, view: Option<&View>, image: [usize
                 let j = if v.columns.sign() > 0.0 { a } else { g.columns - 1 - a };
                 let i = if v.rows.sign() > 0.0 { b } else { g.rows - 1 - b };
                 let d = cu * dir[[i, j, 0]] + ru * dir[[i, j, 1]];
-                push_point(&mut arrays, [d.x, d.y, d.z], angle[[i, j]], order[[i, j]], field.counts[[i, j]]);
+                push_point(&mut arrays, [d.x, d.y, d.z], angle[[i, j]], at(i, j), field.counts[[i, j]]);
             }
         }
     }
     Ok(ImageData { origin, spacing, dims, arrays })
 }
 
+/// The per-patch scalars after `angle`, in [`fabric_image_data`]'s order.
+const FABRIC_SCALARS: [&str; 5] = ["order", "order_debiased", "order_error", "angle_error", "order_p_value"];
+
 fn arrays_with_capacity(n: usize) -> Vec<DataArray> {
-    [("director", 3), ("angle", 1), ("order", 1), ("frames", 1)]
-        .iter()
-        .map(|&(name, components)| DataArray {
+    [("director", 3), ("angle", 1)]
+        .into_iter()
+        .chain(FABRIC_SCALARS.map(|s| (s, 1)))
+        .chain([("frames", 1)])
+        .map(|(name, components)| DataArray {
             name: name.into(),
             components,
             values: Vec::with_capacity(n * components),
@@ -171,9 +182,11 @@ fn arrays_with_capacity(n: usize) -> Vec<DataArray> {
         .collect()
 }
 
-fn push_point(arrays: &mut [DataArray], director: [f64; 3], angle: f64, order: f64, frames: usize) {
+fn push_point(arrays: &mut [DataArray], director: [f64; 3], angle: f64, scalars: [f64; 5], frames: usize) {
     arrays[0].values.extend(director);
     arrays[1].values.push(angle);
-    arrays[2].values.push(order);
-    arrays[3].values.push(frames as f64);
+    for (a, v) in arrays[2..7].iter_mut().zip(scalars) {
+        a.values.push(v);
+    }
+    arrays[7].values.push(frames as f64);
 }

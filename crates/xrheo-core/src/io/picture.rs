@@ -172,7 +172,9 @@ fn cyclic(angle: f64, value: f64) -> RGBColor {
 
 /// A fabric map: each patch coloured by its director angle on a cyclic colour map, with
 /// brightness = order (full brightness at `order_scale`), a director stick per patch, and
-/// a colour-wheel legend (direction = angle, radius = order). `angle` and `order` are
+/// a colour-wheel legend (direction = angle, radius = order). Patches flagged in `noise`
+/// (order within their own sampling noise) are drawn at a quarter of their brightness and
+/// without a stick: their director means nothing. `angle`, `order` and `noise` are
 /// `[rows, columns]` over the patch grid, row 0 at the top as in the radiograph.
 ///
 /// # Errors
@@ -182,6 +184,7 @@ pub fn fabric_png(
     caption: &str,
     angle: &Array2<f64>,
     order: &Array2<f64>,
+    noise: &Array2<bool>,
     order_scale: f64,
 ) -> Result<()> {
     let (nr, nc) = angle.dim();
@@ -193,14 +196,15 @@ pub fn fabric_png(
     png(path, (w, h), caption, |root, err| {
         let (x0, y0) = (10.0, 50.0);
         for ((r, c), &a) in angle.indexed_iter() {
-            let o = order[[r, c]];
+            let (o, dim) = (order[[r, c]], noise.get((r, c)).copied().unwrap_or(false));
+            let shade = if dim { 0.25 } else { 1.0 };
             let (x, y) = (x0 + c as f64 * px, y0 + r as f64 * px);
             let rect = Rectangle::new(
                 [(x as i32, y as i32), ((x + px).ceil() as i32, (y + px).ceil() as i32)],
-                cyclic(a, o / scale).filled(),
+                cyclic(a, shade * o / scale).filled(),
             );
             root.draw(&rect).map_err(|e| err(e.to_string()))?;
-            if a.is_finite() && o.is_finite() && px >= 6.0 {
+            if a.is_finite() && o.is_finite() && !dim && px >= 6.0 {
                 let len = 0.45 * px * (o / scale).clamp(0.0, 1.0);
                 let (dx, dy) = (len * a.to_radians().cos(), len * a.to_radians().sin());
                 let (cx, cy) = (x + px / 2.0, y + px / 2.0);

@@ -38,7 +38,21 @@ pub fn slab_radiographs(
     view: &View,
     frames: usize,
 ) -> Result<MemoryStack> {
-    let imgs = (0..frames as u64)
+    slab_packings(shape, side, orientation, view, 0..frames as u64)
+}
+
+/// [`slab_radiographs`] of the packings with the given seeds, one frame each.
+///
+/// # Errors
+/// [`crate::Error::Config`] when the grains do not fit.
+pub fn slab_packings(
+    shape: Shape,
+    side: f64,
+    orientation: &Orientation,
+    view: &View,
+    seeds: std::ops::Range<u64>,
+) -> Result<MemoryStack> {
+    let imgs = seeds
         .map(|seed| {
             let spec = SceneSpec { seed, ..SceneSpec::slab(shape, side, 0.15, orientation.clone()) };
             radiograph(&pack(&spec)?, view, &ProjectionSettings::default())
