@@ -102,3 +102,61 @@ fn rice_order_and_director_errors_cover_the_256_frame_field() {
         assert!((fo >= 0.9 || k == 1) && fa >= 0.9, "{k} frames: order {fo:.3}, director {fa:.3}");
     }
 }
+
+#[test]
+fn a_streamed_packing_gets_error_bars_that_see_its_shared_frames() {
+    // One packing carried 4 px a frame across 20 frames of a 100 mm slab (its 25 mm
+    // margins keep the view full; grains cross a patch in about 12 frames): frames share
+    // their grains, so T̄ is worth far fewer than 20 frames. Four streams; the order
+    // compared with 64 independent packings' field, the director with the prescribed 30°.
+    let o = director_field(30.0, 0.0);
+    let view = slab_view(100.0, 168).unwrap();
+    let mut ind = slab_packings(Shape::rice(), 100.0, &o, &view, 500..564).unwrap();
+    let reference = fabric_stack(&mut ind, &FabricSettings::default(), None, false, &|_, _| {}).unwrap();
+    let d0 = reference.order_debiased();
+    let (mut order_in, mut angle_in, mut unscaled_in, mut n) = (0, 0, 0, 0);
+    let mut taus = Vec::new();
+    for seed in 600..604 {
+        let mut src = xrheo_core::synthetic::slab_stream(Shape::rice(), 100.0, &o, &view, seed, 20, 1.2).unwrap();
+        let f = fabric_stack(&mut src, &FabricSettings::default(), None, false, &|_, _| {}).unwrap();
+        taus.push(f.time.correlation.unwrap());
+        let (d, e, a, ae) = (f.order_debiased(), f.order_error(), f.angle(), f.angle_error());
+        let off: Vec<f64> = d.iter().zip(d0.iter()).map(|(a, b)| a - b).collect();
+        eprintln!(
+            "stream {seed}: {:?}; order minus the independent field's: mean {:+.3}, RMS {:.3}; median error {:.3}",
+            f.time,
+            off.iter().sum::<f64>() / off.len() as f64,
+            (off.iter().map(|x| x * x).sum::<f64>() / off.len() as f64).sqrt(),
+            f.summary().median_order_error
+        );
+        let scale = f.time.scales()[0].sqrt();
+        for ((i, j), &dv) in d.indexed_iter() {
+            n += 1;
+            let off = (dv - d0[[i, j]]).abs();
+            order_in += usize::from(off <= 2.0 * e[[i, j]]);
+            unscaled_in += usize::from(off <= 2.0 * e[[i, j]] / scale);
+            let da = (a[[i, j]] - 30.0 + 90.0).rem_euclid(180.0) - 90.0;
+            angle_in += usize::from(da.abs() <= 2.0 * ae[[i, j]]);
+        }
+    }
+    let pct = |k: usize| 100.0 * k as f64 / n as f64;
+    eprintln!(
+        "streamed rice, 20 frames at 4 px a frame: frames' correlation {taus:.2?}; order within 2× its error of the \
+         independent field in {:.1} % ({:.1} % without the frames' correction), director within 2× its uncertainty \
+         of 30° in {:.1} %",
+        pct(order_in),
+        pct(unscaled_in),
+        pct(angle_in)
+    );
+    assert!(taus.iter().all(|&t| t > 2.0), "{taus:?}");
+    // The director's error bars cover; the order's are short of 90 % on a stack this
+    // short against its correlation (docs/results.md, Fabric) — the frames' correction
+    // must still be what brings them most of the way.
+    assert!(pct(angle_in) >= 90.0, "director {:.1} %", pct(angle_in));
+    assert!(
+        order_in as f64 >= 1.5 * unscaled_in as f64,
+        "order {:.1} % against {:.1} %",
+        pct(order_in),
+        pct(unscaled_in)
+    );
+}

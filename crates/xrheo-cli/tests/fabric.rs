@@ -102,24 +102,25 @@ fn bad_fabric_input_is_reported_with_no_output() {
     assert!(Some(o.code) == Some(2) && err.contains("unknown field `patches`"), "{err}");
 }
 
-/// Rendered frames of `shape` (frames 0..n of [`xrheo_core::synthetic::slab_radiographs`])
-/// given to PynamiX 0.35's `orientation_map` and to xrheo, on the same 48 px patches every
-/// 24 px (PynamiX's grid stops one patch short of xrheo's at the far edges).
+/// Rendered frames of `shape` (the packings of `seeds`, one frame each) given to PynamiX
+/// 0.35's `orientation_map` and to xrheo, on the same 48 px patches every 24 px (PynamiX's
+/// grid stops one patch short of xrheo's at the far edges): xrheo's field, and PynamiX's
+/// order and orientation per patch.
 fn with_pynamix(
     py: &str,
     dir: &Path,
     shape: xrheo_core::particle::Shape,
     o: &xrheo_core::synthetic::Orientation,
-    n: usize,
+    seeds: std::ops::Range<u64>,
 ) -> (xrheo_core::fabric::FabricField, Vec<Vec<f64>>, Vec<Vec<f64>>) {
     use xrheo_core::fabric::{FabricSettings, fabric_stack};
     use xrheo_core::io::tiff;
     use xrheo_core::stack::FrameSource;
-    use xrheo_core::synthetic::{slab_radiographs, slab_view};
+    use xrheo_core::synthetic::{slab_packings, slab_view};
     let view = slab_view(60.0, 168).unwrap();
-    let mut src = slab_radiographs(shape, 60.0, o, &view, n).unwrap();
+    let mut src = slab_packings(shape, 60.0, o, &view, seeds).unwrap();
     let stack = dir.join("frames.tif");
-    tiff::write_stack(&stack, tiff::TiffFormat::F32, (0..n).map(|k| src.frame(k))).unwrap();
+    tiff::write_stack(&stack, tiff::TiffFormat::F32, (0..src.len()).map(|k| src.frame(k))).unwrap();
     let out = std::process::Command::new(py)
         .arg(util::root().join("scripts/pynamix_fabric.py"))
         .args([stack.to_str().unwrap(), "48", "24", dir.join("peer.json").to_str().unwrap()])
@@ -148,46 +149,48 @@ fn floor_and_angle_error_beside_pynamix_on_the_same_frames() {
         return;
     };
     let d = tempfile::tempdir().unwrap();
-    let n = 4;
-    // Spheres: no alignment, so every order read is floor.
-    let (f, peer, _) = with_pynamix(&py, d.path(), Shape::glass_bead(), &director_field(60.0, 0.0), n);
-    let (raw, deb) = (f.order(), f.order_debiased());
+    // Three seeds of 4 frames each.
+    let groups = (0..3u64).map(|g| 100 + 4 * g..104 + 4 * g);
     let (mut ours, mut debiased, mut theirs, mut m) = (0.0, 0.0, 0.0, 0.0);
-    for (i, row) in peer.iter().enumerate() {
-        for (j, &p) in row.iter().enumerate() {
-            ours += raw[[i, j]];
-            debiased += deb[[i, j]];
-            theirs += p;
-            m += 1.0;
+    let (mut e_ours, mut e_theirs) = (Vec::new(), Vec::new());
+    let o = director_field(10.0, 2.0);
+    let diff = |x: f64, y: f64| ((x - y + 90.0).rem_euclid(180.0) - 90.0).abs();
+    for seeds in groups {
+        // Spheres: no alignment, so every order read is floor.
+        let (f, peer, _) = with_pynamix(&py, d.path(), Shape::glass_bead(), &director_field(60.0, 0.0), seeds.clone());
+        let (raw, deb) = (f.order(), f.order_debiased());
+        for (i, row) in peer.iter().enumerate() {
+            for (j, &p) in row.iter().enumerate() {
+                ours += raw[[i, j]];
+                debiased += deb[[i, j]];
+                theirs += p;
+                m += 1.0;
+            }
+        }
+        // Prolate grains, the director turning 2°/mm across the image. PynamiX's
+        // orientation is the dominant wavevector's angle atan2(row, column): the long
+        // axis lies 90° from it.
+        let (f, _, orient) = with_pynamix(&py, d.path(), Shape::rice(), &o, seeds);
+        let truth = truth_angles(&f, &slab_view(60.0, 168).unwrap(), &o);
+        let a = f.angle();
+        for (i, row) in orient.iter().enumerate() {
+            for (j, &w) in row.iter().enumerate() {
+                e_ours.push(diff(a[[i, j]], truth[[i, j]]));
+                e_theirs.push(diff(w + 90.0, truth[[i, j]]));
+            }
         }
     }
     let (ours, debiased, theirs) = (ours / m, debiased / m, theirs / m);
-    // Prolate grains, the director turning 2°/mm across the image.
-    let o = director_field(10.0, 2.0);
-    let (f, _, orient) = with_pynamix(&py, d.path(), Shape::rice(), &o, n);
-    let truth = truth_angles(&f, &slab_view(60.0, 168).unwrap(), &o);
-    let (a, mut e_ours, mut e_theirs) = (f.angle(), Vec::new(), Vec::new());
-    let diff = |x: f64, y: f64| ((x - y + 90.0).rem_euclid(180.0) - 90.0).abs();
-    // PynamiX's orientation is the dominant wavevector's angle atan2(row, column): the
-    // long axis lies 90° from it.
-    for (i, row) in orient.iter().enumerate() {
-        for (j, &w) in row.iter().enumerate() {
-            e_ours.push(diff(a[[i, j]], truth[[i, j]]));
-            e_theirs.push(diff(w + 90.0, truth[[i, j]]));
-        }
-    }
     let median = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
     let (e_ours, e_theirs) = (median(e_ours), median(e_theirs));
     eprintln!(
-        "{n} frames, {m} patches: spheres' mean order xrheo {ours:.3} raw, {debiased:+.3} debiased, PynamiX {theirs:.3}; \
-         rice median angle error xrheo {e_ours:.2}°, PynamiX {e_theirs:.2}°"
+        "3 seeds × 4 frames, {m} patches: spheres' mean order xrheo {ours:.3} raw, {debiased:+.3} debiased, \
+         PynamiX {theirs:.3}; rice median angle error xrheo {e_ours:.2}°, PynamiX {e_theirs:.2}°"
     );
     assert!(debiased.abs() < 0.03 && theirs > 0.05, "floor: debiased {debiased:+.3}, PynamiX {theirs:.3}");
-    // Both read the director to a few degrees; which is closer on these 25 patches is
-    // reported above, not asserted (docs/results.md, Fabric).
     assert!(e_theirs < 5.0, "PynamiX's angle read in another convention: {e_theirs:.2}°");
-    assert!(e_ours < 5.0, "angle: xrheo {e_ours:.2}°, PynamiX {e_theirs:.2}°");
+    assert!(e_ours <= 1.2 * e_theirs, "angle: xrheo {e_ours:.2}°, PynamiX {e_theirs:.2}°");
 }

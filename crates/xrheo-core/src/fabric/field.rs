@@ -9,6 +9,7 @@
 //! sit above zero: negative values say that noise explains more than the measured order.
 
 use super::plan::FabricPlan;
+use super::time::TimeStatistics;
 use super::window::{PatchGrid, director_angle, order};
 use crate::warning::Warning;
 use ndarray::{Array2, Array3, Array4};
@@ -42,80 +43,6 @@ pub const WITHIN_NOISE: f64 = 0.01;
 /// The director's uncertainty where it is not determined at all: the standard deviation
 /// of an angle uniform over 180°, `180°/√12`.
 pub const UNIFORM_ANGLE_SD: f64 = 51.961_524_227_066_32;
-
-/// What the frames of a time average say of its error, pooled over patches.
-///
-/// The per-frame covariance is a model (first order, a spectrum locally flat over the
-/// window's leakage, a Gaussian texture); the frames test it. Their scatter about T̄
-/// over the scatter the model predicts is `scatter_ratio` (≈ 1 for independent frames
-/// when the model holds); their integrated autocorrelation `1 + 2 Σ_l ρ_l` (summed while
-/// ρ_l > 0, Geyer's initial positive sequence) is `correlation`, which says how many frames
-/// share their configuration (a slowly moving packing). The covariance of T̄ is the
-/// model's over n² times `max(1, scatter_ratio) · max(1, correlation)`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct TimeStatistics {
-    /// Observed over predicted frame-to-frame variance of T (from 2 frames on).
-    pub scatter_ratio: Option<f64>,
-    /// Integrated autocorrelation time of T in frames (from 8 frames on).
-    pub correlation: Option<f64>,
-}
-
-impl TimeStatistics {
-    /// Frames needed before their scatter is used.
-    pub const MIN_SCATTER_FRAMES: usize = 2;
-    /// Frames needed before their correlation is estimated.
-    pub const MIN_CORRELATION_FRAMES: usize = 8;
-
-    /// The factor applied to the model's covariance of T̄.
-    pub fn scale(&self) -> f64 {
-        self.scatter_ratio.unwrap_or(1.0).max(1.0) * self.correlation.unwrap_or(1.0).max(1.0)
-    }
-
-    /// From every frame's tensors `[frames, rows, columns, 2]` (NaN where undetermined),
-    /// T̄, the model's covariance of T̄ (Σ V_f / n²) and the frames per patch.
-    pub fn of(per_frame: &Array4<f32>, mean: &Array3<f64>, covariance: &Array3<f64>, counts: &Array2<usize>) -> Self {
-        let n = per_frame.shape()[0];
-        let dev = |f: usize, i: usize, j: usize| -> Option<[f64; 2]> {
-            let v = [per_frame[[f, i, j, 0]] as f64, per_frame[[f, i, j, 1]] as f64];
-            (v[0].is_finite() && v[1].is_finite()).then(|| [v[0] - mean[[i, j, 0]], v[1] - mean[[i, j, 1]]])
-        };
-        let patches: Vec<(usize, usize)> = counts.indexed_iter().filter(|(_, c)| **c >= 2).map(|(ij, _)| ij).collect();
-        let scatter_ratio = (n >= Self::MIN_SCATTER_FRAMES && !patches.is_empty()).then(|| {
-            let (mut seen, mut model) = (0.0, 0.0);
-            for &(i, j) in &patches {
-                let c = counts[[i, j]] as f64;
-                let ss: f64 = (0..n).filter_map(|f| dev(f, i, j)).map(|d| d[0] * d[0] + d[1] * d[1]).sum();
-                seen += ss / (c - 1.0);
-                model += (covariance[[i, j, 0]] + covariance[[i, j, 1]]) * c;
-            }
-            seen / model
-        });
-        let correlation = (n >= Self::MIN_CORRELATION_FRAMES && !patches.is_empty()).then(|| {
-            let gamma = |l: usize| -> f64 {
-                let mut s = 0.0;
-                for &(i, j) in &patches {
-                    for f in 0..n - l {
-                        if let (Some(a), Some(b)) = (dev(f, i, j), dev(f + l, i, j)) {
-                            s += a[0] * b[0] + a[1] * b[1];
-                        }
-                    }
-                }
-                s
-            };
-            let g0 = gamma(0);
-            let mut tau = 1.0;
-            for l in 1..n / 2 {
-                let rho = gamma(l) / g0;
-                if rho.is_nan() || rho <= 0.0 {
-                    break;
-                }
-                tau += 2.0 * rho;
-            }
-            tau
-        });
-        TimeStatistics { scatter_ratio: scatter_ratio.filter(|v| v.is_finite()), correlation }
-    }
-}
 
 /// What a fabric field says in numbers (for summaries and reports).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -31,10 +31,12 @@
 
 mod field;
 mod plan;
+mod time;
 mod window;
 
-pub use field::{FabricField, FabricSummary, TimeStatistics, UNIFORM_ANGLE_SD, WITHIN_NOISE, noise_floor};
+pub use field::{FabricField, FabricSummary, UNIFORM_ANGLE_SD, WITHIN_NOISE, noise_floor};
 pub use plan::PatchTensor;
+pub use time::TimeStatistics;
 pub use window::{PatchGrid, cell_tensor, director_angle, hann_window, order, structure_tensors};
 
 use crate::error::{Error, Result};
@@ -182,7 +184,13 @@ pub fn fabric_stack(
         }
     }
     let time = TimeStatistics::of(&per_frame, &tensor, &covariance, &counts);
-    covariance.mapv_inplace(|v| v * time.scale());
+    for ((i, j), _) in counts.indexed_iter() {
+        let t = [tensor[[i, j, 0]], tensor[[i, j, 1]]];
+        let c = [covariance[[i, j, 0]], covariance[[i, j, 1]], covariance[[i, j, 2]]];
+        for (k, v) in time.apply(t, c).into_iter().enumerate() {
+            covariance[[i, j, k]] = v;
+        }
+    }
     Ok(FabricField { grid, tensor, covariance, counts, frames, per_frame: keep_frames.then_some(per_frame), time })
 }
 

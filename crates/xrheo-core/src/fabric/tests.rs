@@ -225,12 +225,12 @@ fn the_frames_scatter_and_correlation_are_read_from_the_frames() {
     let settings = FabricSettings { patch: 48, overlap: 0.0 };
     let f = fabric_stack(&mut noise_stack(16, true), &settings, None, false, &|_, _| {}).unwrap();
     let (r, tau) = (f.time.scatter_ratio.unwrap(), f.time.correlation.unwrap());
-    eprintln!("independent frames: scatter ratio {r:.3}, correlation {tau:.3}");
-    assert!((0.85..1.15).contains(&r) && tau < 1.3, "{:?}", f.time);
+    eprintln!("independent frames: scatter ratio {r:.3?}, correlation {tau:.3}");
+    assert!(r.iter().all(|r| (0.85..1.15).contains(r)) && tau < 1.3, "{:?}", f.time);
     // One frame sixteen times over: no scatter, and the frames fully correlated — the
     // error of T̄ is one frame's (up to the estimator's first 8 lags), not a sixteenth.
     let g = fabric_stack(&mut noise_stack(16, false), &settings, None, false, &|_, _| {}).unwrap();
-    assert!(g.time.scatter_ratio.unwrap() < 1e-6, "{:?}", g.time);
+    assert!(g.time.scatter_ratio.unwrap().iter().all(|&r| r < 1e-6), "{:?}", g.time);
     let one = fabric_image(&noise(240, 101).view(), &settings).unwrap();
     let ratio = g.covariance[[1, 1, 0]] / one.covariance[[1, 1, 0]];
     assert!(ratio > 0.5, "repeated frames: covariance of T̄ {ratio:.3} of one frame's ({:?})", g.time);

@@ -26,7 +26,9 @@ pub use checks::{WindowErrors, projected_volume_error, window_errors};
 pub use ensemble::Ensemble;
 pub use pack::{advance, pack};
 pub use scene::{Container, Flow, Grains, Orientation, SceneSpec};
-pub use slab::{AngleErrors, angle_errors, director_field, slab_packings, slab_radiographs, slab_view, truth_angles};
+pub use slab::{
+    AngleErrors, angle_errors, director_field, slab_packings, slab_radiographs, slab_stream, slab_view, truth_angles,
+};
 pub use truth::{exact_pdf, exact_view_pdfs, grain_pdfs, grain_pdfs_from, truth_field};
 
 #[cfg(test)]

@@ -61,6 +61,40 @@ pub fn slab_packings(
     MemoryStack::new(imgs, "slab")
 }
 
+/// `frames` radiographs of one packing (seed `seed`) of the slab carried along +X by
+/// `step` mm a frame: a streamed stack, whose frames share their grains as a real
+/// recording's do, where [`slab_radiographs`]' frames are independent. The slab's margin
+/// beyond the view (5 mm a side for a 60 mm slab on 168 px) bounds `frames · step`.
+///
+/// # Errors
+/// [`crate::Error::Config`] when the grains do not fit.
+pub fn slab_stream(
+    shape: Shape,
+    side: f64,
+    orientation: &Orientation,
+    view: &View,
+    seed: u64,
+    frames: usize,
+    step: f64,
+) -> Result<MemoryStack> {
+    let spec = SceneSpec { seed, ..SceneSpec::slab(shape, side, 0.15, orientation.clone()) };
+    let grains = pack(&spec)?;
+    let imgs = (0..frames)
+        .map(|f| {
+            let moved: Vec<_> = grains
+                .iter()
+                .map(|g| {
+                    let mut g = *g;
+                    g.pos[0] += f as f64 * step;
+                    g
+                })
+                .collect();
+            radiograph(&moved, view, &ProjectionSettings::default())
+        })
+        .collect::<Result<Vec<_>>>()?;
+    MemoryStack::new(imgs, "slab stream")
+}
+
 /// How far a measured director field is from the prescribed one.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AngleErrors {
