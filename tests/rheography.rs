@@ -61,8 +61,10 @@ fn antisymmetric_flow_at_45_degrees_is_recovered_and_at_0_degrees_is_not() {
     assert!(w45.is_empty(), "no warning at 45°: {w45:?}");
 }
 
-#[test]
-fn rigid_rotation_seen_by_three_views() {
+/// Rigid rotation (ω = 0.2, a 50 mm cylinder) on a 15³ grid and the exact PDFs of its three
+/// views (120 px windows): ω, the scene, grid, mask and views.
+fn rotation_views()
+-> (f64, xrheo_core::synthetic::SceneSpec, xrheo_core::geom::Grid, xrheo_core::geom::Mask, [ViewPdfs; 3]) {
     let omega = 0.2;
     let mut scene = antisymmetric(0.0, 0.0);
     scene.flows = vec![Flow::Rotation { omega, center: [0.0, 0.0] }];
@@ -75,6 +77,12 @@ fn rigid_rotation_seen_by_three_views() {
         exact_view_pdfs(&scene, &view("y", "+Y", "-X", "-Z", 0.1, 1000, c), &grid, 120, 1).unwrap(),
         exact_view_pdfs(&scene, &view("z", "-Z", "+X", "+Y", 0.1, 1000, c), &grid, 120, 1).unwrap(),
     ];
+    (omega, scene, grid, mask, views)
+}
+
+#[test]
+fn rigid_rotation_seen_by_three_views() {
+    let (omega, scene, grid, mask, views) = rotation_views();
     let rec = reconstruct(&grid, Some(&mask), &views, &MatchSettings::default(), &|_, _| {}).unwrap();
     assert_eq!(rec.matched, [true, true, true]);
     let truth = truth_field(&scene, &grid, Some(&mask));
@@ -92,7 +100,7 @@ fn rigid_rotation_seen_by_three_views() {
 /// those errors the cells' matched w moves more the larger σ; by at least σ's velocity at
 /// 0.4 px (each cell holds one percentile of two windows, one a view); not at all at σ = 0;
 /// and without errors no uncertainty is written and the field is the same. Measured: the
-/// median is 0.11, 0.25, 0.51 (U_max = 10) at σ = 0.01, 0.1, 0.4 px — 16.6, 3.8 and 1.9
+/// median is 0.11, 0.26, 0.55 (U_max = 10) at σ = 0.01, 0.1, 0.4 px — 16.4, 3.9 and 2.1
 /// times σ's velocity: a perturbation of a hundredth of a pixel already re-ranks the best
 /// paths, so the matching's own selection sets a floor of about 1 % of U_max.
 #[test]
@@ -128,4 +136,55 @@ fn the_pdfs_sampling_errors_carry_through_the_matching() {
     assert!(plain.uncertainty.is_none());
     let v1 = &runs[1].1.2;
     assert!(v1.iter().zip(&plain.velocity).all(|(a, b)| a == b || (a.is_nan() && b.is_nan())));
+}
+
+/// Where the matching loses a rotation, from exact PDFs (three views, 15³ grid, 120 px
+/// windows): the tangential profile's slope at every height from the z view's window
+/// means alone (what the PDFs carry), and from the matched field with and without the
+/// window-mean constraint. Without it the loss is the matching's own; averaging the best
+/// paths is not the cause (a single best path loses as much, docs/results.md).
+#[test]
+fn matching_keeps_the_rotation_its_window_means_carry() {
+    let (omega, _, grid, mask, views) = rotation_views();
+    let pset = xrheo_core::profile::ProfileSettings {
+        omega: Some(omega),
+        ..xrheo_core::profile::ProfileSettings::about_z([0.0, 0.0], 50.0)
+    };
+    let slopes = |f: &ndarray::Array4<f64>| -> Vec<f64> {
+        let img = xrheo_core::field::field_image(&grid, vec![("velocity", f)]);
+        xrheo_core::profile::profiles(&img, "velocity", &pset, None)
+            .unwrap()
+            .iter()
+            .map(|p| p.slope_ratio.unwrap())
+            .collect()
+    };
+    // The z view's window means, each down its own column of cells.
+    let mut means = ndarray::Array4::<f64>::from_elem((15, 15, 15, 3), f64::NAN);
+    for (w, p) in views[2].windows.iter().zip(&views[2].pdfs) {
+        let Some(p) = p else { continue };
+        for k in 0..15 {
+            if mask.contains(&grid.center([w.index[0], w.index[1], k])) {
+                for (a, m) in p.mean_velocity().into_iter().enumerate() {
+                    means[[w.index[0], w.index[1], k, a]] = m;
+                }
+            }
+        }
+    }
+    let carried = slopes(&means);
+    let matched = |window_means: bool| {
+        let set = MatchSettings { window_means, draws: 0, ..Default::default() };
+        slopes(&reconstruct(&grid, Some(&mask), &views, &set, &|_, _| {}).unwrap().velocity)
+    };
+    let (with, without) = (matched(true), matched(false));
+    let range = |v: &[f64]| (v.iter().cloned().fold(f64::INFINITY, f64::min), v.iter().cloned().fold(0.0, f64::max));
+    eprintln!(
+        "m/m_RBM over the heights: window means {:.3?}, matched {:.3?} with the window means kept, {:.3?} without",
+        range(&carried),
+        range(&with),
+        range(&without)
+    );
+    for ((c, w), o) in carried.iter().zip(&with).zip(&without) {
+        assert!((w / c - 1.0).abs() < 0.01, "matched {w:.3} against the windows' {c:.3}");
+        assert!(o / c < 0.95, "without the window means the matching should lose: {o:.3} against {c:.3}");
+    }
 }

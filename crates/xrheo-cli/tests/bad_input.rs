@@ -106,6 +106,23 @@ fn missing_stack_and_short_stack_and_grid_mismatch() {
             }
         }
     }
+    // A `sampling_error` of another shape is a damaged file, not a file without errors.
+    std::fs::copy(ex.join("pdfs.h5"), ex.join("damaged.h5")).unwrap();
+    {
+        let f = hdf5::File::open_rw(ex.join("damaged.h5")).unwrap();
+        let v = f.group("views/x").unwrap();
+        let n = v.dataset("sampling_error").unwrap().shape()[0];
+        v.unlink("sampling_error").unwrap();
+        v.new_dataset::<f64>()
+            .shape((n, 3))
+            .create("sampling_error")
+            .unwrap()
+            .write(&ndarray::Array2::<f64>::zeros((n, 3)))
+            .unwrap();
+    }
+    let r = xrheo(&ex, &["match", "--experiment", "experiment.toml", "--pdfs", "damaged.h5", "--out", "v.vti"]);
+    util::Run::input_error(&r, &["damaged.h5", "views/x", "sampling_error"]);
+    assert!(!ex.join("v.vti").exists());
     let other = std::fs::read_to_string(ex.join("experiment.toml")).unwrap().replacen(
         "    9,\n    9,\n    9,\n",
         "    7,\n    7,\n    7,\n",

@@ -38,11 +38,39 @@ pub struct MatchSettings {
     /// the velocity's uncertainty ([`crate::rheography::Reconstruction::uncertainty`]);
     /// fewer than 2: none. Each draw costs one more match.
     pub draws: usize,
+    /// What a cell's value is over the best paths.
+    pub statistic: PathStatistic,
+    /// Shift the matched values so that every window's cells average to its candidates'
+    /// mean, in both views ([`honour_window_means`]); on by default (exact PDFs of a rigid
+    /// rotation: m/m_RBM 0.90 without, 0.964 with, which is what the windows' own means
+    /// give).
+    pub window_means: bool,
+}
+
+/// A cell's value from its values on the best paths.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PathStatistic {
+    /// Their mean (the thesis' eq. 3.17 averaged over the best paths).
+    #[default]
+    Mean,
+    /// Their median.
+    Median,
+    /// The value on the single lowest-error path.
+    Best,
 }
 
 impl Default for MatchSettings {
     fn default() -> Self {
-        MatchSettings { paths: 5000, best: 50, seed: 2018, spread_warning: 0.5, draws: 10 }
+        MatchSettings {
+            paths: 5000,
+            best: 50,
+            seed: 2018,
+            spread_warning: 0.5,
+            draws: 10,
+            statistic: PathStatistic::Mean,
+            window_means: true,
+        }
     }
 }
 
@@ -79,7 +107,8 @@ pub struct SliceProblem {
 /// The matched slice.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SliceMatch {
-    /// Mean of the best paths' values; NaN where there is no cell or no candidate.
+    /// The best paths' values by [`MatchSettings::statistic`] (their mean by default); NaN
+    /// where there is no cell or no candidate.
     pub value: Array2<f64>,
     /// Mean `ε` of the cell over the best paths.
     pub error: Array2<f64>,
@@ -314,10 +343,22 @@ pub fn match_slice(prob: &SliceProblem, set: &MatchSettings, slice_id: u64) -> R
         let m = runs.iter().map(|r| r[ci].0).sum::<f64>() / kb;
         let e = runs.iter().map(|r| r[ci].1).sum::<f64>() / kb;
         let s = (runs.iter().map(|r| (r[ci].0 - m).powi(2)).sum::<f64>() / kb).sqrt();
-        value[[p, q]] = m;
+        value[[p, q]] = match set.statistic {
+            PathStatistic::Mean => m,
+            PathStatistic::Best => runs[0][ci].0,
+            PathStatistic::Median => {
+                let mut v: Vec<f64> = runs.iter().map(|r| r[ci].0).collect();
+                v.sort_by(f64::total_cmp);
+                let h = v.len() / 2;
+                if v.len() % 2 == 1 { v[h] } else { 0.5 * (v[h - 1] + v[h]) }
+            }
+        };
         error[[p, q]] = e;
         spread[[p, q]] = s;
         spreads.push(s);
+    }
+    if set.window_means {
+        honour_window_means(&mut value, prob);
     }
     let all: Vec<f64> = prob.a.iter().chain(prob.b.iter()).flatten().copied().collect();
     let mean = all.iter().sum::<f64>() / all.len().max(1) as f64;
@@ -333,6 +374,52 @@ pub fn match_slice(prob: &SliceProblem, set: &MatchSettings, slice_id: u64) -> R
         candidate_spread,
         spread_ratio,
     })
+}
+
+/// Shifts the matched values so that the cells of every window average to the mean of
+/// its candidates (its PDF's mean), in both views: alternating projections onto the two
+/// sets of window means (each window's cells shifted by what their mean lacks), as
+/// simultaneous-iteration tomography does with ray sums. Eq. 3.17 gives a cell
+/// `(a + b)/2`, and where a window's closest partners run out its cells take partners
+/// from nearer the other window's middle, which pulls gradients flat; the window means,
+/// which the PDFs carry exactly, undo that. Stops when no window moves by more than 1e-9
+/// of the candidates' spread, or after 200 rounds.
+pub fn honour_window_means(value: &mut Array2<f64>, prob: &SliceProblem) {
+    let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    let (ma, mb): (Vec<Option<f64>>, Vec<Option<f64>>) =
+        (prob.a.iter().map(|w| mean(w)).collect(), prob.b.iter().map(|w| mean(w)).collect());
+    let scale = prob.a.iter().chain(&prob.b).flatten().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
+    let (np, nq) = value.dim();
+    for _ in 0..200 {
+        let mut moved = 0.0f64;
+        for (q, target) in ma.iter().enumerate() {
+            let Some(t) = target else { continue };
+            moved = moved.max(shift_to(value, (0..np).map(|p| (p, q)), *t));
+        }
+        for (p, target) in mb.iter().enumerate() {
+            let Some(t) = target else { continue };
+            moved = moved.max(shift_to(value, (0..nq).map(|q| (p, q)), *t));
+        }
+        if moved <= 1e-9 * scale {
+            break;
+        }
+    }
+}
+
+/// Adds to the finite values of `cells` what their mean lacks of `target`; returns the shift.
+fn shift_to(value: &mut Array2<f64>, cells: impl Iterator<Item = (usize, usize)> + Clone, target: f64) -> f64 {
+    let (sum, n) =
+        cells.clone().map(|c| value[c]).filter(|v| v.is_finite()).fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    if n == 0 {
+        return 0.0;
+    }
+    let d = target - sum / n as f64;
+    for c in cells {
+        if value[c].is_finite() {
+            value[c] += d;
+        }
+    }
+    d.abs()
 }
 
 #[cfg(test)]

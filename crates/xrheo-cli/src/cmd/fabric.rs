@@ -103,14 +103,18 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<FabricField> {
     }
     p.say(&format!(
         "{}×{} patches over {} frames in {seconds:.2} s: mean order {:.3} ({:+.3} debiased, median error {:.3}), \
-         median director uncertainty {:.1}°, {} patches within noise; wrote {}",
+         median director uncertainty {}, {} patches within noise; wrote {}",
         field.grid.rows,
         field.grid.columns,
         field.frames.len(),
         s.mean_order,
         s.mean_order_debiased,
         s.median_order_error,
-        s.median_angle_error,
+        if s.median_angle_error.is_finite() {
+            format!("{:.1}°", s.median_angle_error)
+        } else {
+            "— (no patch above noise)".into()
+        },
         s.within_noise.len(),
         a.out.display()
     ));

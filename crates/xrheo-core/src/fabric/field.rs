@@ -28,7 +28,7 @@ pub struct FabricField {
     /// The frames averaged.
     pub frames: std::ops::Range<usize>,
     /// The covariance of T̄ per patch, `(Var T_cc, Var T_cr, Cov)`, `[rows, columns, 3]`:
-    /// the frames' own ([`super::PatchTensor`]) over n², scaled by [`TimeStatistics::scale`].
+    /// the frames' own ([`super::PatchTensor`]) over n², scaled by [`TimeStatistics::apply`].
     pub covariance: Array3<f64>,
     /// Per-frame tensors `[frames, rows, columns, 2]`, when asked for.
     pub per_frame: Option<Array4<f32>>,

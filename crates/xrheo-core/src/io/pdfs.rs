@@ -176,15 +176,27 @@ pub fn read_pdfs(path: &Path) -> Result<(Experiment, Vec<ViewPdfs>)> {
                 })
             })
             .collect();
-        // Older files have no `sampling_error`: no errors, not an error.
-        let mean_errors = match gv.dataset("sampling_error").and_then(|d| d.read_2d::<f64>()) {
-            Ok(e) if e.dim() == (meta.windows.len(), 2) => (0..meta.windows.len())
-                .map(|i| {
-                    let (r, c) = (e[[i, 0]], e[[i, 1]]);
-                    (r.is_finite() && c.is_finite()).then_some([r, c])
-                })
-                .collect(),
-            _ => Vec::new(),
+        // Older files have no `sampling_error`: no errors, not an error. One that is there
+        // but of another shape is a damaged file.
+        let mean_errors = match gv.dataset("sampling_error") {
+            Err(_) => Vec::new(),
+            Ok(d) => {
+                let e = d.read_2d::<f64>().ok().filter(|e| e.dim() == (meta.windows.len(), 2)).ok_or_else(|| {
+                    Error::file(
+                        path,
+                        format!(
+                            "views/{name}: `sampling_error` is not a [{}, 2] array of numbers (one row a window)",
+                            meta.windows.len()
+                        ),
+                    )
+                })?;
+                (0..meta.windows.len())
+                    .map(|i| {
+                        let (r, c) = (e[[i, 0]], e[[i, 1]]);
+                        (r.is_finite() && c.is_finite()).then_some([r, c])
+                    })
+                    .collect()
+            }
         };
         out.push(ViewPdfs { view: meta.view, windows: meta.windows, pdfs, mean_errors });
     }
