@@ -3,7 +3,7 @@
 //! `docs/tradeoff.csv` and one SVG chart per knob (`docs/tradeoff_<knob>.svg`).
 //!
 //! Knobs: projection supersampling; correlation frame pairs and window size;
-//! deconvolution solver × α, support, and the one-point model against the full PDF; matching paths and best-k; fabric patch size. Times are medians of repeats on this machine (2 cores); compare ratios within
+//! deconvolution solver × α, support, and the one-point model against the full PDF; matching paths, best-k and the estimator (statistic, window means); fabric patch size. Times are medians of repeats on this machine (2 cores); compare ratios within
 //! one run.
 
 mod common;
@@ -159,7 +159,7 @@ fn matching_sweep(
     rows: &mut Vec<String>,
     knob: &str,
     sets: &[MatchSettings],
-    value: impl Fn(&MatchSettings) -> usize,
+    value: impl Fn(&MatchSettings) -> String,
 ) -> Vec<TradePoint> {
     let scene = SceneSpec::chapter3(45.0, 10.0);
     let grid = Grid { lower: [-50.0, -50.0, 0.0], upper: [50.0, 50.0, 100.0], cells: [15, 15, 15] };
@@ -186,7 +186,7 @@ fn matching(rows: &mut Vec<String>) -> Vec<TradePoint> {
         .iter()
         .map(|&paths| MatchSettings { paths, best: 50.min(paths), ..Default::default() })
         .collect();
-    matching_sweep(rows, "paths", &sets, |s| s.paths)
+    matching_sweep(rows, "paths", &sets, |s| s.paths.to_string())
 }
 
 /// Against the number of best paths averaged (3000 paths).
@@ -195,7 +195,27 @@ fn best_k(rows: &mut Vec<String>) -> Vec<TradePoint> {
         .iter()
         .map(|&best| MatchSettings { paths: 3000, best, ..Default::default() })
         .collect();
-    matching_sweep(rows, "best", &sets, |s| s.best)
+    matching_sweep(rows, "best", &sets, |s| s.best.to_string())
+}
+
+/// Against what a cell takes over the best paths, with and without the window means kept
+/// (3000 paths, best 50).
+fn estimator(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    use xrheo_core::matching::PathStatistic;
+    let sets: Vec<MatchSettings> = [PathStatistic::Mean, PathStatistic::Median, PathStatistic::Best]
+        .into_iter()
+        .flat_map(|statistic| {
+            [false, true].map(|window_means| MatchSettings {
+                paths: 3000,
+                statistic,
+                window_means,
+                ..Default::default()
+            })
+        })
+        .collect();
+    matching_sweep(rows, "estimator", &sets, |s| {
+        format!("{:?}{}", s.statistic, if s.window_means { " + window means" } else { "" }).to_lowercase()
+    })
 }
 
 /// RMS director-angle error (degrees) of rice turning 2°/mm against the patch size, T̄ over
@@ -290,6 +310,12 @@ fn main() {
             model(&mut rows),
         ),
         ("best", "Matching: best paths averaged (3000 paths, ch. 3 at 45°)", "RMS(w) / U_max", best_k(&mut rows)),
+        (
+            "estimator",
+            "Matching: a cell's statistic over the best paths, window means kept or not (3000 paths, ch. 3 at 45°)",
+            "RMS(w) / U_max",
+            estimator(&mut rows),
+        ),
         (
             "fabric",
             "Fabric: patch size (rice, director turning 2°/mm, 16 frames)",
