@@ -259,8 +259,7 @@ impl fmt::Display for Warning {
                     if *count > first.len() { format!(" and {} more", count - first.len()) } else { String::new() };
                 write!(
                     f,
-                    "{count} of {determined} patches show no order beyond their own sampling noise (p > {}), at [row, column] {}{more}: the grains there are not aligned, or too few frames or too small {patch} px patches to tell; average more frames or enlarge the patch (`fabric.patch`)",
-                    crate::fabric::WITHIN_NOISE,
+                    "{count} of {determined} patches show no order beyond their own sampling noise (p > 0.01), at [row, column] {}{more}: the grains there are not aligned, or too few frames or too small {patch} px patches to tell; average more frames or enlarge the patch (`fabric.patch`)",
                     named.join(", ")
                 )
             }

@@ -98,10 +98,7 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<FabricField> {
             set.patch,
             s.mean_order
         );
-        let mut noise = ndarray::Array2::from_elem(order.dim(), false);
-        for &[r, c] in &s.within_noise {
-            noise[[r, c]] = true;
-        }
+        let noise = field.order_p_value().mapv(|p| p > xrheo_core::fabric::WITHIN_NOISE);
         io::picture::fabric_png(png, &caption, &field.angle(), &order, &noise, top.max(0.1))?;
     }
     p.say(&format!(
