@@ -27,6 +27,8 @@ enum Command {
     Project(cmd::project::Args),
     /// Displacement PDFs per interrogation window from radiograph stacks.
     Deconvolve(cmd::deconvolve::Args),
+    /// Join the PDFs files of a sharded deconvolution into the one `match` reads.
+    Merge(cmd::merge::Args),
     /// Match the PDFs of orthogonal views into a 3-D velocity field.
     Match(cmd::matching::Args),
     /// Orientation and order fields of the grains from a radiograph stack.
@@ -77,6 +79,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Project(a) => cmd::project::run(&a, &p),
         Command::Deconvolve(a) => cmd::deconvolve::run(&a, &p),
+        Command::Merge(a) => cmd::merge::run(&a, &p),
         Command::Match(a) => cmd::matching::run(&a, &p),
         Command::Fabric(a) => cmd::fabric::run(&a, &p),
         Command::CoarseGrain(a) => cmd::coarse::run(&a, &p),

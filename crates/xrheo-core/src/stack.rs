@@ -301,6 +301,10 @@ fn highpass_power(img: ArrayView2<f32>, g: impl Fn(f32) -> f64 + Sync) -> f64 {
             }
             p
         })
+        .collect::<Vec<f64>>()
+        .iter()
+        // Summed in row order: a parallel reduction's order, and so its last bits, would
+        // change from run to run, and the shards of one run must choose alike.
         .sum()
 }
 

@@ -180,6 +180,9 @@ pub enum Warning {
         first: Vec<[usize; 2]>,
         /// Patch size, pixels.
         patch: usize,
+        /// The chance of showing that order from noise alone above which a patch is
+        /// within noise.
+        level: f64,
     },
 }
 
@@ -253,13 +256,13 @@ impl fmt::Display for Warning {
                 f,
                 "{frames} frame: the order's and director's error bars come from the spectrum's own statistics, which only the scatter between frames can check; on grain textures they under-state the error (docs/results.md, Fabric), so the debiased order reads high and the significance too strong; average at least two frames"
             ),
-            Warning::OrderWithinNoise { count, determined, first, patch } => {
+            Warning::OrderWithinNoise { count, determined, first, patch, level } => {
                 let named: Vec<String> = first.iter().map(|[r, c]| format!("({r}, {c})")).collect();
                 let more =
                     if *count > first.len() { format!(" and {} more", count - first.len()) } else { String::new() };
                 write!(
                     f,
-                    "{count} of {determined} patches show no order beyond their own sampling noise (p > 0.01), at [row, column] {}{more}: the grains there are not aligned, or too few frames or too small {patch} px patches to tell; average more frames or enlarge the patch (`fabric.patch`)",
+                    "{count} of {determined} patches show no order beyond their own sampling noise (p > {level}), at [row, column] {}{more}: the grains there are not aligned, or too few frames or too small {patch} px patches to tell; average more frames or enlarge the patch (`fabric.patch`)",
                     named.join(", ")
                 )
             }

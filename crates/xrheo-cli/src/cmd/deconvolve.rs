@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::deconvolve::{DeconvolveSettings, Support};
 use xrheo_core::io::{self, StackLocation, config};
-use xrheo_core::pipeline::velocimetry::{Stage, ViewDeconvolution, deconvolve_view};
+use xrheo_core::pipeline::table::ViewTable;
+use xrheo_core::pipeline::velocimetry::{Stage, ViewDeconvolution, deconvolve_shard};
 use xrheo_core::stack::{AUTO_MEAN_KEEPS, Normalisation, NormalisationChoice};
 
 /// Arguments of `xrheo deconvolve`.
@@ -65,9 +66,25 @@ pub struct Args {
     /// Only these views (comma-separated names).
     #[arg(long, value_delimiter = ',')]
     pub views: Option<Vec<String>>,
+    /// One shard of the run, `K/N` (K from 1 to N): the K-th of N equal runs of each view's
+    /// windows, for a cluster's job array. The output holds those windows only (no
+    /// `<view>.vti`); `xrheo merge` joins the shards into the file `xrheo match` reads.
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<(usize, usize)>,
     /// Print a JSON summary on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `K/N` with 1 ≤ K ≤ N.
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("`{s}`: expected K/N with 1 <= K <= N, e.g. 2/8");
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let (k, n): (usize, usize) = (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    if k == 0 || k > n {
+        return Err(bad());
+    }
+    Ok((k, n))
 }
 
 /// Working settings from the file and the flags (flags win).
@@ -155,6 +172,8 @@ pub struct Job<'a> {
     pub deconvolution: DeconvolveSettings,
     /// Frames between the images of a pair.
     pub lag: usize,
+    /// One shard `(K, N)` of each view's windows, or all of them.
+    pub shard: Option<(usize, usize)>,
 }
 
 /// Runs the command.
@@ -169,6 +188,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         correlation,
         deconvolution,
         lag,
+        shard: a.shard,
     };
     let (_, summary) = execute(&job, p)?;
     if a.json {
@@ -206,7 +226,20 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             b.set_length(t as u64);
             b.set_position(d as u64);
         };
-        let vd = deconvolve_view(src.as_mut(), view, &exp.grid, exp.time.dt, lag, corr, dec, &cb)?;
+        let part = match job.shard {
+            None => None,
+            Some((k, of)) => {
+                let n = xrheo_core::correlate::grid_windows(view, &exp.grid, corr.window)?.len();
+                if of > n {
+                    return Err(super::UsageError(format!(
+                        "--shard {k}/{of}: view `{name}` has {n} windows, fewer than {of} shards"
+                    ))
+                    .into());
+                }
+                Some((k - 1) * n / of..k * n / of)
+            }
+        };
+        let vd = deconvolve_shard(src.as_mut(), view, &exp.grid, exp.time.dt, lag, corr, dec, part, &cb)?;
         bars.iter().for_each(|b| b.finish_and_clear());
         crate::advice::print(&vd.warnings);
         let usable = vd.pdfs.pdfs.iter().filter(|p| p.is_some()).count();
@@ -219,6 +252,9 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             Some((_, g)) if !sampling.is_empty() => format!("{sampling}, blocks' growth {g:.2}×"),
             _ => sampling,
         };
+        if let (Some((k, of)), Some([a, b])) = (job.shard, vd.shard) {
+            p.say(&format!("view {name}: shard {k}/{of}, windows {a}..{b} of {}", vd.pdfs.windows.len()));
+        }
         p.say(&format!("view {name}: {}", describe(&vd.normalisation)));
         if let (s, Some(d)) = vd.shift {
             p.say(&format!("view {name}: shift range ±{s} px (auto: the first pair's correlation peaks reach {d} px)"));
@@ -245,17 +281,30 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "max_shift": vd.shift.0,
             "shift_reach": vd.shift.1,
             "warnings": crate::advice::json(&vd.warnings),
+            "shard": vd.shard,
         }));
         done.push(vd);
     }
-    io::pdfs::write_pdfs(job.out, exp, &done)?;
-    let dir = job.out.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    for vd in &done {
+    let tables: Vec<ViewTable> = done.iter().map(ViewTable::from).collect();
+    let settings = io::pdfs::RunSettings { correlation: job.correlation, deconvolution: job.deconvolution, lag };
+    io::pdfs::write_pdfs(job.out, exp, &settings, &tables)?;
+    if job.shard.is_some() {
+        p.say(&format!("wrote {} (one shard: `xrheo merge` joins the shards)", job.out.display()));
+    } else {
+        write_view_images(job.out, exp, &tables)?;
+        p.say(&format!("wrote {} and {} view field(s)", job.out.display(), done.len()));
+    }
+    Ok((done, summary))
+}
+
+/// Writes `<view>.vti` beside the PDFs file `out` for each view.
+pub fn write_view_images(out: &Path, exp: &config::Experiment, tables: &[ViewTable]) -> anyhow::Result<()> {
+    let dir = out.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    for t in tables {
         io::vtk::write_vti(
-            &dir.join(format!("{}.vti", vd.pdfs.view.name)),
-            &xrheo_core::io::images::view_image(&exp.grid, vd),
+            &dir.join(format!("{}.vti", t.pdfs.view.name)),
+            &xrheo_core::io::images::view_image(&exp.grid, t),
         )?;
     }
-    p.say(&format!("wrote {} and {} view field(s)", job.out.display(), done.len()));
-    Ok((done, summary))
+    Ok(())
 }

@@ -193,6 +193,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         correlation: corr,
         deconvolution: exp.deconvolution.unwrap_or_default(),
         lag: exp.time.lag,
+        shard: None,
     };
     let t0 = Instant::now();
     let (dec, _) = deconvolve::execute(&job, p)?;

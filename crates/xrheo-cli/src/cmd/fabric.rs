@@ -98,7 +98,8 @@ pub fn execute(a: &Args, p: &Progress) -> anyhow::Result<FabricField> {
             set.patch,
             s.mean_order
         );
-        let noise = field.order_p_value().mapv(|p| p > xrheo_core::fabric::WITHIN_NOISE);
+        let mut noise = ndarray::Array2::from_elem(order.dim(), false);
+        s.within_noise.iter().for_each(|&[r, c]| noise[[r, c]] = true);
         io::picture::fabric_png(png, &caption, &field.angle(), &order, &noise, top.max(0.1))?;
     }
     p.say(&format!(

@@ -7,6 +7,7 @@ pub mod deconvolve;
 pub mod demo;
 pub mod fabric;
 pub mod matching;
+pub mod merge;
 pub mod profile;
 pub mod project;
 

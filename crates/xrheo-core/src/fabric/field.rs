@@ -90,6 +90,7 @@ impl FabricSummary {
                 determined: self.patches - self.undetermined,
                 first: self.within_noise.iter().take(8).copied().collect(),
                 patch,
+                level: super::WITHIN_NOISE,
             });
         }
         out

@@ -9,13 +9,13 @@ use crate::fabric::FabricField;
 use crate::field::{DataArray, ImageData, field_image};
 use crate::geom::{Grid, View};
 use crate::io::config::SceneFile;
-use crate::pipeline::velocimetry::ViewDeconvolution;
+use crate::pipeline::table::ViewTable;
 use crate::rheography::Reconstruction;
 use crate::synthetic::truth_field;
 use std::collections::HashMap;
 
 /// The per-view `.vti`: the window grid as a plane in lab coordinates.
-pub fn view_image(g: &Grid, vd: &ViewDeconvolution) -> ImageData {
+pub fn view_image(g: &Grid, vd: &ViewTable) -> ImageData {
     let v = &vd.pdfs.view;
     let sp = g.spacing();
     let (ca, ra) = (v.columns.axis().map_or(0, |a| a.index()), v.rows.axis().map_or(1, |a| a.index()));
@@ -38,10 +38,12 @@ pub fn view_image(g: &Grid, vd: &ViewDeconvolution) -> ImageData {
                 mean.extend(m);
                 std.extend(s);
                 quality.push(w.map_or(f64::NAN, |w| vd.quality[w]));
-                let se = w.zip(pdf).and_then(|(w, p)| vd.sampling_error[w].map(|e| p.velocity_spread(e)));
+                let se = w
+                    .zip(pdf)
+                    .and_then(|(w, p)| vd.pdfs.mean_errors.get(w).copied().flatten().map(|e| p.velocity_spread(e)));
                 sampling.extend(se.unwrap_or([f64::NAN; 3]));
                 noise.push(w.map_or(f64::NAN, |w| vd.pixel_noise[w]));
-                let model = w.zip(pdf).and_then(|(w, _)| vd.results[w].as_ref()).map(|r| r.model);
+                let model = w.zip(pdf).and_then(|(w, _)| vd.models[w]);
                 rigid.push(model.map_or(f64::NAN, |m| if m == Model::Rigid { 1.0 } else { 0.0 }));
             }
         }

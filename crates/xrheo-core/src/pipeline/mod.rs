@@ -4,4 +4,5 @@
 //! experiments) without any file format or terminal concern.
 
 pub mod project;
+pub mod table;
 pub mod velocimetry;

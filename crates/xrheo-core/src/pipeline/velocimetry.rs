@@ -38,6 +38,8 @@ pub enum Flag {
     LowQuality,
     /// The solver did not converge.
     NotConverged,
+    /// Left to another shard of the run ([`deconvolve_shard`]).
+    OtherShard,
 }
 
 /// One view deconvolved.
@@ -84,6 +86,10 @@ pub struct ViewDeconvolution {
     pub shift: (usize, Option<usize>),
     /// Seconds spent normalising (the temporal-mean pass), correlating, deconvolving.
     pub seconds: [f64; 3],
+    /// The windows `start..end` this run solved when it is a shard of a larger one
+    /// ([`deconvolve_shard`]); `None` when it solved them all.
+    #[serde(default)]
+    pub shard: Option<[usize; 2]>,
 }
 
 impl ViewDeconvolution {
@@ -144,6 +150,36 @@ pub fn deconvolve_view(
     dec: &DeconvolveSettings,
     progress: &(dyn Fn(Stage, usize, usize) + Sync),
 ) -> Result<ViewDeconvolution> {
+    deconvolve_shard(src, view, grid, dt, lag, corr, dec, None, progress)
+}
+
+/// [`deconvolve_view`] for the windows `shard = start..end` of the view only (in the
+/// order of [`grid_windows`]); the others are flagged [`Flag::OtherShard`].
+///
+/// Why: a grid of thousands of windows, or many experiments, runs as a cluster's job array,
+/// one shard a task, joined afterwards ([`crate::io::pdfs::merge_pdfs`]). What a window's
+/// PDF depends on beyond its own pixels is computed from the whole view in every shard
+/// alike — the temporal mean and the normalisation chosen from it, the shift range from
+/// the first pair's peaks over all windows, the correlation plan sized by the largest
+/// window — so a window's PDF is the same bit for bit whichever shard solves it. Only the
+/// view's blocking growth (an RMS over its windows, [`blocking`]) needs every window; the
+/// join recomputes it and the sampling errors it scales.
+///
+/// # Errors
+/// As [`deconvolve_view`]; [`crate::Error::Invalid`] for an empty shard or one past the
+/// view's windows.
+#[allow(clippy::too_many_arguments)]
+pub fn deconvolve_shard(
+    src: &mut dyn FrameSource,
+    view: &View,
+    grid: &Grid,
+    dt: f64,
+    lag: usize,
+    corr: &CorrelationSettings,
+    dec: &DeconvolveSettings,
+    shard: Option<std::ops::Range<usize>>,
+    progress: &(dyn Fn(Stage, usize, usize) + Sync),
+) -> Result<ViewDeconvolution> {
     corr.validate()?;
     dec.validate()?;
     let shape = src.shape();
@@ -158,6 +194,30 @@ pub fn deconvolve_view(
         });
     }
     let windows = grid_windows(view, grid, corr.window)?;
+    let part = match shard {
+        Some(r) if r.start >= r.end || r.end > windows.len() => {
+            return Err(crate::Error::invalid(
+                "shard",
+                format!("windows {}..{} of view `{}`, which has {} windows", r.start, r.end, view.name, windows.len()),
+            ));
+        }
+        Some(r) => r,
+        None => 0..windows.len(),
+    };
+    let mine = |i: usize| part.contains(&i);
+    // The other shards' windows are left out of the correlation, not out of the list: the
+    // plan is sized from every window.
+    let active: Vec<_> = windows
+        .iter()
+        .enumerate()
+        .map(|(i, w)| {
+            let mut w = w.clone();
+            if !mine(i) {
+                w.excluded = Some("in another shard".into());
+            }
+            w
+        })
+        .collect();
     crate::correlate::pair_starts(src.len(), lag, corr.pairs)
         .map_err(|e| crate::Error::invalid("pairs", format!("{}: {e}", src.name())))?;
     let t0 = std::time::Instant::now();
@@ -172,12 +232,12 @@ pub fn deconvolve_view(
         ..*dec
     };
     let corr = &CorrelationSettings { max_shift: Some(shift), ..*corr };
-    let corrs = correlate_stack(&mut norm, &windows, corr, lag, &|d, t| progress(Stage::Correlate, d, t))?;
+    let corrs = correlate_stack(&mut norm, &active, corr, lag, &|d, t| progress(Stage::Correlate, d, t))?;
     let t2 = std::time::Instant::now();
     let n = windows.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let estimate = corr.sampling_error;
-    let solved: Vec<(Option<Deconvolution>, Option<MeanError>)> = windows
+    let solved: Vec<(Option<Deconvolution>, Option<MeanError>)> = active
         .par_iter()
         .zip(corrs.par_iter())
         .map(|(w, c)| {
@@ -194,30 +254,24 @@ pub fn deconvolve_view(
                 }
                 _ => None,
             };
-            progress(Stage::Deconvolve, done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, n);
+            progress(Stage::Deconvolve, done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, part.len());
             (r, error)
         })
         .collect();
     let (results, mean_errors): (Vec<_>, Vec<_>) = solved.into_iter().unzip();
-    let blocking = blocking(&mean_errors, &results);
-    let growth = blocking.as_ref().map_or(1.0, |b| b.1);
-    let sampling_error: Vec<Option<[f64; 2]>> = mean_errors
-        .iter()
-        .map(|e| {
-            e.as_ref().map(|e| {
-                let b = e.blocks.first().copied().unwrap_or([0.0; 2]);
-                std::array::from_fn(|k| e.residual[k].max(growth * b[k]))
-            })
-        })
-        .collect();
+    let supports: Vec<Option<[usize; 2]>> = results.iter().map(|r| r.as_ref().map(|r| r.support)).collect();
+    let blocking = blocking(&mean_errors, &supports);
+    let sampling_error = sampling_errors(&mean_errors, blocking.as_ref().map_or(1.0, |b| b.1));
     let t3 = std::time::Instant::now();
     let (cu, ru) = view.in_plane();
     let mut flags = Vec::with_capacity(n);
     let mut pdfs = Vec::with_capacity(n);
     let mut edge = Vec::with_capacity(n);
     let mut edge_tail = Vec::with_capacity(n);
-    for ((w, c), r) in windows.iter().zip(&corrs).zip(&results) {
-        let flag = if w.excluded.is_some() {
+    for (i, ((w, c), r)) in windows.iter().zip(&corrs).zip(&results).enumerate() {
+        let flag = if !mine(i) {
+            Some(Flag::OtherShard)
+        } else if w.excluded.is_some() {
             Some(Flag::OutsideImage)
         } else if c.pairs == 0 {
             Some(Flag::Flat)
@@ -302,6 +356,7 @@ pub fn deconvolve_view(
         normalisation,
         shift: (shift, reach),
         seconds: [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64()],
+        shard: (part.len() < n).then_some([part.start, part.end]),
     };
     if let Some((_, growth)) = vd.blocking.as_ref()
         && *growth > BLOCK_GROWTH
@@ -330,18 +385,19 @@ pub fn deconvolve_view(
     Ok(vd)
 }
 
-/// [`ViewDeconvolution::blocking`] from the windows' estimates: per block length, the RMS
-/// over the windows and their axes with a support wider than one pixel.
-fn blocking(errors: &[Option<MeanError>], results: &[Option<Deconvolution>]) -> Option<(Vec<f64>, f64)> {
+/// [`ViewDeconvolution::blocking`] from the windows' estimates and their supports (half
+/// widths along rows, columns): per block length, the RMS over the windows and their axes
+/// with a support wider than one pixel.
+pub fn blocking(errors: &[Option<MeanError>], supports: &[Option<[usize; 2]>]) -> Option<(Vec<f64>, f64)> {
     let levels = errors.iter().flatten().map(|e| e.blocks.len()).max().filter(|&l| l > 0)?;
     let rms: Vec<f64> = (0..levels)
         .map(|l| {
             let (mut sum, mut n) = (0.0, 0usize);
-            for (e, r) in errors.iter().zip(results) {
-                if let (Some(e), Some(r)) = (e, r)
+            for (e, m) in errors.iter().zip(supports) {
+                if let (Some(e), Some(m)) = (e, m)
                     && let Some(b) = e.blocks.get(l)
                 {
-                    for (v, _) in b.iter().zip(r.support).filter(|&(_, m)| m > 0) {
+                    for (v, _) in b.iter().zip(m).filter(|&(_, &m)| m > 0) {
                         sum += v * v;
                         n += 1;
                     }
@@ -352,4 +408,19 @@ fn blocking(errors: &[Option<MeanError>], results: &[Option<Deconvolution>]) -> 
         .collect();
     let growth = if rms[0] > 0.0 { rms.iter().fold(1.0f64, |g, &v| g.max(v / rms[0])) } else { 1.0 };
     Some((rms, growth))
+}
+
+/// [`ViewDeconvolution::sampling_error`] from the windows' estimates and the view's
+/// blocking `growth`: per axis the larger of the residual's error and the shortest blocks'
+/// error times the growth.
+pub fn sampling_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<[f64; 2]>> {
+    errors
+        .iter()
+        .map(|e| {
+            e.as_ref().map(|e| {
+                let b = e.blocks.first().copied().unwrap_or([0.0; 2]);
+                std::array::from_fn(|k| e.residual[k].max(growth * b[k]))
+            })
+        })
+        .collect()
 }
