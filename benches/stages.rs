@@ -42,6 +42,9 @@ fn detector(ps: f64) -> View {
         columns: "+Y".parse().unwrap(),
         rows: "-Z".parse().unwrap(),
         pixel_size: ps,
+        source_distance: None,
+        detector_distance: None,
+        centre: None,
         origin: [0.0, 1535.0 * ps],
         size: [1536, 1920],
     }

@@ -43,6 +43,9 @@ fn view(beam: &str, cols: &str, rows: &str, ps: f64, n: usize, origin: [f64; 2])
         columns: cols.parse().unwrap(),
         rows: rows.parse().unwrap(),
         pixel_size: ps,
+        source_distance: None,
+        detector_distance: None,
+        centre: None,
         origin,
         size: [n, n],
     }

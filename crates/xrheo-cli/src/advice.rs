@@ -18,6 +18,7 @@ pub fn flags(w: &Warning) -> Option<String> {
         | Warning::EdgeTail { .. }
         | Warning::SharedConfiguration { .. }
         | Warning::NonUnique { .. }
+        | Warning::ParallelAnalysis { .. }
         | Warning::FlatPatches { .. } => return None,
         Warning::UncheckedFabricErrors { .. } => "--frames (two or more)".into(),
     })

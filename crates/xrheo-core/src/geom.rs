@@ -165,7 +165,8 @@ impl Direction {
     }
 }
 
-/// A parallel-beam detector: beam direction, image axes, pixel size, origin and size.
+/// A detector: beam direction, image axes, pixel size, origin and size; parallel rays, or
+/// rays from a point source (cone beam) where `source_distance` is given.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct View {
@@ -186,6 +187,32 @@ pub struct View {
     pub origin: [f64; 2],
     /// `[rows, columns]` in pixels.
     pub size: [usize; 2],
+    /// A point source (cone beam): its distance to the centre plane (the plane through
+    /// [`View::centre`] perpendicular to the beam), measured along the beam. `pixel_size`
+    /// and `origin` are then given in that plane (a detector pixel over the plane's
+    /// magnification), so a parallel-beam file stays valid and is the limit of both
+    /// distances going to infinity. `None`: parallel rays.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source_distance: Option<f64>,
+    /// A point source: its distance to the detector (for checks and the detector's own
+    /// pixel pitch, `pixel_size · detector_distance / source_distance`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detector_distance: Option<f64>,
+    /// A point source: the lab point its central ray passes through; scene and experiment
+    /// files fill in the grid centre where it is left out.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub centre: Option<[f64; 3]>,
+}
+
+/// The point source of a cone-beam view, in lab coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointSource {
+    /// The source.
+    pub source: Vector3<f64>,
+    /// The point of the central ray in the centre plane ([`View::centre`]).
+    pub centre: Vector3<f64>,
+    /// Source to the centre plane along the beam.
+    pub distance: f64,
 }
 
 impl View {
@@ -221,6 +248,9 @@ impl View {
             pixel_size,
             origin: [centre[ca] - half * columns.sign(), centre[ra] - half * rows.sign()],
             size: [n, n],
+            source_distance: None,
+            detector_distance: None,
+            centre: None,
         };
         v.validate()?;
         Ok(v)
@@ -254,7 +284,87 @@ impl View {
                 ));
             }
         }
-        Ok(())
+        self.validate_source()
+    }
+
+    /// A point source needs both distances, finite, the detector beyond the centre plane,
+    /// and the centre its central ray passes through.
+    fn validate_source(&self) -> Result<()> {
+        let ctx = || format!("view `{}`", self.name);
+        match (self.source_distance, self.detector_distance) {
+            (None, None) => Ok(()),
+            (Some(s), Some(d)) => {
+                if !(s.is_finite() && s > 0.0 && d.is_finite() && d > s) {
+                    return Err(Error::config(
+                        ctx(),
+                        format!(
+                            "source_distance {s} and detector_distance {d}: expected 0 < source_distance < \
+                             detector_distance (the detector behind the sample, both from the source)"
+                        ),
+                    ));
+                }
+                match self.centre {
+                    Some(c) if c.iter().all(|v| v.is_finite()) => Ok(()),
+                    _ => Err(Error::config(
+                        ctx(),
+                        "a point-source view needs `centre`, the finite lab point its central ray passes \
+                         through (scene and experiment files fill in the grid centre)",
+                    )),
+                }
+            }
+            _ => Err(Error::config(
+                ctx(),
+                "a point-source view gives both source_distance and detector_distance (or neither, for \
+                 parallel rays)",
+            )),
+        }
+    }
+
+    /// The point source, for a cone-beam view.
+    pub fn point_source(&self) -> Option<PointSource> {
+        let (s, c) = (self.source_distance?, self.centre?);
+        let centre = Vector3::from(c);
+        Some(PointSource { source: centre - self.beam_unit() * s, centre, distance: s })
+    }
+
+    /// The magnification of the centre plane's scale at a lab point, `s / (s + d)` with `d`
+    /// the point's depth beyond the centre plane along the beam (DESIGN.md, "A
+    /// point-source (cone-beam) view"): above 1 nearer the source. 1 for parallel rays.
+    pub fn magnification(&self, p: &Vector3<f64>) -> f64 {
+        self.point_source().map_or(1.0, |ps| ps.distance / (p - ps.source).dot(&self.beam_unit()))
+    }
+
+    /// Continuous pixel coordinates `(row, column)` where the ray through a lab point meets
+    /// the image: along the beam for parallel rays ([`View::to_pixel`]), from the source
+    /// for a point source, whose image of a point at depth `d` lies `s / (s + d)` times
+    /// its lateral offset from the central ray away from it.
+    pub fn project_point(&self, p: &Vector3<f64>) -> (f64, f64) {
+        match self.point_source() {
+            None => self.to_pixel(p),
+            Some(ps) => {
+                let b = self.beam_unit();
+                let off = p - ps.centre;
+                let lateral = off - b * off.dot(&b);
+                self.to_pixel(&(ps.centre + lateral * self.magnification(p)))
+            }
+        }
+    }
+
+    /// The ray through the centre of pixel `(row, column)` as a point on it and its
+    /// direction: from the source through the pixel's point in the centre plane for a
+    /// point source, along the beam through the pixel's point for parallel rays. The point
+    /// is the one in the centre plane, near the sample, so that a far source loses no
+    /// precision to cancellation.
+    pub fn ray(&self, row: f64, col: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let b = self.beam_unit();
+        let q = self.to_lab(row, col);
+        match self.point_source() {
+            None => (q, b),
+            Some(ps) => {
+                let q = q + b * (ps.centre - q).dot(&b);
+                (q, q - ps.source)
+            }
+        }
     }
 
     fn dir(&self, which: &str) -> Direction {
@@ -419,6 +529,9 @@ mod tests {
             columns: "+Y".parse().unwrap(),
             rows: "-Z".parse().unwrap(),
             pixel_size: 0.1,
+            source_distance: None,
+            detector_distance: None,
+            centre: None,
             origin: [-50.0, 100.0],
             size: [1000, 1000],
         }

@@ -150,6 +150,18 @@ pub enum Warning {
         /// Pairs that 1/√pairs asks for to reach `level`.
         needed: f64,
     },
+    /// A point-source view analysed with parallel rays where its magnification varies
+    /// across the sample by more than `level`.
+    ParallelAnalysis {
+        /// The view.
+        view: String,
+        /// Magnification at the grid's far side (from the source).
+        low: f64,
+        /// Magnification at the grid's near side.
+        high: f64,
+        /// The spread `high − low` warned above.
+        level: f64,
+    },
     /// Slices of a matched component whose placement is not unique (high path spread).
     NonUnique {
         /// Component 0, 1, 2 = u, v, w.
@@ -239,6 +251,11 @@ impl fmt::Display for Warning {
             Warning::SamplingError { view, rms, windows, pairs, level, needed } => write!(
                 f,
                 "view {view}: the per-window mean displacements carry a sampling error of about {rms:.2} px per lag (RMS over {windows} windows, from the fit's residual and from blocks of the {pairs} pairs): the sampled cross terms between grains, which averaging over decorrelated pairs lowers as 1/√pairs — about {needed} pairs (`correlation.pairs`) for {level} px, spread over a stack long enough for the grains to rearrange between them (pairs that share a configuration do not count); larger windows or finer pixels help too"
+            ),
+            Warning::ParallelAnalysis { view, low, high, level } => write!(
+                f,
+                "view {view}: its point source magnifies the sample by {low:.3} on the far side to {high:.3} on the near side (a spread above {level}), but velocimetry takes rays as parallel at the centre plane's scale (`pixel_size`): displacements read up to {:.1} % off with depth, and cells off the central ray are placed where the centre plane sees them; the velocities carry that error (a source farther away, `source_distance`, lowers it)",
+                100.0 * (high - 1.0).max(1.0 - low)
             ),
             Warning::NonUnique { component, slices } => {
                 let s: Vec<String> = slices.iter().map(|s| s.to_string()).collect();

@@ -14,6 +14,7 @@ use crate::error::{Error, Result};
 use crate::geom::{Grid, Mask, View};
 use crate::project::ProjectionSettings;
 use crate::synthetic::SceneSpec;
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -111,7 +112,45 @@ impl Experiment {
             if self.views[..i].iter().any(|w| w.name == v.name) {
                 return Err(Error::config(format!("views[{i}].name"), format!("duplicate view name `{}`", v.name)));
             }
+            self.check_source(i, v)?;
             self.check_grid_in_view(i, v)?;
+        }
+        Ok(())
+    }
+
+    /// A point source outside the grid on the near side and the detector beyond it: every
+    /// grid corner lies between the two along the beam.
+    fn check_source(&self, i: usize, v: &View) -> Result<()> {
+        let (Some(ps), Some(det)) = (v.point_source(), v.detector_distance) else {
+            return Ok(());
+        };
+        let b = v.beam_unit();
+        let depths: Vec<f64> = (0..8)
+            .map(|k| {
+                Vector3::from([0, 1, 2].map(|a| if k >> a & 1 == 1 { self.grid.upper[a] } else { self.grid.lower[a] }))
+            })
+            .map(|c| (c - ps.source).dot(&b))
+            .collect();
+        let (near, far) = depths.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(n, f), &d| (n.min(d), f.max(d)));
+        let ctx = || format!("views[{i}] `{}`", v.name);
+        if near <= 0.0 {
+            return Err(Error::config(
+                ctx(),
+                format!(
+                    "the source, source_distance {} before the centre, lies inside or beyond the grid (its nearest \
+                     corner {near:.2} from the source along the beam): expected the source outside the grid",
+                    ps.distance
+                ),
+            ));
+        }
+        if far >= det {
+            return Err(Error::config(
+                ctx(),
+                format!(
+                    "detector_distance {det} is within the grid (its farthest corner {far:.2} from the source along \
+                     the beam): expected the detector behind the sample"
+                ),
+            ));
         }
         Ok(())
     }
@@ -125,7 +164,7 @@ impl Experiment {
         for corner in 0..8 {
             let idx = [0, 1, 2].map(|a| if corner >> a & 1 == 1 { n[a].saturating_sub(1) } else { 0 });
             let p = self.grid.center(idx);
-            let (r, c) = v.to_pixel(&p);
+            let (r, c) = v.project_point(&p);
             let inside = |x: f64, len: usize| (-0.5..=len as f64 - 0.5).contains(&x);
             if !(inside(r, nr) && inside(c, nc)) {
                 return Err(Error::config(
@@ -228,7 +267,8 @@ pub fn read_grid_experiment(path: &Path) -> Result<Experiment> {
 
 fn read_experiment_with(path: &Path, validate: fn(&Experiment) -> Result<()>) -> Result<Experiment> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let e: Experiment = parse_toml(&text, path)?;
+    let mut e: Experiment = parse_toml(&text, path)?;
+    fill_centres(&mut e.views, &e.grid);
     validate(&e).map_err(|err| Error::file(path, err.to_string()))?;
     Ok(e)
 }
@@ -239,9 +279,19 @@ fn read_experiment_with(path: &Path, validate: fn(&Experiment) -> Result<()>) ->
 /// [`Error::Io`], [`Error::File`] or [`Error::Config`].
 pub fn read_scene(path: &Path) -> Result<SceneFile> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let s: SceneFile = parse_toml(&text, path)?;
+    let mut s: SceneFile = parse_toml(&text, path)?;
+    fill_centres(&mut s.views, &s.grid);
     s.validate().map_err(|err| Error::file(path, err.to_string()))?;
     Ok(s)
+}
+
+/// A point-source view's central ray passes through the grid centre unless the file says
+/// otherwise ([`View::centre`]).
+pub fn fill_centres(views: &mut [View], grid: &Grid) {
+    let c: [f64; 3] = std::array::from_fn(|a| 0.5 * (grid.lower[a] + grid.upper[a]));
+    for v in views.iter_mut().filter(|v| v.source_distance.is_some() && v.centre.is_none()) {
+        v.centre = Some(c);
+    }
 }
 
 /// Writes a value as TOML (atomic).

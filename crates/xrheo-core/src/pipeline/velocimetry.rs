@@ -27,6 +27,24 @@ pub const BLOCK_GROWTH: f64 = 1.5;
 /// so: the means are then not good to a tenth of a pixel.
 pub const SAMPLING_WARNING: f64 = 0.1;
 
+/// Spread of a point-source view's magnification across the grid above which a parallel-ray
+/// analysis of it is warned about ([`Warning::ParallelAnalysis`]): 1 %, the size of the
+/// matching's own loss on a rigid rotation.
+pub const CONE_WARNING: f64 = 0.01;
+
+/// The magnifications of a point-source view at the grid's far and near sides.
+pub fn magnification_range(view: &View, grid: &Grid) -> Option<(f64, f64)> {
+    view.point_source()?;
+    let corners = (0..8).map(|k| {
+        nalgebra::Vector3::from(std::array::from_fn(|a| if k >> a & 1 == 1 { grid.upper[a] } else { grid.lower[a] }))
+    });
+    Some(
+        corners
+            .map(|c| view.magnification(&c))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), m| (lo.min(m), hi.max(m))),
+    )
+}
+
 /// Why a window has no usable PDF.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Flag {
@@ -339,6 +357,11 @@ pub fn deconvolve_shard(
     let w = list(&|i| edge_tail[i]);
     if !w.is_empty() {
         warnings.push(Warning::EdgeTail { view: vname(), windows: w, edge_mass: dec.edge_mass, pile_up: PILE_UP });
+    }
+    if let Some((low, high)) = magnification_range(view, grid)
+        && high - low > CONE_WARNING
+    {
+        warnings.push(Warning::ParallelAnalysis { view: vname(), low, high, level: CONE_WARNING });
     }
     let mut vd = ViewDeconvolution {
         pdfs: ViewPdfs { view: view.clone(), windows, pdfs, mean_errors: sampling_error.clone() },

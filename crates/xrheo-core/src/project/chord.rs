@@ -106,7 +106,32 @@ pub(super) fn footprint(p: &Particle, view: &View) -> Footprint {
     let ps = view.pixel_size;
     let span =
         |centre: f64, ext: f64| ((centre - ext / ps - 0.5).floor() as isize, (centre + ext / ps + 0.5).ceil() as isize);
-    Footprint { rc, cc, rows: span(rc, ext_r), cols: span(cc, ext_c), mu: p.mu, chord }
+    match view.point_source() {
+        None => Footprint { rc, cc, rows: span(rc, ext_r), cols: span(cc, ext_c), mu: p.mu, chord },
+        Some(src) => {
+            // The grain's bounding sphere (radius R) seen from the source at distance L
+            // fills a cone of half-angle α = asin(R/L); at θ off the central ray its image
+            // in the centre plane reaches at most s·(tan(θ + α) − tan θ) from the image of
+            // its centre, which bounds the box both ways.
+            let radius = p.shape.bounding_radius();
+            let rel = centre - src.source;
+            let (depth, l) = (rel.dot(&beam), rel.norm());
+            let theta = ((l * l - depth * depth).max(0.0).sqrt()).atan2(depth);
+            let alpha = if radius < l { (radius / l).asin() } else { std::f64::consts::FRAC_PI_2 };
+            let ext = if theta + alpha < 0.49 * std::f64::consts::PI {
+                src.distance * ((theta + alpha).tan() - theta.tan())
+            } else {
+                // Reaches the horizon of the centre plane: the whole image.
+                f64::INFINITY
+            };
+            let (rc, cc) = view.project_point(&centre);
+            let span = |centre: f64| {
+                let half = (ext / ps + 1.0).min(1e9);
+                ((centre - half).floor() as isize, (centre + half).ceil() as isize)
+            };
+            Footprint { rc, cc, rows: span(rc), cols: span(cc), mu: p.mu, chord }
+        }
+    }
 }
 
 /// Exact chord of the ray `x = origin + t·dir` through a particle (any shape), in length

@@ -110,4 +110,6 @@ pub fn radiograph(particles: &[Particle], view: &View, settings: &ProjectionSett
 }
 
 #[cfg(test)]
+mod cone_tests;
+#[cfg(test)]
 mod tests;

@@ -1,7 +1,7 @@
 //! The band loop that adds each particle's μ·chord to the pixels of its projected bounding box, in f64 or vectorised f32.
 
 use super::ProjectionSettings;
-use super::chord::{Chord, Footprint, footprint};
+use super::chord::{Chord, Footprint, chord, footprint};
 use crate::error::{Error, Result};
 use crate::geom::View;
 use crate::particle::Particle;
@@ -110,6 +110,7 @@ pub(super) fn project<P: Pixel>(
     let weight = 1.0 / (k * k) as f64;
     let ps = view.pixel_size;
     let inv_ps = 1.0 / ps;
+    let cone = view.point_source().is_some();
     let mut img = Array2::<P>::from_elem((nr, nc), P::ZERO);
     img.axis_chunks_iter_mut(Axis(0), BAND).into_par_iter().zip(bins.par_iter()).enumerate().for_each(
         |(b, (mut band, bin))| {
@@ -119,6 +120,25 @@ pub(super) fn project<P: Pixel>(
                 let f = &feet[i as usize];
                 let (r0, r1) = (f.rows.0.max(row0), f.rows.1.min(row0 + nrow - 1));
                 let (c0, c1) = (f.cols.0.max(0), f.cols.1.min(nc as isize - 1));
+                if cone {
+                    // Rays from the point source: each (sub-)pixel's own ray, its chord
+                    // exact for every shape ([`chord`]).
+                    let p = &particles[i as usize];
+                    for r in r0..=r1 {
+                        let mut line = band.row_mut((r - row0) as usize);
+                        for c in c0..=c1 {
+                            let mut sum = 0.0;
+                            for &orow in &offsets {
+                                for &ocol in &offsets {
+                                    let (o, d) = view.ray(r as f64 + orow, c as f64 + ocol);
+                                    sum += chord(p, o.into(), d.into());
+                                }
+                            }
+                            line[c as usize] += P::of(f.mu * sum * weight);
+                        }
+                    }
+                    continue;
+                }
                 if let (1, Chord::Sphere { r2 }, Some(px)) = (k, &f.chord, band.as_slice_mut()) {
                     // The common case in its own loop: per row only the half-width and two
                     // roundings (the band is one contiguous slice, no views, no dispatch).

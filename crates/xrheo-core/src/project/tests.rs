@@ -53,6 +53,9 @@ fn view(beam: &str, cols: &str, rows: &str, n: usize, ps: f64) -> View {
         columns: cols.parse().unwrap(),
         rows: rows.parse().unwrap(),
         pixel_size: ps,
+        source_distance: None,
+        detector_distance: None,
+        centre: None,
         origin: [0.0, 0.0],
         size: [n, n],
     };
