@@ -103,6 +103,20 @@ fn shards_that_do_not_make_one_run_are_refused_with_the_windows_named() {
     merge(&["s1.h5", "s2.h5", "s3.h5", "s2.h5"]).input_error(&["s2.h5", "windows 27..54", "also in"]);
     merge(&["s1.h5", "s2.h5", "other.h5"]).input_error(&["other.h5", "other correlation or deconvolution settings"]);
     merge(&["s1.h5", "nothing.h5"]).input_error(&["nothing.h5", "no such PDFs file"]);
+    // A shard whose per-window models do not match its windows is a damaged file.
+    std::fs::copy(ex.join("s3.h5"), ex.join("damaged.h5")).unwrap();
+    {
+        use hdf5::types::VarLenUnicode;
+        let f = hdf5::File::open_rw(ex.join("damaged.h5")).unwrap();
+        let v = f.group("views/x").unwrap();
+        let mut choices: serde_json::Value =
+            serde_json::from_str(v.attr("choices").unwrap().read_scalar::<VarLenUnicode>().unwrap().as_str()).unwrap();
+        choices["models"].as_array_mut().unwrap().pop();
+        v.delete_attr("choices").unwrap();
+        let text: VarLenUnicode = choices.to_string().parse().unwrap();
+        v.new_attr::<VarLenUnicode>().create("choices").unwrap().write_scalar(&text).unwrap();
+    }
+    merge(&["s1.h5", "s2.h5", "damaged.h5"]).input_error(&["damaged.h5", "views/x", "`models` is not a list of 81"]);
     assert!(!ex.join("m.h5").exists(), "no output from a refused merge");
     xrheo(&ex, &["match", "--experiment", "experiment.toml", "--pdfs", "s2.h5", "--out", "v.vti"]).input_error(&[
         "s2.h5",

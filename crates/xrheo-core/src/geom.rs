@@ -439,6 +439,12 @@ impl Grid {
         }
         Ok(())
     }
+    /// The eight corners of the grid's box (lab): what bounds any linear function over it.
+    pub fn corners(&self) -> impl Iterator<Item = Vector3<f64>> + '_ {
+        (0..8).map(|k| {
+            Vector3::from(std::array::from_fn(|a| if k >> a & 1 == 1 { self.upper[a] } else { self.lower[a] }))
+        })
+    }
     /// Cell size along each axis.
     pub fn spacing(&self) -> [f64; 3] {
         std::array::from_fn(|a| (self.upper[a] - self.lower[a]) / self.cells[a] as f64)

@@ -14,7 +14,6 @@ use crate::error::{Error, Result};
 use crate::geom::{Grid, Mask, View};
 use crate::project::ProjectionSettings;
 use crate::synthetic::SceneSpec;
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -125,12 +124,7 @@ impl Experiment {
             return Ok(());
         };
         let b = v.beam_unit();
-        let depths: Vec<f64> = (0..8)
-            .map(|k| {
-                Vector3::from([0, 1, 2].map(|a| if k >> a & 1 == 1 { self.grid.upper[a] } else { self.grid.lower[a] }))
-            })
-            .map(|c| (c - ps.source).dot(&b))
-            .collect();
+        let depths: Vec<f64> = self.grid.corners().map(|c| (c - ps.source).dot(&b)).collect();
         let (near, far) = depths.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(n, f), &d| (n.min(d), f.max(d)));
         let ctx = || format!("views[{i}] `{}`", v.name);
         if near <= 0.0 {

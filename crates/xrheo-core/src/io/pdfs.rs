@@ -332,7 +332,13 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
         Ok(_) => serde_json::from_str(&get_str(gv, "choices", path)?)
             .map_err(|e| Error::file(path, format!("views/{name}: choices: {e}")))?,
     };
-    let models = serde_json::from_value(choices["models"].clone()).unwrap_or_else(|_| vec![None; nw]);
+    // Older files have no `models`: none known. One of another length is a damaged file.
+    let models: Vec<Option<crate::deconvolve::Model>> = match &choices["models"] {
+        serde_json::Value::Null => vec![None; nw],
+        m => serde_json::from_value(m.clone()).ok().filter(|m: &Vec<_>| m.len() == nw).ok_or_else(|| {
+            Error::file(path, format!("views/{name}: choices: `models` is not a list of {nw} models (one a window)"))
+        })?,
+    };
     let blocking = serde_json::from_value(choices["blocking"].clone()).unwrap_or(None);
     let shift =
         (choices["max_shift"].as_u64().unwrap_or(0) as usize, choices["shift_reach"].as_u64().map(|r| r as usize));

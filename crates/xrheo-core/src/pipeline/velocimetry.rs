@@ -35,11 +35,8 @@ pub const CONE_WARNING: f64 = 0.01;
 /// The magnifications of a point-source view at the grid's far and near sides.
 pub fn magnification_range(view: &View, grid: &Grid) -> Option<(f64, f64)> {
     view.point_source()?;
-    let corners = (0..8).map(|k| {
-        nalgebra::Vector3::from(std::array::from_fn(|a| if k >> a & 1 == 1 { grid.upper[a] } else { grid.lower[a] }))
-    });
     Some(
-        corners
+        grid.corners()
             .map(|c| view.magnification(&c))
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), m| (lo.min(m), hi.max(m))),
     )
