@@ -191,6 +191,7 @@ fn bench_matching(c: &mut Criterion) {
         a: (0..n).map(|_| (0..n).map(|_| rng.random_range(-1.0..1.0)).collect()).collect(),
         b: (0..n).map(|_| (0..n).map(|_| rng.random_range(-1.0..1.0)).collect()).collect(),
         cells: (0..n).flat_map(|p| (0..n).map(move |q| (p, q))).collect(),
+        offsets: Vec::new(),
     };
     let set = MatchSettings::default();
     g.bench_function("one 21x21 slice, 5000 paths", |b| b.iter(|| black_box(match_slice(&prob, &set, 0).unwrap())));

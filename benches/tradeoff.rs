@@ -3,7 +3,7 @@
 //! `docs/tradeoff.csv` and one SVG chart per knob (`docs/tradeoff_<knob>.svg`).
 //!
 //! Knobs: projection supersampling; correlation frame pairs and window size;
-//! deconvolution solver × α, support, and the one-point model against the full PDF; matching paths, best-k and the estimator (statistic, window means); fabric patch size. Times are medians of repeats on this machine (2 cores); compare ratios within
+//! deconvolution solver × α, support, and the one-point model against the full PDF; matching paths, best-k and the estimator (statistic, window means); fabric patch size; and the matched error against a point source's distance (`docs/tradeoff_source.png`). Times are medians of repeats on this machine (2 cores); compare ratios within
 //! one run.
 
 mod common;
@@ -15,13 +15,13 @@ use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 use std::time::Instant;
 use xrheo_core::deconvolve::{DeconvolveSettings, Model, Solver, Support, deconvolve};
 use xrheo_core::geom::{Grid, View};
-use xrheo_core::io::picture::{TradePoint, tradeoff_svg};
+use xrheo_core::io::picture::{Series, TradePoint, lines_png, tradeoff_svg};
 use xrheo_core::matching::MatchSettings;
 use xrheo_core::particle::Particle;
 use xrheo_core::project::{ProjectionSettings, attenuation};
 use xrheo_core::rheography::reconstruct;
 use xrheo_core::synthetic::exact_view_pdfs;
-use xrheo_core::synthetic::{SceneSpec, truth_field};
+use xrheo_core::synthetic::{SceneSpec, point_source_errors, truth_field};
 
 fn median_time<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
     let mut ts = Vec::new();
@@ -281,6 +281,33 @@ fn correlation(rows: &mut Vec<String>, knob: &str) -> Vec<TradePoint> {
         .collect()
 }
 
+/// The matched error against a point source's distance, as a point source and read as
+/// parallel rays: rotation plus the antisymmetric flow in the 50 mm cylinder from exact
+/// PDFs (11³, three views), the source at R/s of the thesis' 70 mm sample 0.5, 1, 2 and 5 m
+/// from it, and parallel rays. Returns the chart's two series.
+fn point_source(rows: &mut Vec<String>) -> Vec<Series> {
+    let (scene, grid, views) = xrheo_core::synthetic::point_source_case().unwrap();
+    let set = MatchSettings { draws: 0, ..Default::default() };
+    let (mut modelled, mut parallel) = (Vec::new(), Vec::new());
+    for metres in [0.5, 1.0, 2.0, 5.0, f64::INFINITY] {
+        let ratio = 0.07 / metres;
+        let source = (ratio > 0.0).then(|| 50.0 / ratio);
+        let e = point_source_errors(&scene, &grid, &views, 150, source, &set).unwrap();
+        let [m, p] = e.norms();
+        rows.push(format!("matching,source {metres} m (point source),{ratio:.4},{:.6},{m:.4}", e.seconds[0]));
+        rows.push(format!("matching,source {metres} m (read as parallel),{ratio:.4},{:.6},{p:.4}", e.seconds[1]));
+        println!(
+            "point source R/s {ratio:.4} ({metres} m): |RMS|/v_max {m:.4} as a point source, {p:.4} read as parallel"
+        );
+        modelled.push((ratio, m));
+        parallel.push((ratio, p));
+    }
+    vec![
+        Series { label: "point source (motion along the beam taken out)".into(), points: modelled },
+        Series { label: "read as parallel rays".into(), points: parallel },
+    ]
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test --benches` runs it too: keep that quick.
     if std::env::args().any(|a| a == "--test") {
@@ -326,6 +353,12 @@ fn main() {
             fabric(&mut rows),
         ),
     ];
+    lines_png(
+        &docs.join("tradeoff_source.png"),
+        "Matched error against the point source's R/s (exact PDFs, 11³)",
+        &[("R/s (70 mm sample: 5, 2, 1, 0.5 m from the source)", "|RMS(u, v, w)| / v_max", &point_source(&mut rows))],
+    )
+    .unwrap();
     for (name, title, ylabel, pts) in &charts {
         tradeoff_svg(&docs.join(format!("tradeoff_{name}.svg")), title, ylabel, pts).unwrap();
         for p in pts {

@@ -83,6 +83,7 @@ proptest! {
             a: vec![vec![v; n]; n],
             b: vec![vec![v; n]; n],
             cells: (0..n).flat_map(|p| (0..n).map(move |q| (p, q))).collect(),
+        offsets: Vec::new(),
         };
         let set = MatchSettings { paths, best: paths.min(5), ..Default::default() };
         let m = match_slice(&prob, &set, 3).unwrap();

@@ -188,3 +188,30 @@ fn matching_keeps_the_rotation_its_window_means_carry() {
         assert!(o / c < 0.95, "without the window means the matching should lose: {o:.3} against {c:.3}");
     }
 }
+
+/// A point source 700 mm from the 50 mm cylinder's axis (R/s = 0.071, the thesis' 70 mm
+/// sample 1 m from its source: the near side magnified 1.077×, the far side 0.933×). Taking
+/// out the lateral shift each cell's motion along the beam gives lowers the matched error
+/// against reading the rays as parallel; what the magnification leaves (misplaced depths
+/// read at the wrong scale) keeps it above the same flow seen with parallel rays. Measured:
+/// |RMS(u, v, w)|/v_max 0.0493 (parallel rays), 0.0642 (the point source, shifts taken
+/// out), 0.0755 (read as parallel).
+#[test]
+fn point_source_views_take_out_the_shift_of_motion_along_the_beam() {
+    let (scene, grid, views) = xrheo_core::synthetic::point_source_case().unwrap();
+    let set = MatchSettings { draws: 0, ..Default::default() };
+    let errors = |s| xrheo_core::synthetic::point_source_errors(&scene, &grid, &views, 150, s, &set).unwrap();
+    let (parallel, point) = (errors(None), errors(Some(700.0)));
+    let (cone, assumed) = (point.modelled, point.as_parallel);
+    assert_eq!(parallel.modelled, parallel.as_parallel, "parallel rays read the same either way");
+    let parallel = parallel.modelled;
+    eprintln!(
+        "RMS(u, v, w)/v_max: parallel rays {parallel:.4?}; point source {cone:.4?}, read as parallel {assumed:.4?}"
+    );
+    let norm = |e: &[f64; 3]| e.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let (p, c, a) = (norm(&parallel), norm(&cone), norm(&assumed));
+    eprintln!("|RMS|/v_max: parallel rays {p:.4}, point source {c:.4}, read as parallel {a:.4}");
+    assert!(c < 0.9 * a, "the point source's shifts taken out {c:.4} against read as parallel {a:.4}");
+    assert!(cone[2] < 0.9 * assumed[2], "w: {:.4} against {:.4}", cone[2], assumed[2]);
+    assert!(c < 1.4 * p, "point source {c:.4} against parallel rays {p:.4}");
+}

@@ -1,8 +1,9 @@
 //! Point-source (cone-beam) views from the scene file to the matched field: the example
 //! scene rendered with its two sources at R/s = 0 (parallel), 0.07 (the thesis' 70 mm
-//! sample 1 m from the source) and 0.14, analysed as velocimetry does today (parallel
-//! rays); the error that assumption adds is measured and warned about. Bad geometry is
-//! refused by name.
+//! sample 1 m from the source) and 0.14. Its two views match w only, so the shift a cell's
+//! motion along a beam gives (which matching takes out with three views) is left in and the
+//! PDFs are read at the centre plane's scale: the error that adds is measured and warned
+//! about. Bad geometry is refused by name.
 
 mod util;
 

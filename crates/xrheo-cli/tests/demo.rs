@@ -53,4 +53,14 @@ fn quick_demo_reports_errors_within_the_goals() {
     let cases = j["fabric"]["cases"].as_array().unwrap();
     let order = |g: &str| cases.iter().find(|c| c["grains"] == g).unwrap()["errors"]["mean_order"].as_f64().unwrap();
     assert!(order("rice") > order("barley") && order("barley") > order("beads"));
+    // (e) Point sources: at the thesis' 1 m the model beats reading the rays as parallel,
+    // and with parallel rays the two readings are one.
+    let e = j["point_source"].as_array().unwrap();
+    let norm = |c: &serde_json::Value, k: &str| -> f64 {
+        c[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap().powi(2)).sum::<f64>().sqrt()
+    };
+    let metre = e.iter().find(|c| c["metres"].as_f64() == Some(1.0)).unwrap();
+    assert!(norm(metre, "point_source") < norm(metre, "as_parallel"), "{metre}");
+    let parallel = e.iter().find(|c| c["metres"].is_null()).unwrap();
+    assert_eq!(norm(parallel, "point_source"), norm(parallel, "as_parallel"), "{parallel}");
 }

@@ -334,6 +334,24 @@ impl View {
         self.point_source().map_or(1.0, |ps| ps.distance / (p - ps.source).dot(&self.beam_unit()))
     }
 
+    /// How a cell at lab point `p` reads a velocity component along lab axis `axis` (in
+    /// the image plane) from this view: `(scale, coupling)` with
+    /// `v_axis = scale · x + coupling · v_beam`, where `x` is the component the view's PDF
+    /// gives at the centre plane's scale and `v_beam` the cell's velocity along the beam.
+    /// The image of `p` lies at `c + M·l` (lateral offset `l` from the central ray,
+    /// `M = s/D`, `D` the depth from the source); differentiating,
+    /// `x = M·v_axis − M·l_axis·v_beam/D`, so `scale = 1/M = D/s` and
+    /// `coupling = l_axis/D`. `(1, 0)` for parallel rays.
+    pub fn lab_reading(&self, p: &Vector3<f64>, axis: Axis) -> (f64, f64) {
+        match self.point_source() {
+            None => (1.0, 0.0),
+            Some(ps) => {
+                let depth = (p - ps.source).dot(&self.beam_unit());
+                (depth / ps.distance, (p - ps.centre).dot(&axis.unit()) / depth)
+            }
+        }
+    }
+
     /// Continuous pixel coordinates `(row, column)` where the ray through a lab point meets
     /// the image: along the beam for parallel rays ([`View::to_pixel`]), from the source
     /// for a point source, whose image of a point at depth `d` lies `s / (s + d)` times
@@ -444,6 +462,11 @@ impl Grid {
         (0..8).map(|k| {
             Vector3::from(std::array::from_fn(|a| if k >> a & 1 == 1 { self.upper[a] } else { self.lower[a] }))
         })
+    }
+    /// The grid's middle, `(lower + upper)/2`: where a point source's central ray passes
+    /// unless a file says otherwise.
+    pub fn middle(&self) -> [f64; 3] {
+        std::array::from_fn(|a| 0.5 * (self.lower[a] + self.upper[a]))
     }
     /// Cell size along each axis.
     pub fn spacing(&self) -> [f64; 3] {

@@ -102,6 +102,12 @@ pub struct SliceProblem {
     pub b: Vec<Vec<f64>>,
     /// The cells with material, `(p, q)`.
     pub cells: Vec<(usize, usize)>,
+    /// Per cell (in `cells` order) what it adds to view A's and view B's candidates before
+    /// comparing them; empty: nothing (parallel rays). A cone-beam view's cell off the
+    /// central ray sees its motion along the beam as a lateral shift
+    /// ([`crate::geom::View::lab_reading`]), the same whichever candidate it takes.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub offsets: Vec<[f64; 2]>,
 }
 
 /// The matched slice.
@@ -183,6 +189,7 @@ fn path_body(prob: &SliceProblem, a0: &Flat, b0: &Flat, seed: u64, mut out: Opti
     let mut b = b0.data.clone();
     let mut la = a0.len.clone();
     let mut lb = b0.len.clone();
+    let (mut ta, mut tb) = (Vec::new(), Vec::new());
     let mut total = 0.0;
     for &ci in &order {
         let (p, q) = prob.cells[ci];
@@ -193,7 +200,14 @@ fn path_body(prob: &SliceProblem, a0: &Flat, b0: &Flat, seed: u64, mut out: Opti
             }
             continue;
         }
-        let (wa, wb) = (&a[sa..sa + na], &b[sb..sb + nb]);
+        let (mut wa, mut wb) = (&a[sa..sa + na], &b[sb..sb + nb]);
+        if let Some(&[oa, ob]) = prob.offsets.get(ci) {
+            ta.clear();
+            ta.extend(wa.iter().map(|&x| x + oa));
+            tb.clear();
+            tb.extend(wb.iter().map(|&x| x + ob));
+            (wa, wb) = (&ta, &tb);
+        }
         let (best, bi, bj) = closest_pair(wa, wb);
         let v = 0.5 * (wa[bi] + wb[bj]);
         remove(&mut a[sa..sa + na], bi, a0.len[q]);
@@ -315,6 +329,12 @@ pub fn match_slice(prob: &SliceProblem, set: &MatchSettings, slice_id: u64) -> R
     if prob.a.iter().chain(prob.b.iter()).flatten().any(|v| !v.is_finite()) {
         return Err(Error::invalid("slice", "candidates must be finite"));
     }
+    if !prob.offsets.is_empty() && prob.offsets.len() != prob.cells.len() {
+        return Err(Error::invalid("slice", format!("{} offsets for {} cells", prob.offsets.len(), prob.cells.len())));
+    }
+    if prob.offsets.iter().flatten().any(|o| !o.is_finite()) {
+        return Err(Error::invalid("slice", "offsets must be finite"));
+    }
     let (fa, fb) = (Flat::new(&prob.a), Flat::new(&prob.b));
     let base = splitmix(set.seed ^ splitmix(slice_id));
     let seed_of = |k: usize| splitmix(base ^ (k as u64).wrapping_mul(0xD6E8_FEB8_6659_FD93));
@@ -377,7 +397,7 @@ pub fn match_slice(prob: &SliceProblem, set: &MatchSettings, slice_id: u64) -> R
 }
 
 /// Shifts the matched values so that the cells of every window average to the mean of
-/// its candidates (its PDF's mean), in both views: alternating projections onto the two
+/// its candidates (its PDF's mean; a cell's value less its offset, [`SliceProblem::offsets`]), in both views: alternating projections onto the two
 /// sets of window means (each window's cells shifted by what their mean lacks), as
 /// simultaneous-iteration tomography does with ray sums. Eq. 3.17 gives a cell
 /// `(a + b)/2`, and where a window's closest partners run out its cells take partners
@@ -390,15 +410,19 @@ pub fn honour_window_means(value: &mut Array2<f64>, prob: &SliceProblem) {
         (prob.a.iter().map(|w| mean(w)).collect(), prob.b.iter().map(|w| mean(w)).collect());
     let scale = prob.a.iter().chain(&prob.b).flatten().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
     let (np, nq) = value.dim();
+    let mut offsets = Array2::from_elem((np, nq), [0.0; 2]);
+    for (&c, o) in prob.cells.iter().zip(&prob.offsets) {
+        offsets[c] = *o;
+    }
     for _ in 0..200 {
         let mut moved = 0.0f64;
         for (q, target) in ma.iter().enumerate() {
             let Some(t) = target else { continue };
-            moved = moved.max(shift_to(value, (0..np).map(|p| (p, q)), *t));
+            moved = moved.max(shift_to(value, (0..np).map(|p| ((p, q), offsets[[p, q]][0])), *t));
         }
         for (p, target) in mb.iter().enumerate() {
             let Some(t) = target else { continue };
-            moved = moved.max(shift_to(value, (0..nq).map(|q| (p, q)), *t));
+            moved = moved.max(shift_to(value, (0..nq).map(|q| ((p, q), offsets[[p, q]][1])), *t));
         }
         if moved <= 1e-9 * scale {
             break;
@@ -406,15 +430,18 @@ pub fn honour_window_means(value: &mut Array2<f64>, prob: &SliceProblem) {
     }
 }
 
-/// Adds to the finite values of `cells` what their mean lacks of `target`; returns the shift.
-fn shift_to(value: &mut Array2<f64>, cells: impl Iterator<Item = (usize, usize)> + Clone, target: f64) -> f64 {
-    let (sum, n) =
-        cells.clone().map(|c| value[c]).filter(|v| v.is_finite()).fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+/// Adds to the finite values of `cells` what the candidates they stand for (the value less
+/// the cell's offset) lack of `target` on average; returns the shift.
+fn shift_to(value: &mut Array2<f64>, cells: impl Iterator<Item = ((usize, usize), f64)> + Clone, target: f64) -> f64 {
+    let (sum, n) = cells
+        .clone()
+        .filter(|&(c, _)| value[c].is_finite())
+        .fold((0.0, 0usize), |(s, n), (c, o)| (s + (value[c] - o), n + 1));
     if n == 0 {
         return 0.0;
     }
     let d = target - sum / n as f64;
-    for c in cells {
+    for (c, _) in cells {
         if value[c].is_finite() {
             value[c] += d;
         }
@@ -423,176 +450,4 @@ fn shift_to(value: &mut Array2<f64>, cells: impl Iterator<Item = (usize, usize)>
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use rand::{RngExt, SeedableRng};
-
-    fn problem_from_field(v: &Array2<f64>) -> SliceProblem {
-        let (np, nq) = v.dim();
-        SliceProblem {
-            shape: [np, nq],
-            a: (0..nq).map(|q| (0..np).map(|p| v[[p, q]]).collect()).collect(),
-            b: (0..np).map(|p| (0..nq).map(|q| v[[p, q]]).collect()).collect(),
-            cells: (0..np).flat_map(|p| (0..nq).map(move |q| (p, q))).collect(),
-        }
-    }
-
-    #[test]
-    fn distinct_values_are_placed_exactly() {
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
-        let v = Array2::from_shape_fn((6, 7), |_| rng.random_range(-1.0..1.0));
-        let m = match_slice(&problem_from_field(&v), &MatchSettings { paths: 50, best: 5, ..Default::default() }, 0)
-            .unwrap();
-        assert_eq!(m.best_errors[0], 0.0);
-        assert!((&m.value - &v).iter().all(|d| d.abs() < 1e-15));
-    }
-
-    /// Brute force over every assignment of a 2×3 slice (the oracle).
-    fn brute_force(prob: &SliceProblem) -> f64 {
-        fn perms(n: usize) -> Vec<Vec<usize>> {
-            if n == 1 {
-                return vec![vec![0]];
-            }
-            let mut out = Vec::new();
-            for p in perms(n - 1) {
-                for i in 0..n {
-                    let mut q = p.clone();
-                    q.insert(i, n - 1);
-                    out.push(q);
-                }
-            }
-            out
-        }
-        let [np, nq] = prob.shape;
-        let (pa, pb) = (perms(np), perms(nq));
-        let mut best = f64::INFINITY;
-        let na = pa.len().pow(nq as u32);
-        let nb = pb.len().pow(np as u32);
-        for ia in 0..na {
-            for ib in 0..nb {
-                let (mut x, mut y) = (ia, ib);
-                let col: Vec<&Vec<usize>> = (0..nq)
-                    .map(|_| {
-                        let r = &pa[x % pa.len()];
-                        x /= pa.len();
-                        r
-                    })
-                    .collect();
-                let row: Vec<&Vec<usize>> = (0..np)
-                    .map(|_| {
-                        let r = &pb[y % pb.len()];
-                        y /= pb.len();
-                        r
-                    })
-                    .collect();
-                let e: f64 = (0..np)
-                    .flat_map(|p| (0..nq).map(move |q| (p, q)))
-                    .map(|(p, q)| (prob.a[q][col[q][p]] - prob.b[p][row[p][q]]).abs())
-                    .sum();
-                best = best.min(e);
-            }
-        }
-        best
-    }
-
-    #[test]
-    fn best_path_is_never_below_and_usually_at_the_brute_force_optimum() {
-        let mut hits = 0;
-        for seed in 0..20 {
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-            let prob = SliceProblem {
-                shape: [2, 3],
-                a: (0..3).map(|_| (0..2).map(|_| rng.random_range(0.0..1.0)).collect()).collect(),
-                b: (0..2).map(|_| (0..3).map(|_| rng.random_range(0.0..1.0)).collect()).collect(),
-                cells: (0..2).flat_map(|p| (0..3).map(move |q| (p, q))).collect(),
-            };
-            let opt = brute_force(&prob);
-            let m = match_slice(&prob, &MatchSettings { paths: 200, best: 1, ..Default::default() }, seed).unwrap();
-            assert!(m.best_errors[0] >= opt - 1e-12);
-            if m.best_errors[0] <= opt + 1e-12 {
-                hits += 1;
-            }
-        }
-        assert!(hits >= 12, "greedy reached the optimum in {hits}/20");
-    }
-
-    #[test]
-    fn dispatched_and_baseline_paths_agree_bit_for_bit() {
-        // `run_path` takes the AVX2 build where the CPU has it; `path_body` called here is
-        // the baseline build. Window sizes up to 60 exercise all pairs and the merge.
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
-        for n in [3usize, 17, 21, 60] {
-            let v = Array2::from_shape_fn((n, n), |_| (rng.random_range(-400..400) as f64) / 64.0);
-            let prob = problem_from_field(&v);
-            let (fa, fb) = (Flat::new(&prob.a), Flat::new(&prob.b));
-            for seed in 0..5 {
-                let (mut o1, mut o2) = (vec![(0.0, 0.0); n * n], vec![(0.0, 0.0); n * n]);
-                let t1 = run_path(&prob, &fa, &fb, seed, Some(&mut o1));
-                let t2 = path_body(&prob, &fa, &fb, seed, Some(&mut o2));
-                assert_eq!(t1.to_bits(), t2.to_bits(), "n {n} seed {seed}");
-                assert!(
-                    o1.iter().zip(&o2).all(|(x, y)| x.0.to_bits() == y.0.to_bits() && x.1.to_bits() == y.1.to_bits())
-                );
-            }
-        }
-    }
-
-    #[test]
-    fn all_pairs_and_merge_find_the_same_closest_distance() {
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
-        for _ in 0..500 {
-            let list = |rng: &mut Xoshiro256PlusPlus| {
-                let n = rng.random_range(1..60);
-                let mut v: Vec<f64> = (0..n).map(|_| (rng.random_range(-20..20) as f64) / 4.0).collect();
-                v.sort_by(f64::total_cmp);
-                v
-            };
-            let (a, b) = (list(&mut rng), list(&mut rng));
-            let truth = a.iter().flat_map(|x| b.iter().map(move |y| (x - y).abs())).fold(f64::INFINITY, f64::min);
-            let (d, i, j) = closest_pair(&a, &b);
-            let (dm, im, jm) = closest_by_merge(&a, &b);
-            assert_eq!((d, dm), (truth, truth));
-            assert_eq!(((a[i] - b[j]).abs(), (a[im] - b[jm]).abs()), (truth, truth));
-        }
-    }
-
-    #[test]
-    fn identical_candidates_give_finite_values_and_zero_spread() {
-        let v = Array2::from_elem((4, 4), 0.25);
-        let m = match_slice(&problem_from_field(&v), &MatchSettings { paths: 20, best: 4, ..Default::default() }, 1)
-            .unwrap();
-        assert!(m.value.iter().all(|x| (*x - 0.25).abs() < 1e-15) && m.spread.iter().all(|s| *s == 0.0));
-        assert_eq!(m.spread_ratio, 0.0);
-    }
-
-    #[test]
-    fn same_seed_same_result_any_threads() {
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
-        let prob = SliceProblem {
-            shape: [5, 5],
-            a: (0..5).map(|_| (0..5).map(|_| rng.random_range(0.0..1.0)).collect()).collect(),
-            b: (0..5).map(|_| (0..5).map(|_| rng.random_range(0.0..1.0)).collect()).collect(),
-            cells: (0..5).flat_map(|p| (0..5).map(move |q| (p, q))).collect(),
-        };
-        let s = MatchSettings { paths: 300, best: 10, ..Default::default() };
-        let one = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap()
-            .install(|| match_slice(&prob, &s, 3).unwrap());
-        let two = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap()
-            .install(|| match_slice(&prob, &s, 3).unwrap());
-        assert_eq!(one.best_errors, two.best_errors);
-        assert!(one.value.iter().zip(two.value.iter()).all(|(a, b)| a.to_bits() == b.to_bits()));
-    }
-
-    #[test]
-    fn miscounted_candidates_are_rejected() {
-        let mut p = problem_from_field(&Array2::from_elem((3, 3), 1.0));
-        p.a[1].pop();
-        assert!(match_slice(&p, &MatchSettings::default(), 0).is_err());
-    }
-}
+mod tests;

@@ -112,6 +112,75 @@ pub fn reconstruct(
             return Err(Error::config(format!("view `{}`", v.view.name), format!("two views have beams along {b}")));
         }
     }
+    let mut notes = Vec::new();
+    let comps: Vec<usize> =
+        (0..3).filter(|&c| by_beam.contains_key(&((c + 1) % 3)) && by_beam.contains_key(&((c + 2) % 3))).collect();
+    for c in 0..3 {
+        if !comps.contains(&c) {
+            let (b1, b2) = (Axis::from_index((c + 1) % 3), Axis::from_index((c + 2) % 3));
+            notes.push(format!(
+                "{} ({}) not matched: it needs views with beams along {b1} and {b2}",
+                ["u", "v", "w"][c],
+                Axis::from_index(c)
+            ));
+        }
+    }
+    // A point-source view's cell off the central ray sees its motion along the beam as a
+    // lateral shift (View::lab_reading): a first match without draws gives that motion, a
+    // second, with them, takes it out.
+    let cone =
+        comps.iter().any(|&c| [(c + 1) % 3, (c + 2) % 3].iter().any(|b| by_beam[b].view.point_source().is_some()));
+    let slices: usize = comps.iter().map(|&c| grid.cells[c]).sum();
+    let passes = if cone { 2 } else { 1 };
+    let prior = if cone {
+        let first = MatchSettings { draws: 0, ..*set };
+        let p = match_components(grid, mask, &by_beam, &comps, &first, None, &|d| progress(d, passes * slices))?;
+        // Each point-source view whose beam's component went unmatched.
+        for b in 0..3 {
+            let Some(v) = by_beam.get(&b).filter(|v| v.view.point_source().is_some()) else { continue };
+            if !p.matched[b] && comps.iter().any(|&c| c != b) {
+                notes.push(format!(
+                    "view `{}` has a point source, but {} is not matched: the lateral shift its cells' motion \
+                     along its beam gives is left in",
+                    v.view.name,
+                    ["u", "v", "w"][b]
+                ));
+            }
+        }
+        Some(p.velocity)
+    } else {
+        None
+    };
+    let done = if cone { slices } else { 0 };
+    let out =
+        match_components(grid, mask, &by_beam, &comps, set, prior.as_ref(), &|d| progress(done + d, passes * slices))?;
+    Ok(Reconstruction { notes, ..out })
+}
+
+/// What the cell `idx` adds to view `v`'s candidates of component `c`: nothing for parallel
+/// rays; for a point source the lateral shift its motion along the beam gives off the
+/// central ray, `coupling · v_beam` ([`View::lab_reading`]) with `v_beam` from `prior`, the
+/// cell's velocity component `beam` of a first match (0 where unknown). The magnification
+/// factor is not applied per cell: which depth a candidate belongs to is what the matching
+/// guesses, and scaling a misplaced candidate by its cell's magnification adds that cell's
+/// deviation instead of removing the candidate's (measured in docs/results.md).
+fn offset(v: &View, grid: &Grid, idx: [usize; 3], c: usize, beam: usize, prior: Option<&Array4<f64>>) -> f64 {
+    let (_, coupling) = v.lab_reading(&grid.center(idx), Axis::from_index(c));
+    let along = prior.map_or(0.0, |p| p[[idx[0], idx[1], idx[2], beam]] * v.beam.sign());
+    if along.is_finite() { coupling * along } else { 0.0 }
+}
+
+/// Matches the components `comps`, every view's candidates read through `prior` (see
+/// [`offset`]); `progress(slices done)`. The fields of [`Reconstruction`] but its notes.
+fn match_components(
+    grid: &Grid,
+    mask: Option<&Mask>,
+    by_beam: &HashMap<usize, &ViewPdfs>,
+    comps: &[usize],
+    set: &MatchSettings,
+    prior: Option<&Array4<f64>>,
+    progress: &dyn Fn(usize),
+) -> Result<Reconstruction> {
     let [nx, ny, nz] = grid.cells;
     let mut out = Reconstruction {
         velocity: Array4::from_elem((nx, ny, nz, 3), f64::NAN),
@@ -122,22 +191,9 @@ pub fn reconstruct(
         slices: Vec::new(),
         notes: Vec::new(),
     };
-    let comps: Vec<usize> =
-        (0..3).filter(|&c| by_beam.contains_key(&((c + 1) % 3)) && by_beam.contains_key(&((c + 2) % 3))).collect();
-    for c in 0..3 {
-        if !comps.contains(&c) {
-            let (b1, b2) = (Axis::from_index((c + 1) % 3), Axis::from_index((c + 2) % 3));
-            out.notes.push(format!(
-                "{} ({}) not matched: it needs views with beams along {b1} and {b2}",
-                ["u", "v", "w"][c],
-                Axis::from_index(c)
-            ));
-        }
-    }
-    let total: usize = comps.iter().map(|&c| grid.cells[c]).sum();
-    let has_errors = set.draws >= 2 && views.iter().any(|v| v.mean_errors.iter().any(Option::is_some));
+    let has_errors = set.draws >= 2 && by_beam.values().any(|v| v.mean_errors.iter().any(Option::is_some));
     let mut done = 0;
-    for &c in &comps {
+    for &c in comps {
         // The other two axes, ascending: view A looks along b1, view B along b2.
         let (b1, b2) = if c == 0 {
             (1, 2)
@@ -169,6 +225,7 @@ pub fn reconstruct(
                 .flat_map(|p| (0..nq).map(move |q| (p, q)))
                 .filter(|&(p, q)| cell_masked(grid, mask, at(p, q)))
                 .collect();
+            let cone = va.view.point_source().is_some() || vb.view.point_source().is_some();
             let (mut ca, mut cb) = (vec![0usize; nq], vec![0usize; np]);
             for &(p, q) in &cells {
                 ca[q] += 1;
@@ -193,7 +250,16 @@ pub fn reconstruct(
                 // View A has its beam along b1: its window q (along b2) covers cells (·, q).
                 let a: Vec<Vec<f64>> = (0..nq).map(|q| cand(va, &la, q, ca[q], k)).collect();
                 let b: Vec<Vec<f64>> = (0..np).map(|p| cand(vb, &lb, p, cb[p], k)).collect();
-                let prob = SliceProblem { shape: [np, nq], a, b, cells: cells.clone() };
+                let offsets = if cone {
+                    let at = |p, q| {
+                        let idx = at(p, q);
+                        [offset(&va.view, grid, idx, c, b1, prior), offset(&vb.view, grid, idx, c, b2, prior)]
+                    };
+                    cells.iter().map(|&(p, q)| at(p, q)).collect()
+                } else {
+                    Vec::new()
+                };
+                let prob = SliceProblem { shape: [np, nq], a, b, cells: cells.clone(), offsets };
                 match_slice(&prob, set, (c * 100_003 + s) as u64)
             };
             let m = slice(None)?;
@@ -237,7 +303,7 @@ pub fn reconstruct(
                 undetermined,
             });
             done += 1;
-            progress(done, total);
+            progress(done);
         }
         out.matched[c] = true;
     }

@@ -254,7 +254,7 @@ impl fmt::Display for Warning {
             ),
             Warning::ParallelAnalysis { view, low, high, level } => write!(
                 f,
-                "view {view}: its point source magnifies the sample by {low:.3} on the far side to {high:.3} on the near side (a spread above {level}), but velocimetry takes rays as parallel at the centre plane's scale (`pixel_size`): displacements read up to {:.1} % off with depth, and cells off the central ray are placed where the centre plane sees them; the velocities carry that error (a source farther away, `source_distance`, lowers it)",
+                "view {view}: its point source magnifies the sample by {low:.3} on the far side to {high:.3} on the near side (a spread above {level}), but the PDFs are read at the centre plane's scale (`pixel_size`): displacements read up to {:.1} % off with depth, and cells off the central ray are placed where the centre plane sees them; the velocities carry that error (matching takes out only the shift a cell's motion along the beam gives, with three views; a source farther away, `source_distance`, lowers the rest)",
                 100.0 * (high - 1.0).max(1.0 - low)
             ),
             Warning::NonUnique { component, slices } => {

@@ -4,7 +4,9 @@
 //! the antisymmetry lines; (b) a rendered three-view scene (rotation about Z plus a vertical
 //! shear) through project → deconvolve → match, all through the real file formats; (c) the
 //! fabric of rendered slabs of aligned rice (a director field turning across the image),
-//! barley and glass beads through `xrheo fabric`.
+//! barley and glass beads through `xrheo fabric`; (d) what independent pairs buy the
+//! rendered layered shear; (e) point sources: the matched error against the source's
+//! distance, matched as point sources and read as parallel rays.
 //! Writes VTK fields, PNG pictures and a report (Markdown + JSON) with each stage's error
 //! against the truth and its time.
 
@@ -334,6 +336,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     );
     fabric_demo(a, p, &mut md, &mut report)?;
     pairs_demo(a, p, &mut md, &mut report)?;
+    point_source_demo(a, p, &mut md, &mut report)?;
     let total = t_all.elapsed().as_secs_f64();
     report.insert("seconds".into(), total.into());
     super::write_text(&a.out.join("report.md"), &md)?;
@@ -523,5 +526,65 @@ fn fabric_demo(
          textures under-states the noise, so its debiased order still reads high.\n\n"
     ));
     report.insert("fabric".into(), serde_json::json!({ "cases": rows, "white_noise_floor": floor }));
+    Ok(())
+}
+
+/// (e) Point sources: exact PDFs of rotation plus the antisymmetric flow seen by three
+/// views whose sources stand at the thesis' 70 mm sample's R/s for 0.5–5 m, matched as point
+/// sources and as parallel rays; a chart of both against R/s.
+fn point_source_demo(
+    a: &Args,
+    p: &Progress,
+    md: &mut String,
+    report: &mut serde_json::Map<String, serde_json::Value>,
+) -> anyhow::Result<()> {
+    use xrheo_core::io::picture::{Series, lines_png};
+    use xrheo_core::synthetic::{point_source_case, point_source_errors};
+    let (scene, grid, views) = point_source_case()?;
+    let set = MatchSettings { paths: if a.quick { 1000 } else { 5000 }, draws: 0, ..Default::default() };
+    let metres: &[f64] = if a.quick { &[1.0, f64::INFINITY] } else { &[0.5, 1.0, 2.0, 5.0, f64::INFINITY] };
+    md.push_str(&format!(
+        "## (e) Point sources: the matched error against the source's distance\n\n\
+         Rotation ω = 0.1 rad/s plus the antisymmetric flow at 45° (U_max = 5 mm/s) in the R = 50 mm cylinder, exact \
+         PDFs of three views on an 11³ grid, {} paths; each source at the R/s the thesis' 70 mm sample has at that distance. \
+         A point source magnifies the near side and shifts a cell off the central ray by its motion along the beam; matched \
+         as a point source, that shift is taken out (the magnification is not: which depth a candidate belongs to is what \
+         the matching guesses).\n\n| source (70 mm sample) | R/s | \\|RMS(u, v, w)\\|/v_max as a point source | read as parallel rays |\n|---|---|---|---|\n",
+        set.paths
+    ));
+    let bar = p.bar(metres.len() as u64, "point sources");
+    let (mut modelled, mut parallel, mut rows) = (Vec::new(), Vec::new(), Vec::new());
+    for (k, &m) in metres.iter().enumerate() {
+        let ratio = 0.07 / m;
+        let e = point_source_errors(&scene, &grid, &views, 150, (ratio > 0.0).then(|| 50.0 / ratio), &set)?;
+        let [em, ep] = e.norms();
+        let source = if m.is_finite() { format!("{m} m") } else { "∞ (parallel rays)".into() };
+        md.push_str(&format!("| {source} | {ratio:.3} | {em:.4} | {ep:.4} |\n"));
+        modelled.push((ratio, em));
+        parallel.push((ratio, ep));
+        rows.push(serde_json::json!({ "metres": if m.is_finite() { Some(m) } else { None }, "ratio": ratio, "point_source": e.modelled, "as_parallel": e.as_parallel }));
+        bar.set_position(k as u64 + 1);
+    }
+    bar.finish_and_clear();
+    lines_png(
+        &a.out.join("point_source.png"),
+        "Matched error against the point source's R/s (exact PDFs)",
+        &[(
+            "R/s",
+            "|RMS(u, v, w)| / v_max",
+            &[
+                Series { label: "as a point source".into(), points: modelled.clone() },
+                Series { label: "read as parallel rays".into(), points: parallel.clone() },
+            ],
+        )],
+    )?;
+    md.push_str("\n![error against the source's distance](point_source.png)\n\n");
+    if let (Some(m), Some(q)) = (modelled.first(), parallel.first()) {
+        p.say(&format!(
+            "(e) point source at R/s {:.3}: |RMS|/v_max {:.4} as a point source, {:.4} read as parallel",
+            m.0, m.1, q.1
+        ));
+    }
+    report.insert("point_source".into(), serde_json::Value::Array(rows));
     Ok(())
 }

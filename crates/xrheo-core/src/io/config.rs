@@ -282,7 +282,7 @@ pub fn read_scene(path: &Path) -> Result<SceneFile> {
 /// A point-source view's central ray passes through the grid centre unless the file says
 /// otherwise ([`View::centre`]).
 pub fn fill_centres(views: &mut [View], grid: &Grid) {
-    let c: [f64; 3] = std::array::from_fn(|a| 0.5 * (grid.lower[a] + grid.upper[a]));
+    let c = grid.middle();
     for v in views.iter_mut().filter(|v| v.source_distance.is_some() && v.centre.is_none()) {
         v.centre = Some(c);
     }

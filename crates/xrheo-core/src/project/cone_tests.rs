@@ -108,3 +108,26 @@ fn point_source_views_are_checked_by_name() {
     v.centre = Some([0.0; 3]);
     v.validate().unwrap();
 }
+
+/// `View::lab_reading` against finite differences of `project_point`: a small lateral
+/// displacement shows magnified by 1/scale, and one along the beam off the central ray
+/// shows as the lateral shift `−coupling/scale` per unit (x = v_axis/scale −
+/// coupling·v_beam/scale in the centre plane's length).
+#[test]
+fn a_cells_reading_of_its_motion_is_what_its_image_does() {
+    let centre = [0.0, 0.0, 10.0];
+    let (ps, s) = (0.1, 300.0);
+    let v = view(401, ps, centre, Some(s));
+    let p = Vector3::new(-25.0, 12.0, 30.0);
+    let h = 1e-4;
+    // Lateral along +Y, the columns: image moves along the columns in the plane's length.
+    let (scale, coupling) = v.lab_reading(&p, crate::geom::Axis::Y);
+    let col = |q: Vector3<f64>| v.project_point(&q).1 * ps;
+    let lateral = (col(p + Vector3::y() * h) - col(p)) / h;
+    let along = (col(p + Vector3::x() * h) - col(p)) / h;
+    assert!((lateral - 1.0 / scale).abs() < 1e-6, "lateral {lateral} against {}", 1.0 / scale);
+    assert!((along + coupling / scale).abs() < 1e-6, "along the beam {along} against {}", -coupling / scale);
+    assert!((1.0 / scale - s / (s - 25.0)).abs() < 1e-12 && (coupling - 12.0 / (s - 25.0)).abs() < 1e-12);
+    // Parallel rays read as they are.
+    assert_eq!(view(401, ps, centre, None).lab_reading(&p, crate::geom::Axis::Y), (1.0, 0.0));
+}

@@ -16,6 +16,7 @@
 //! demo use it; the real pipelines do not need it (except `xrheo project --scene`).
 
 mod checks;
+mod cone;
 mod ensemble;
 mod pack;
 mod scene;
@@ -23,6 +24,7 @@ mod slab;
 mod truth;
 
 pub use checks::{WindowErrors, projected_volume_error, window_errors};
+pub use cone::{PointSourceErrors, point_source_case, point_source_errors};
 pub use ensemble::Ensemble;
 pub use pack::{advance, pack};
 pub use scene::{Container, Flow, Grains, Orientation, SceneSpec};

@@ -40,7 +40,8 @@ pub fn truth_field(spec: &SceneSpec, grid: &Grid, mask: Option<&Mask>) -> Array4
 /// converted to pixels and spread bilinearly onto the support: the distribution of
 /// displacements the radiograph integrates along its beam (thesis Fig. 3.8b "exact PDF").
 /// Samples outside the support are dropped; the result sums to 1 (or is all zero when no
-/// material is in the window).
+/// material is in the window). A point-source view's samples lie on the rays from its
+/// source, and each displaces by where its image moves ([`View::project_point`]).
 pub fn exact_pdf(
     spec: &SceneSpec,
     view: &View,
@@ -63,12 +64,26 @@ pub fn exact_pdf(
         for b in 0..lateral {
             let r = center.0 + window * ((a as f64 + 0.5) / lateral as f64 - 0.5);
             let c = center.1 + window * ((b as f64 + 0.5) / lateral as f64 - 0.5);
-            let base = view.to_lab(r, c);
-            let base = base + beam * (mid - base).dot(&beam);
+            // A point source's ray fans out from it; each sample's displacement is then
+            // where its image moves, magnified by its depth.
+            let (base, dir) = match view.point_source() {
+                None => (view.to_lab(r, c), beam),
+                Some(_) => {
+                    let (q, d) = view.ray(r, c);
+                    (q, d.normalize())
+                }
+            };
+            let base = base + dir * (mid - base).dot(&dir);
             for s in 0..steps {
                 let t = depth * ((s as f64 + 0.5) / steps as f64 - 0.5);
-                let p = base + beam * t;
+                let p = base + dir * t;
                 if !spec.container.contains(&p) {
+                    continue;
+                }
+                if view.point_source().is_some() {
+                    let ((r0, c0), (r1, c1)) =
+                        (view.project_point(&p), view.project_point(&(p + spec.velocity(&p) * lag_time)));
+                    spread(&mut f, r1 - r0, c1 - c0, 1.0);
                     continue;
                 }
                 let d = spec.velocity(&p) * lag_time / ps;
@@ -214,7 +229,15 @@ pub fn grain_pdfs_from(
 pub fn exact_view_pdfs(scene: &SceneSpec, view: &View, grid: &Grid, window: usize, lag: usize) -> Result<ViewPdfs> {
     let windows = grid_windows(view, grid, window)?;
     let lag_time = lag as f64 * scene.dt;
-    let m = (scene.max_speed() * lag_time / view.pixel_size).ceil() as usize + 2;
+    let mut speed = scene.max_speed() * lag_time / view.pixel_size;
+    if view.point_source().is_some() {
+        // The nearest material's magnification M, squared: a margin for the shift that
+        // motion along the beam adds off the central ray.
+        let (lo, hi) = scene.container.bounds();
+        let corner = |k: usize| Vector3::from_fn(|a, _| if k >> a & 1 == 1 { hi[a] } else { lo[a] });
+        speed *= (0..8).map(|k| view.magnification(&corner(k))).fold(1.0, f64::max).powi(2);
+    }
+    let m = speed.ceil() as usize + 2;
     let (cu, ru) = view.in_plane();
     let pdfs = windows
         .par_iter()
