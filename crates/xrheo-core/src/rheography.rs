@@ -246,20 +246,21 @@ fn match_components(
                 }
                 x
             };
+            // What each cell adds to the two views' candidates, the same in every draw.
+            let offsets: Vec<[f64; 2]> = if cone {
+                let of = |&(p, q): &(usize, usize)| {
+                    let idx = at(p, q);
+                    [offset(&va.view, grid, idx, c, b1, prior), offset(&vb.view, grid, idx, c, b2, prior)]
+                };
+                cells.iter().map(of).collect()
+            } else {
+                Vec::new()
+            };
             let slice = |k: Option<u64>| {
                 // View A has its beam along b1: its window q (along b2) covers cells (·, q).
                 let a: Vec<Vec<f64>> = (0..nq).map(|q| cand(va, &la, q, ca[q], k)).collect();
                 let b: Vec<Vec<f64>> = (0..np).map(|p| cand(vb, &lb, p, cb[p], k)).collect();
-                let offsets = if cone {
-                    let at = |p, q| {
-                        let idx = at(p, q);
-                        [offset(&va.view, grid, idx, c, b1, prior), offset(&vb.view, grid, idx, c, b2, prior)]
-                    };
-                    cells.iter().map(|&(p, q)| at(p, q)).collect()
-                } else {
-                    Vec::new()
-                };
-                let prob = SliceProblem { shape: [np, nq], a, b, cells: cells.clone(), offsets };
+                let prob = SliceProblem { shape: [np, nq], a, b, cells: cells.clone(), offsets: offsets.clone() };
                 match_slice(&prob, set, (c * 100_003 + s) as u64)
             };
             let m = slice(None)?;

@@ -60,6 +60,7 @@ pub fn exact_pdf(
     let steps = 200;
     let (cu, ru) = view.in_plane();
     let ps = view.pixel_size;
+    let cone = view.point_source().is_some();
     for a in 0..lateral {
         for b in 0..lateral {
             let r = center.0 + window * ((a as f64 + 0.5) / lateral as f64 - 0.5);
@@ -80,7 +81,7 @@ pub fn exact_pdf(
                 if !spec.container.contains(&p) {
                     continue;
                 }
-                if view.point_source().is_some() {
+                if cone {
                     let ((r0, c0), (r1, c1)) =
                         (view.project_point(&p), view.project_point(&(p + spec.velocity(&p) * lag_time)));
                     spread(&mut f, r1 - r0, c1 - c0, 1.0);
