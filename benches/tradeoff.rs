@@ -3,7 +3,7 @@
 //! `docs/tradeoff.csv` and one SVG chart per knob (`docs/tradeoff_<knob>.svg`).
 //!
 //! Knobs: projection supersampling; correlation frame pairs and window size;
-//! deconvolution solver × α, support, and the one-point model against the full PDF; matching paths, best-k and the estimator (statistic, window means); fabric patch size; and the matched error against a point source's distance (`docs/tradeoff_source.png`). Times are medians of repeats on this machine (2 cores); compare ratios within
+//! deconvolution solver × α, support, and the one-point model against the full PDF; matching paths, best-k and the estimator (statistic, window means, their move to the cells' centres; on the ch. 3 flow and a rigid rotation); fabric patch size; and the matched error against a point source's distance (`docs/tradeoff_source.png`). Times are medians of repeats on this machine (2 cores); compare ratios within
 //! one run.
 
 mod common;
@@ -201,24 +201,70 @@ fn best_k(rows: &mut Vec<String>) -> Vec<TradePoint> {
     matching_sweep(rows, "best", &sets, |s| s.best.to_string())
 }
 
-/// Against what a cell takes over the best paths, with and without the window means kept
+/// The estimators compared: what a cell takes over the best paths, with the window means
+/// not kept, kept where they are, and kept after their move to the cells' centres
 /// (3000 paths, best 50).
-fn estimator(rows: &mut Vec<String>) -> Vec<TradePoint> {
+fn estimators() -> Vec<MatchSettings> {
     use xrheo_core::matching::PathStatistic;
-    let sets: Vec<MatchSettings> = [PathStatistic::Mean, PathStatistic::Median, PathStatistic::Best]
+    [PathStatistic::Mean, PathStatistic::Median, PathStatistic::Best]
         .into_iter()
         .flat_map(|statistic| {
-            [false, true].map(|window_means| MatchSettings {
+            [(false, false), (true, false), (true, true)].map(|(window_means, footprint)| MatchSettings {
                 paths: 3000,
                 statistic,
                 window_means,
+                footprint,
                 ..Default::default()
             })
         })
+        .collect()
+}
+
+fn estimator_label(s: &MatchSettings) -> String {
+    let means = match (s.window_means, s.footprint) {
+        (false, _) => "",
+        (true, false) => " + window means",
+        (true, true) => " + means at cells",
+    };
+    format!("{:?}{means}", s.statistic).to_lowercase()
+}
+
+/// The ch. 3 flow at 45° against the estimator.
+fn estimator(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    matching_sweep(rows, "estimator", &estimators(), estimator_label)
+}
+
+/// A rigid rotation (ω = 0.2, 50 mm cylinder, three views of 120 px windows on 15³, exact
+/// PDFs) against the estimator: RMS(u, v) over v_max = ωR.
+fn estimator_rotation(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    let omega = 0.2;
+    let mut scene = SceneSpec::chapter3(0.0, 0.0);
+    scene.flows = vec![xrheo_core::synthetic::Flow::Rotation { omega, center: [0.0, 0.0] }];
+    let grid = Grid { lower: [-50.0, -50.0, 0.0], upper: [50.0, 50.0, 100.0], cells: [15, 15, 15] };
+    let mask = scene.container.mask();
+    let views: Vec<_> = [("x", "+X", "+Y", "-Z"), ("y", "+Y", "-X", "-Z"), ("z", "-Z", "+X", "+Y")]
+        .into_iter()
+        .map(|(n, b, c, r)| {
+            let v = View::centred(n, b, c, r, 0.1, 1000, [0.0, 0.0, 50.0]).unwrap();
+            exact_view_pdfs(&scene, &v, &grid, 120, 1).unwrap()
+        })
         .collect();
-    matching_sweep(rows, "estimator", &sets, |s| {
-        format!("{:?}{}", s.statistic, if s.window_means { " + window means" } else { "" }).to_lowercase()
-    })
+    let truth = truth_field(&scene, &grid, Some(&mask));
+    let vmax = omega * 50.0;
+    estimators()
+        .iter()
+        .map(|set| {
+            let (t, rec) = median_time(3, || reconstruct(&grid, Some(&mask), &views, set, &|_, _| {}).unwrap());
+            let ((eu, _), (ev, _)) = (
+                xrheo_core::field::rms_difference(&rec.velocity, &truth, 0),
+                xrheo_core::field::rms_difference(&rec.velocity, &truth, 1),
+            );
+            let e = ((eu * eu + ev * ev) / 2.0).sqrt() / vmax;
+            let v = estimator_label(set);
+            rows.push(format!("matching,estimator rotation,{v},{t:.6},{e:.4}"));
+            TradePoint { seconds: t, error: e, label: v }
+        })
+        .collect()
 }
 
 /// RMS director-angle error (degrees) of rice turning 2°/mm against the patch size, T̄ over
@@ -342,9 +388,15 @@ fn main() {
         ("best", "Matching: best paths averaged (3000 paths, ch. 3 at 45°)", "RMS(w) / U_max", best_k(&mut rows)),
         (
             "estimator",
-            "Matching: a cell's statistic over the best paths, window means kept or not (3000 paths, ch. 3 at 45°)",
+            "Matching: a cell's statistic over the best paths, window means kept or not, at their cells (3000 paths, ch. 3 at 45°)",
             "RMS(w) / U_max",
             estimator(&mut rows),
+        ),
+        (
+            "estimator_rotation",
+            "Matching: the estimator on a rigid rotation (three views, exact PDFs, 15³)",
+            "RMS(u, v) / v_max",
+            estimator_rotation(&mut rows),
         ),
         (
             "fabric",

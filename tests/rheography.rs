@@ -139,10 +139,12 @@ fn the_pdfs_sampling_errors_carry_through_the_matching() {
 }
 
 /// Where the matching loses a rotation, from exact PDFs (three views, 15³ grid, 120 px
-/// windows): the tangential profile's slope at every height from the z view's window
-/// means alone (what the PDFs carry), and from the matched field with and without the
-/// window-mean constraint. Without it the loss is the matching's own; averaging the best
-/// paths is not the cause (a single best path loses as much, docs/results.md).
+/// windows on 6.7 mm cells): the tangential profile's slope at every height from the z
+/// view's window means alone (what the PDFs carry: 0.964, their windows cut by the wall
+/// read a smaller radius), and from the matched field with the means moved to their cells'
+/// centres and kept (the default: within 1 % of the rotation), kept where they are (the
+/// windows' own 0.964) and neither (the matching's own loss; averaging the best paths is
+/// not its cause, a single best path loses as much, docs/results.md).
 #[test]
 fn matching_keeps_the_rotation_its_window_means_carry() {
     let (omega, _, grid, mask, views) = rotation_views();
@@ -171,20 +173,23 @@ fn matching_keeps_the_rotation_its_window_means_carry() {
         }
     }
     let carried = slopes(&means);
-    let matched = |window_means: bool| {
-        let set = MatchSettings { window_means, draws: 0, ..Default::default() };
+    let matched = |window_means: bool, footprint: bool| {
+        let set = MatchSettings { window_means, footprint, draws: 0, ..Default::default() };
         slopes(&reconstruct(&grid, Some(&mask), &views, &set, &|_, _| {}).unwrap().velocity)
     };
-    let (with, without) = (matched(true), matched(false));
+    let (moved, kept, without) = (matched(true, true), matched(true, false), matched(false, false));
     let range = |v: &[f64]| (v.iter().cloned().fold(f64::INFINITY, f64::min), v.iter().cloned().fold(0.0, f64::max));
     eprintln!(
-        "m/m_RBM over the heights: window means {:.3?}, matched {:.3?} with the window means kept, {:.3?} without",
+        "m/m_RBM over the heights: window means {:.3?}; matched {:.3?} with the means moved to their cells' \
+         centres and kept, {:.3?} kept where they are, {:.3?} neither",
         range(&carried),
-        range(&with),
+        range(&moved),
+        range(&kept),
         range(&without)
     );
-    for ((c, w), o) in carried.iter().zip(&with).zip(&without) {
-        assert!((w / c - 1.0).abs() < 0.01, "matched {w:.3} against the windows' {c:.3}");
+    for (((c, m), k), o) in carried.iter().zip(&moved).zip(&kept).zip(&without) {
+        assert!((m - 1.0).abs() <= 0.01, "matched {m:.4}: expected 0.99-1.01 of the rigid rotation");
+        assert!((k / c - 1.0).abs() < 0.01, "matched {k:.3} against the windows' {c:.3}");
         assert!(o / c < 0.95, "without the window means the matching should lose: {o:.3} against {c:.3}");
     }
 }
@@ -194,8 +199,8 @@ fn matching_keeps_the_rotation_its_window_means_carry() {
 /// out the lateral shift each cell's motion along the beam gives lowers the matched error
 /// against reading the rays as parallel; what the magnification leaves (misplaced depths
 /// read at the wrong scale) keeps it above the same flow seen with parallel rays. Measured:
-/// |RMS(u, v, w)|/v_max 0.0493 (parallel rays), 0.0642 (the point source, shifts taken
-/// out), 0.0755 (read as parallel).
+/// |RMS(u, v, w)|/v_max 0.0448 (parallel rays), 0.0601 (the point source, shifts taken
+/// out), 0.0688 (read as parallel).
 #[test]
 fn point_source_views_take_out_the_shift_of_motion_along_the_beam() {
     let (scene, grid, views) = xrheo_core::synthetic::point_source_case().unwrap();

@@ -45,6 +45,9 @@ pub struct MatchSettings {
     /// rotation: m/m_RBM 0.90 without, 0.964 with, which is what the windows' own means
     /// give).
     pub window_means: bool,
+    /// Move each window's mean from its material's centroid to its cells' centre before
+    /// matching ([`crate::rheography::footprint::footprint_shifts`]); on by default.
+    pub footprint: bool,
 }
 
 /// A cell's value from its values on the best paths.
@@ -70,6 +73,7 @@ impl Default for MatchSettings {
             draws: 10,
             statistic: PathStatistic::Mean,
             window_means: true,
+            footprint: true,
         }
     }
 }

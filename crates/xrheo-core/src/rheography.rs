@@ -16,6 +16,9 @@ use rand_distr::Distribution;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
+pub mod footprint;
+use footprint::footprint_shifts;
+
 /// One view's windows and PDFs (`None` where a window is excluded or its PDF unusable).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ViewPdfs {
@@ -29,6 +32,12 @@ pub struct ViewPdfs {
     /// columns), where known (the deconvolution's sampling error); empty when none is.
     #[serde(default)]
     pub mean_errors: Vec<Option<[f64; 2]>>,
+    /// Per window where the texture it correlates sits, pixel (row, column)
+    /// ([`crate::correlate::WindowCorrelation::centroid`]); empty or `None` where not
+    /// measured, and the matching takes the chord-weighted centroid of the mask instead
+    /// ([`crate::rheography::footprint`]).
+    #[serde(default)]
+    pub centroids: Vec<Option<[f64; 2]>>,
 }
 
 /// What happened in one slice.
@@ -125,6 +134,14 @@ pub fn reconstruct(
             ));
         }
     }
+    // Each window's mean moved from its material's centroid to its cells' centre.
+    let shifts: HashMap<usize, Vec<[f64; 3]>> = by_beam
+        .iter()
+        .map(|(&b, v)| {
+            let s = if set.footprint { footprint_shifts(v, grid, mask) } else { vec![[0.0; 3]; v.windows.len()] };
+            (b, s)
+        })
+        .collect();
     // A point-source view's cell off the central ray sees its motion along the beam as a
     // lateral shift (View::lab_reading): a first match without draws gives that motion, a
     // second, with them, takes it out.
@@ -134,7 +151,8 @@ pub fn reconstruct(
     let passes = if cone { 2 } else { 1 };
     let prior = if cone {
         let first = MatchSettings { draws: 0, ..*set };
-        let p = match_components(grid, mask, &by_beam, &comps, &first, None, &|d| progress(d, passes * slices))?;
+        let p =
+            match_components(grid, mask, &by_beam, &shifts, &comps, &first, None, &|d| progress(d, passes * slices))?;
         // Each point-source view whose beam's component went unmatched.
         for b in 0..3 {
             let Some(v) = by_beam.get(&b).filter(|v| v.view.point_source().is_some()) else { continue };
@@ -152,8 +170,9 @@ pub fn reconstruct(
         None
     };
     let done = if cone { slices } else { 0 };
-    let out =
-        match_components(grid, mask, &by_beam, &comps, set, prior.as_ref(), &|d| progress(done + d, passes * slices))?;
+    let out = match_components(grid, mask, &by_beam, &shifts, &comps, set, prior.as_ref(), &|d| {
+        progress(done + d, passes * slices)
+    })?;
     Ok(Reconstruction { notes, ..out })
 }
 
@@ -170,12 +189,15 @@ fn offset(v: &View, grid: &Grid, idx: [usize; 3], c: usize, beam: usize, prior: 
     if along.is_finite() { coupling * along } else { 0.0 }
 }
 
-/// Matches the components `comps`, every view's candidates read through `prior` (see
-/// [`offset`]); `progress(slices done)`. The fields of [`Reconstruction`] but its notes.
+/// Matches the components `comps`, every view's candidates moved by its windows' `shifts`
+/// (by beam axis, parallel to its windows) and read through `prior` (see [`offset`]);
+/// `progress(slices done)`. The fields of [`Reconstruction`] but its notes.
+#[allow(clippy::too_many_arguments)]
 fn match_components(
     grid: &Grid,
     mask: Option<&Mask>,
     by_beam: &HashMap<usize, &ViewPdfs>,
+    shifts: &HashMap<usize, Vec<[f64; 3]>>,
     comps: &[usize],
     set: &MatchSettings,
     prior: Option<&Array4<f64>>,
@@ -238,6 +260,8 @@ fn match_components(
                 }
                 let Some(w) = window(v, l, s, t) else { return Vec::new() };
                 let Some(mut x) = v.pdfs[w].as_ref().and_then(|p| p.percentiles(c, n)) else { return Vec::new() };
+                let moved = v.view.beam_axis().and_then(|b| shifts.get(&b.index())).map_or(0.0, |s| s[w][c]);
+                x.iter_mut().for_each(|v| *v += moved);
                 if let (Some(k), Some(Some(e)), Some(p)) = (k, v.mean_errors.get(w), &v.pdfs[w]) {
                     let seed = set.seed ^ (k << 40) ^ ((c as u64) << 32) ^ ((s as u64) << 16) ^ w as u64;
                     let z: f64 = rand_distr::StandardNormal.sample(&mut Xoshiro256PlusPlus::seed_from_u64(seed));

@@ -43,6 +43,9 @@ pub(super) struct Accumulator {
     /// Pairs counted before the last [`Accumulator::split`] (their A and C sums were handed
     /// out and cleared).
     pub(super) before: usize,
+    /// Σ over pairs of the first frame's texture centroid, pixel (row, column)
+    /// ([`WindowCorrelation::centroid`]).
+    pub(super) centroid: (f64, f64),
 }
 
 impl Accumulator {
@@ -65,6 +68,7 @@ impl Accumulator {
             still: vec![Complex32::default(); kept],
             power: vec![0.0; kept],
             before: 0,
+            centroid: (0.0, 0.0),
         }
     }
 }
@@ -97,6 +101,23 @@ pub(super) fn mean_ss(x: ArrayView2<f32>) -> (f64, f64) {
     let n = x.len().max(1) as f64;
     let mean = lane_sum(x, |v| v as f64) / n;
     (mean, lane_sum(x, |v| (v as f64 - mean).powi(2)))
+}
+
+/// The centroid (row, column) of a window's pixels weighted by `(x − mean)²`, in its own
+/// pixels; `ss` is the weights' sum.
+fn texture_centroid(x: ArrayView2<f32>, mean: f64, ss: f64) -> (f64, f64) {
+    let (mut r, mut c) = (0.0, 0.0);
+    for (i, row) in x.outer_iter().enumerate() {
+        let (mut s, mut m) = (0.0, 0.0);
+        for (j, &v) in row.iter().enumerate() {
+            let w = (v as f64 - mean).powi(2);
+            s += w;
+            m += w * j as f64;
+        }
+        r += s * i as f64;
+        c += m;
+    }
+    (r / ss, c / ss)
 }
 
 /// The search region of a window: W grown by S, clipped to the image, and its top-left in
@@ -163,6 +184,9 @@ pub(super) fn accumulate(
         *pw += x.norm_sqr();
     }
     sc.spec = [fa, f1, f2, fb];
+    let (cr, cc) = texture_centroid(a, m1, sa);
+    acc.centroid.0 += win.rows.0 as f64 + cr;
+    acc.centroid.1 += win.cols.0 as f64 + cc;
     acc.pairs += 1;
 }
 
@@ -240,6 +264,7 @@ pub(super) fn finish(
             pixel_noise: 0.0,
             static_fraction: None,
             blocks: Vec::new(),
+            centroid: None,
         };
     }
     let (mut still, mut total) = (0.0f64, 0.0f64);
@@ -278,6 +303,7 @@ pub(super) fn finish(
         pixel_noise,
         static_fraction,
         blocks,
+        centroid: Some((acc.centroid.0 / p, acc.centroid.1 / p)),
     }
 }
 

@@ -168,6 +168,14 @@ pub struct WindowCorrelation {
     /// whose pairs were all flat is left out). Empty otherwise.
     #[serde(default)]
     pub blocks: Vec<BlockCorrelation>,
+    /// Where the texture the window correlates sits: the centroid of its pixels, each
+    /// weighted by its squared deviation from the window's mean over that deviation's sum
+    /// (the weight a pixel has in A and C, eqs. 4.6/4.7), averaged over the pairs' first
+    /// frames; continuous pixel (row, column). `None` with no textured pair. The matching
+    /// moves the window's mean from there to its cells' centre
+    /// ([`crate::rheography::footprint`]).
+    #[serde(default)]
+    pub centroid: Option<(f64, f64)>,
 }
 
 /// Blocks of consecutive pairs a window's correlations are also kept for

@@ -116,6 +116,21 @@ fn window_sums_match_a_plain_sum_on_contiguous_and_strided_views() {
     assert_eq!(mean_ss(flat.view()), (0.25, 0.0));
 }
 
+/// Texture in the left third of a window only: its centroid sits there, in image pixels;
+/// texture over the whole window: at the window's middle within its scatter.
+#[test]
+fn the_centroid_is_where_the_texture_sits() {
+    let mut a = noise(64, 64, 7);
+    let w = win((10, 50), (12, 42));
+    let whole = correlate_pair(a.view(), a.view(), std::slice::from_ref(&w), 3, false)[0].centroid.unwrap();
+    assert!((whole.0 - 29.5).abs() < 1.5 && (whole.1 - 26.5).abs() < 1.5, "{whole:?}");
+    a.slice_mut(s![.., 22..]).fill(0.0);
+    let (r, c) = correlate_pair(a.view(), a.view(), std::slice::from_ref(&w), 3, false)[0].centroid.unwrap();
+    // Columns 12..22 carry the texture (their mean about 16.5; the flat part's deviation
+    // from the window's mean weighs a little).
+    assert!((r - 29.5).abs() < 1.5 && c > 15.0 && c < 19.0, "{r} {c}");
+}
+
 #[test]
 fn flat_window_is_excluded_not_nan() {
     let a = Array2::<f32>::from_elem((16, 16), 0.5);
@@ -123,6 +138,7 @@ fn flat_window_is_excluded_not_nan() {
     assert_eq!(r.pairs, 0);
     assert_eq!(r.flat_pairs, 1);
     assert!(r.auto.iter().chain(r.cross.iter()).all(|v| v.is_finite()));
+    assert_eq!(r.centroid, None);
 }
 
 #[test]

@@ -12,6 +12,8 @@
 //!     density over the PDF's peak): `[windows]`; `sampling_error`: `[windows, 2]` the
 //!     sampling error of each PDF's mean along (rows, columns) in pixels per lag, the larger
 //!     of the residual's and the blocks' estimates (NaN where not estimated);
+//!     `texture_centroid`: `[windows, 2]` pixel (row, column) where the texture each window
+//!     correlates sits ([`crate::correlate::WindowCorrelation::centroid`], NaN where none);
 //!   - attribute `meta` (JSON): the view, its windows (grid index, pixel ranges, exclusion),
 //!     which windows are usable, solver statuses, pixel size, dt and lag;
 //!   - attribute `choices` (JSON): what the settings left to the data came to:
@@ -123,6 +125,7 @@ pub fn write_pdfs(path: &Path, exp: &Experiment, settings: &RunSettings, views: 
             write("edge_mass", Array1::from(t.edge_mass.clone()).view().into_dyn())?;
             write("edge_peak", Array1::from(t.edge_peak.clone()).view().into_dyn())?;
             write("sampling_error", pairs(&|i| v.mean_errors.get(i).copied().flatten()).view().into_dyn())?;
+            write("texture_centroid", pairs(&|i| v.centroids.get(i).copied().flatten()).view().into_dyn())?;
             let support = Array2::from_shape_fn((nw, 2), |(i, k)| t.support[i].map_or(-1i64, |m| m[k] as i64));
             gv.new_dataset_builder().with_data(&support).create("support").map_err(|e| h5err(path, "support", e))?;
             write("error_residual", pairs(&|i| t.errors[i].as_ref().map(|e| e.residual)).view().into_dyn())?;
@@ -269,6 +272,7 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
         }
     };
     let sampling = pairs("sampling_error")?;
+    let centroids = pairs("texture_centroid")?;
     let support = match gv.dataset("support") {
         Err(_) => vec![None; nw],
         Ok(d) => {
@@ -343,7 +347,7 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
     let shift =
         (choices["max_shift"].as_u64().unwrap_or(0) as usize, choices["shift_reach"].as_u64().map(|r| r as usize));
     Ok(ViewTable {
-        pdfs: ViewPdfs { view: meta.view, windows: meta.windows, pdfs, mean_errors: sampling },
+        pdfs: ViewPdfs { view: meta.view, windows: meta.windows, pdfs, mean_errors: sampling, centroids },
         status: meta.status,
         flags: meta.flags,
         quality: column("quality", f64::NAN)?,

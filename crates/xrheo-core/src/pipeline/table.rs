@@ -138,6 +138,7 @@ impl ViewTable {
                 windows: first.pdfs.windows.clone(),
                 pdfs: (0..n).map(|i| pick(i).pdfs.pdfs[i].clone()).collect(),
                 mean_errors: sampling,
+                centroids: (0..n).map(|i| pick(i).pdfs.centroids.get(i).copied().flatten()).collect(),
             },
             status: (0..n).map(|i| pick(i).status[i].clone()).collect(),
             flags: (0..n).map(|i| pick(i).flags[i].clone()).collect(),

@@ -361,7 +361,13 @@ pub fn deconvolve_shard(
         warnings.push(Warning::ParallelAnalysis { view: vname(), low, high, level: CONE_WARNING });
     }
     let mut vd = ViewDeconvolution {
-        pdfs: ViewPdfs { view: view.clone(), windows, pdfs, mean_errors: sampling_error.clone() },
+        pdfs: ViewPdfs {
+            view: view.clone(),
+            windows,
+            pdfs,
+            mean_errors: sampling_error.clone(),
+            centroids: corrs.iter().map(|c| c.centroid.map(|(r, c)| [r, c])).collect(),
+        },
         results,
         quality: corrs.iter().map(|c| c.quality).collect(),
         pixel_noise: corrs.iter().map(|c| c.pixel_noise).collect(),

@@ -257,5 +257,5 @@ pub fn exact_view_pdfs(scene: &SceneSpec, view: &View, grid: &Grid, window: usiz
             })
         })
         .collect();
-    Ok(ViewPdfs { view: view.clone(), windows, pdfs, mean_errors: Vec::new() })
+    Ok(ViewPdfs { view: view.clone(), windows, pdfs, mean_errors: Vec::new(), centroids: Vec::new() })
 }
