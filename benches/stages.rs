@@ -215,6 +215,11 @@ fn bench_matching(c: &mut Criterion) {
     g.bench_function("21^3 field, 3 components, 5000 paths", |b| {
         b.iter(|| black_box(reconstruct(&grid, Some(&mask), &views, &set, &|_, _| {}).unwrap()))
     });
+    // The same without moving each window's mean to its cells' centre first.
+    let kept = MatchSettings { footprint: false, ..set };
+    g.bench_function("21^3 field, 3 components, 5000 paths, means kept where they are", |b| {
+        b.iter(|| black_box(reconstruct(&grid, Some(&mask), &views, &kept, &|_, _| {}).unwrap()))
+    });
     g.finish();
 }
 
