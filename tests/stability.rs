@@ -351,7 +351,9 @@ fn windows_whose_search_region_leaves_the_image_are_named() {
     // A grid over the whole 256 px image: 4 × 4 windows of 64 px searched ±16 px. The
     // texture moves 2 px per frame along the columns and leaves the image at one side.
     // The twelve edge windows search past the image and must be named; the four inner
-    // ones must not.
+    // ones must not. Each shift of a correlation is averaged over the pixels whose partner
+    // is in the image, so the edge windows too are within 0.05 px (measured 1.957–2.000
+    // px; 1.934–2.000 px when each shift summed over whatever pixels it had).
     let grid = Grid { lower: [-1.0, -128.0, -128.0], upper: [1.0, 128.0, 128.0], cells: [1, 4, 4] };
     let dec = DeconvolveSettings { support: Support::Fixed(6), ..Default::default() };
     let r = run_on(&grains(2, 0.0), Normalisation::Log, dec, Correlation::default(), &grid);
@@ -371,9 +373,8 @@ fn windows_whose_search_region_leaves_the_image_are_named() {
                 w.index,
                 if edge { "edge, named" } else { "inner" }
             );
-            if !edge {
-                assert!((mean - 2.0).abs() < 0.05, "inner window {:?}: {mean}", w.index);
-            }
+            let bar = if edge { 0.05 } else { 0.005 };
+            assert!((mean - 2.0).abs() < bar, "window {:?}: {mean}", w.index);
         }
     }
 }

@@ -75,8 +75,9 @@ pub enum Warning {
         total: usize,
     },
     /// Windows whose search region (the window grown by the shift range) passes the image
-    /// edge: the correlation sees less of the second frame there, which biases their PDFs
-    /// towards the motion that stays inside.
+    /// edge: each shift of their correlations is an average over fewer pixels there (the
+    /// pixels whose partner lies in the image), and texture entering or leaving the image
+    /// between frames still biases their PDFs a little towards the motion that stays inside.
     SearchOutside {
         /// The view.
         view: String,
@@ -218,7 +219,7 @@ impl fmt::Display for Warning {
             ),
             Warning::SearchOutside { view, windows, shift } => write!(
                 f,
-                "view {view}: {} windows search a region (the window ± {shift} px) that passes the image edge: {windows}; their correlations see only part of the second frame there, and texture that leaves the image biases their PDFs towards the motion that stays inside — read them with care, or keep the grid's windows a shift range (`correlation.max_shift`) inside the image",
+                "view {view}: {} windows search a region (the window ± {shift} px) that passes the image edge: {windows}; each shift of their correlations is averaged over the pixels whose partner lies in the image, but texture entering or leaving the image between frames still biases their PDFs a little towards the motion that stays inside (a flow leaving a 256 px image at 2 px a frame: 0.03–0.04 px) — read them with care, or keep the grid's windows a shift range (`correlation.max_shift`) inside the image",
                 windows.len()
             ),
             Warning::NotConverged { view, windows } => write!(

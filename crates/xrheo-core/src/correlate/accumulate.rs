@@ -46,6 +46,9 @@ pub(super) struct Accumulator {
     /// Σ over pairs of the first frame's texture centroid, pixel (row, column)
     /// ([`WindowCorrelation::centroid`]).
     pub(super) centroid: (f64, f64),
+    /// Per shift, the window's pixels over those whose partner lies inside the image
+    /// ([`overlap_factor`]); set by the first pair.
+    pub(super) overlap: Option<Array2<f64>>,
 }
 
 impl Accumulator {
@@ -69,6 +72,7 @@ impl Accumulator {
             power: vec![0.0; kept],
             before: 0,
             centroid: (0.0, 0.0),
+            overlap: None,
         }
     }
 }
@@ -118,6 +122,28 @@ fn texture_centroid(x: ArrayView2<f32>, mean: f64, ss: f64) -> (f64, f64) {
         c += m;
     }
     (r / ss, c / ss)
+}
+
+/// Per shift `s` (`|s| ≤ S` on each axis), `n_W / n(s)`: the window's pixel count over the
+/// count of its pixels `x` whose partner `x + s` lies inside the image (`shape`). A sum over
+/// the window of `L(x)·L'(x + s)` sees only those, so near the image's edge it is `n(s)/n_W`
+/// of the stationary correlation at that shift; this factor makes every shift an average
+/// over the pixels that have data, so that texture leaving the image does not pull the PDF
+/// towards the motion that stays in. With `symmetric` the time-reversed pair adds the
+/// counts of `−s`. 1 at every shift of a window whose search region is inside the image;
+/// 0 where no pixel has a partner.
+pub(super) fn overlap_factor(win: &Window, s: usize, shape: (usize, usize), symmetric: bool) -> Array2<f64> {
+    let count = |(lo, hi): (usize, usize), n: usize, d: isize| -> f64 {
+        ((hi as isize).min(n as isize - d) - (lo as isize).max(-d)).max(0) as f64
+    };
+    let nw = ((win.rows.1 - win.rows.0) * (win.cols.1 - win.cols.0)) as f64;
+    let k = 2 * s + 1;
+    let n = |dr: isize, dc: isize| count(win.rows, shape.0, dr) * count(win.cols, shape.1, dc);
+    Array2::from_shape_fn((k, k), |(i, j)| {
+        let (dr, dc) = (i as isize - s as isize, j as isize - s as isize);
+        let both = if symmetric { 0.5 * (n(dr, dc) + n(-dr, -dc)) } else { n(dr, dc) };
+        if both >= 1.0 { nw / both } else { 0.0 }
+    })
 }
 
 /// The search region of a window: W grown by S, clipped to the image, and its top-left in
@@ -184,6 +210,9 @@ pub(super) fn accumulate(
         *pw += x.norm_sqr();
     }
     sc.spec = [fa, f1, f2, fb];
+    if acc.overlap.is_none() {
+        acc.overlap = Some(overlap_factor(win, plan.s, l1.dim(), symmetric));
+    }
     let (cr, cc) = texture_centroid(a, m1, sa);
     acc.centroid.0 += win.rows.0 as f64 + cr;
     acc.centroid.1 += win.cols.0 as f64 + cc;
@@ -211,14 +240,23 @@ pub(super) fn sums(
     Sums { raw_auto, auto: filtered(&acc.auto, sc), cross: filtered(&acc.cross, sc), pairs: acc.pairs - acc.before }
 }
 
-/// Normalised A and C of `sums` (`A[S, S] = 1`, C scaled alike), with the pixel-noise spike
+/// Normalised A and C of `sums` (`A[S, S] = 1`, C scaled alike), each shift first made an
+/// average over the pixels that have data there (`overlap`, [`overlap_factor`]), with the pixel-noise spike
 /// removed when `spike` (the filtered unit spike of [`spike_image`]) is given; also C's peak
 /// over A(0) as measured (the quality) and the share of A(0) removed as the spike.
 pub(super) fn normalise(
     plan: &CorrelationPlan,
-    sums: Sums,
+    mut sums: Sums,
     spike: Option<&Array2<f64>>,
+    overlap: Option<&Array2<f64>>,
 ) -> (Array2<f64>, Array2<f64>, f64, f64) {
+    if let Some(k) = overlap {
+        sums.auto *= k;
+        sums.cross *= k;
+        if let Some(raw) = sums.raw_auto.as_mut() {
+            *raw *= k;
+        }
+    }
     let c0 = (plan.s, plan.s);
     let noise = sums.raw_auto.as_ref().map(|raw| (pixel_noise_spike(raw.view()), raw[c0]));
     let (mut auto, mut cross) = (sums.auto, sums.cross);
@@ -286,13 +324,13 @@ pub(super) fn finish(
             .filter(|b| b.pairs > 0)
             .map(|b| {
                 let pairs = b.pairs;
-                let (auto, cross, _, _) = normalise(plan, b, spike);
+                let (auto, cross, _, _) = normalise(plan, b, spike, acc.overlap.as_ref());
                 BlockCorrelation { auto, cross, pairs }
             })
             .collect();
         (all, blocks)
     };
-    let (auto, cross, quality, pixel_noise) = normalise(plan, all, spike);
+    let (auto, cross, quality, pixel_noise) = normalise(plan, all, spike, acc.overlap.as_ref());
     let static_fraction = (acc.pairs > 1 && total > 0.0).then(|| still / total);
     WindowCorrelation {
         auto,

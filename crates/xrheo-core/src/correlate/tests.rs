@@ -64,10 +64,14 @@ fn fft_matches_direct_correlation_inside_and_at_the_border() {
     for w in [win((8, 31), (6, 25)), win((0, 17), (20, 36))] {
         // One way: the oracle itself. Symmetric: the mean of the one-way pair and the
         // reversed pair (window on b, region of a) flipped in the shift.
-        let (da, dc) = correlate_direct(a.view(), b.view(), &w, 5);
-        let (ra, rc) = correlate_direct(b.view(), a.view(), &w, 5);
-        let sym = ((&da + &flip(&ra)) / 2.0, (&dc + &flip(&rc)) / 2.0);
-        for (symmetric, (ea, ec)) in [(false, (da.clone(), dc.clone())), (true, sym)] {
+        // Each shift averaged over the window's pixels whose partner is in the image.
+        let (da, dc, n) = correlate_direct(a.view(), b.view(), &w, 5);
+        let (ra, rc, _) = correlate_direct(b.view(), a.view(), &w, 5);
+        let nw = n[[5, 5]];
+        let one = (&da * nw / &n, &dc * nw / &n);
+        let both = (&n + &flip(&n)) / 2.0;
+        let sym = ((&da + &flip(&ra)) / 2.0 * nw / &both, (&dc + &flip(&rc)) / 2.0 * nw / &both);
+        for (symmetric, (ea, ec)) in [(false, one), (true, sym)] {
             let r = &correlate_pair(a.view(), b.view(), std::slice::from_ref(&w), 5, symmetric)[0];
             for (x, y) in r.auto.iter().zip(ea.iter()).chain(r.cross.iter().zip(ec.iter())) {
                 assert!((x - y).abs() < 1e-5, "symmetric {symmetric}: {x} vs {y}");
@@ -193,17 +197,24 @@ fn pair_starts_are_spread_and_checked() {
 }
 
 /// Direct O(N·S²) correlation of one window against its search region (the test oracle
-/// of the FFT path), same definitions as [`CorrelationPlan`].
-fn correlate_direct(l1: ArrayView2<f32>, l2: ArrayView2<f32>, win: &Window, s: usize) -> (Array2<f64>, Array2<f64>) {
+/// of the FFT path), same definitions as [`CorrelationPlan`]: A and C summed over the
+/// window's pixels whose partner is in the image, and how many those are per shift.
+fn correlate_direct(
+    l1: ArrayView2<f32>,
+    l2: ArrayView2<f32>,
+    win: &Window,
+    s: usize,
+) -> (Array2<f64>, Array2<f64>, Array2<f64>) {
     let w = s![win.rows.0..win.rows.1, win.cols.0..win.cols.1];
     let ((m1, sa), (m2, _)) = (mean_ss(l1.slice(w)), mean_ss(l2.slice(w)));
     let (nr, nc) = (l1.nrows() as isize, l1.ncols() as isize);
     let k = 2 * s + 1;
     let mut aa = Array2::zeros((k, k));
     let mut cc = Array2::zeros((k, k));
+    let mut nn = Array2::zeros((k, k));
     for (i, dr) in (-(s as isize)..=s as isize).enumerate() {
         for (j, dc) in (-(s as isize)..=s as isize).enumerate() {
-            let (mut x, mut y) = (0.0, 0.0);
+            let (mut x, mut y, mut n) = (0.0, 0.0, 0.0);
             for r in win.rows.0 as isize..win.rows.1 as isize {
                 for c in win.cols.0 as isize..win.cols.1 as isize {
                     let (r2, c2) = (r + dr, c + dc);
@@ -213,11 +224,13 @@ fn correlate_direct(l1: ArrayView2<f32>, l2: ArrayView2<f32>, win: &Window, s: u
                     let p = l1[[r as usize, c as usize]] as f64 - m1;
                     x += p * (l1[[r2 as usize, c2 as usize]] as f64 - m1);
                     y += p * (l2[[r2 as usize, c2 as usize]] as f64 - m2);
+                    n += 1.0;
                 }
             }
             aa[[i, j]] = x / sa;
             cc[[i, j]] = y / sa;
+            nn[[i, j]] = n;
         }
     }
-    (aa, cc)
+    (aa, cc, nn)
 }
