@@ -134,7 +134,7 @@ pub fn reconstruct(
             ));
         }
     }
-    // Each window's mean moved from its material's centroid to its cells' centre.
+    // Each window's mean moved from where its texture sits to its cells' centre.
     let shifts: HashMap<usize, Vec<[f64; 3]>> = by_beam
         .iter()
         .map(|(&b, v)| {
