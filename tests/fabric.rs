@@ -57,15 +57,13 @@ fn debiased_order_of_spheres_is_zero_at_one_four_and_sixteen_frames() {
         let deb = s.iter().map(|s| s.mean_order_debiased).sum::<f64>() / 4.0;
         let each: Vec<String> = s.iter().map(|s| format!("{:+.3}", s.mean_order_debiased)).collect();
         eprintln!("beads, {k} frames: raw mean order {raw:.3}, debiased {deb:+.3} (seeds {})", each.join(" "));
-        // One frame has no frames' scatter to calibrate the per-frame error model, which
-        // under-states the variance of grain textures (docs/results.md, Fabric): its debiased order
-        // is reported above, and bounded here only loosely.
-        let bound = if k == 1 { 0.06 } else { 0.03 };
-        assert!(deb.abs() < bound, "{k} frames: debiased mean order {deb:+.3}");
+        // One frame has no frames' scatter: its patches' twist contrast scales the model.
+        assert!(deb.abs() < 0.03, "{k} frames: debiased mean order {deb:+.3}");
+        assert!(k > 1 || s.iter().all(|s| s.time.spatial_ratio.is_some()), "{k} frames: no twist ratio");
         assert!(raw > 0.03 && raw > deb + 0.02, "{k} frames: the raw floor {raw:.3} is reported as eq. 5.4 gives it");
         let within: usize = s.iter().map(|s| s.within_noise.len()).sum();
         eprintln!("  {within} of 144 patches within noise");
-        assert!(k == 1 || within as f64 >= 0.95 * 4.0 * 36.0, "{k} frames: {within} of 144 patches within noise");
+        assert!(within as f64 >= 0.95 * 4.0 * 36.0, "{k} frames: {within} of 144 patches within noise");
     }
 }
 
@@ -98,8 +96,7 @@ fn rice_order_and_director_errors_cover_the_256_frame_field() {
             100.0 * fa,
             ratio[n / 2]
         );
-        // One frame's order errors are the uncalibrated model's (see the spheres above).
-        assert!((fo >= 0.9 || k == 1) && fa >= 0.9, "{k} frames: order {fo:.3}, director {fa:.3}");
+        assert!(fo >= 0.9 && fa >= 0.9, "{k} frames: order {fo:.3}, director {fa:.3}");
     }
 }
 

@@ -178,7 +178,7 @@ pub enum Warning {
         patches: usize,
     },
     /// The fabric's error bars rest on the per-frame model alone: too few frames for their
-    /// scatter to check it.
+    /// scatter to check it, and too few patches apart for their twist contrast to.
     UncheckedFabricErrors {
         /// Frames averaged.
         frames: usize,
@@ -272,7 +272,7 @@ impl fmt::Display for Warning {
             }
             Warning::UncheckedFabricErrors { frames } => write!(
                 f,
-                "{frames} frame: the order's and director's error bars come from the spectrum's own statistics, which only the scatter between frames can check; on grain textures they under-state the error (docs/results.md, Fabric), so the debiased order reads high and the significance too strong; average at least two frames"
+                "{frames} frame and too few patches that do not overlap: the order's and director's error bars come from the spectrum's own statistics, which only the scatter between frames or between far-apart patches can check; on grain textures they under-state the error (docs/results.md, Fabric), so the debiased order reads high and the significance too strong; average at least two frames or give a larger image"
             ),
             Warning::OrderWithinNoise { count, determined, first, patch, level } => {
                 let named: Vec<String> = first.iter().map(|[r, c]| format!("({r}, {c})")).collect();

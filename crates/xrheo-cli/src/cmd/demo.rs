@@ -521,9 +521,8 @@ fn fabric_demo(
         "\n![rice fabric](fabric/rice_{frames}.png)\n\nOrder ranks rice > barley > beads. One frame of beads is not \
          isotropic to the eye of eq. 5.4: its few, smooth blobs fill few wavevectors, so ‖T‖ of a single patch sits \
          well above the white-noise floor ({floor:.3} for 48 px). The debiased order subtracts each patch's own \
-         sampling noise (2 tr Σ from the spectrum, checked against the frames' scatter) and the patches within \
-         noise are named and drawn dim; one frame has no scatter to check the per-frame model, which on grain \
-         textures under-states the noise, so its debiased order still reads high.\n\n"
+         sampling noise (from the spectrum, checked against the frames' scatter, or on one frame against the \
+         scatter between patches that do not overlap) and the patches within noise are named and drawn dim.\n\n"
     ));
     report.insert("fabric".into(), serde_json::json!({ "cases": rows, "white_noise_floor": floor }));
     Ok(())

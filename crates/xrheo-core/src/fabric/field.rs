@@ -2,11 +2,23 @@
 //! white-noise floor of the order.
 //!
 //! **Debiasing.** A patch's ‖T‖ is biased up by the sampling noise of its spectrum (few
-//! grains fill few independent wavevectors): with `T̂ = T + ε`, `E‖T̂‖² = ‖T‖² + 2 tr Σ`
-//! (‖T‖² = 2(T_cc² + T_cr²)), Σ the covariance of `(T_cc, T_cr)`. The debiased order is
-//! `sign(q)·√|q|` with `q = ‖T̂‖² − 2 tr Σ`, the noise-subtracted power of polarimetry
-//! (Wardle & Kronberg 1974) kept signed so that its mean over isotropic patches does not
-//! sit above zero: negative values say that noise explains more than the measured order.
+//! grains fill few independent wavevectors): with `T̂ = T + ε`, `E‖T̂‖² = ‖T‖² + σ∥² + σ⊥²`,
+//! σ∥² and σ⊥² the variances of ‖T‖'s vector `x = √2 (T_cc, T_cr)` along T̂ and across it
+//! (`σ∥² = 2 uᵀΣu`, Σ the covariance of `(T_cc, T_cr)`). Subtracting both (the
+//! noise-subtracted power of polarimetry, Wardle & Kronberg 1974) makes ‖T̂‖² unbiased but
+//! its square root biased low by `σ∥²/(2‖T‖)` where the order is well measured (the
+//! along-noise enters the root linearly); subtracting σ⊥² alone is unbiased there to first
+//! order but leaves isotropic patches reading high. The debiased order is
+//! `sign(q)·√|q|`, `q = ‖T̂‖² − σ⊥² − a·σ∥²·p`, p = `exp(−m²/2)` the chance that noise alone
+//! shows the measured order ([`FabricField::order_p_value`]), which weighs the along
+//! subtraction in where the order is within noise and out where it is not; `a` =
+//! [`NULL_WEIGHT`] makes the mean over isotropic patches zero. Negative values say that
+//! noise explains more than the measured order.
+//!
+//! **Its error.** The estimator is not linear in T̂ where the order is within a few
+//! standard errors of zero (its spread reaches 1.5× the linear `σ∥` there), so its standard
+//! error is its own scatter over [`ERROR_DRAWS`] draws of T̂ from `N(T̂, Σ)` (a parametric
+//! bootstrap with the same draws for every patch, so the field is reproducible).
 
 use super::plan::FabricPlan;
 use super::time::TimeStatistics;
@@ -35,6 +47,14 @@ pub struct FabricField {
     /// What the frames' scatter and correlation say of the per-frame error model.
     pub time: TimeStatistics,
 }
+
+/// The weight `a` of the along-noise subtraction in the debiased order (module notes):
+/// `E[sign(q)√|q|] = 0` for isotropic Gaussian noise about T = 0, solved numerically
+/// (2·10⁶ draws; a unit test checks it).
+pub const NULL_WEIGHT: f64 = 1.398;
+
+/// Draws of the parametric bootstrap behind [`FabricField::order_error`].
+pub const ERROR_DRAWS: usize = 256;
 
 /// A patch's order is *within noise* when isotropic noise of its covariance would show at
 /// least as much with probability above this.
@@ -81,7 +101,7 @@ impl FabricSummary {
         if self.undetermined > 0 {
             out.push(Warning::FlatPatches { count: self.undetermined, patches: self.patches });
         }
-        if self.time.scatter_ratio.is_none() && self.patches > self.undetermined {
+        if self.time.checked_ratio().is_none() && self.patches > self.undetermined {
             out.push(Warning::UncheckedFabricErrors { frames: self.frames });
         }
         if !self.within_noise.is_empty() {
@@ -114,23 +134,28 @@ impl FabricField {
             if k == 0 { t.cos() } else { t.sin() }
         })
     }
-    /// The debiased order `sign(q)·√|q|`, `q = ‖T̄‖² − 2 tr Σ` (see the module's notes).
+    /// The debiased order `sign(q)·√|q|`, `q = ‖T̄‖² − σ⊥² − a·σ∥²·p` (see the module's notes).
     pub fn order_debiased(&self) -> Array2<f64> {
-        self.map_cov(|t, c| {
-            let q = 2.0 * (t[0] * t[0] + t[1] * t[1]) - 2.0 * (c[0] + c[1]);
-            q.signum() * q.abs().sqrt()
-        })
+        self.map_cov(debiased)
     }
-    /// Standard error of the order: `√(2 uᵀΣu)`, u the unit vector along `(T_cc, T_cr)`
-    /// (`δ‖T‖ = √2 u·δT`); `√(tr Σ)` where T̄ = 0.
+    /// Standard error of the debiased order: its scatter over [`ERROR_DRAWS`] draws of T̄
+    /// from `N(T̄, Σ)` (see the module's notes).
     pub fn order_error(&self) -> Array2<f64> {
+        let draws = standard_normal_pairs(ERROR_DRAWS);
         self.map_cov(|t, c| {
-            let n2 = t[0] * t[0] + t[1] * t[1];
-            if n2 > 0.0 {
-                (2.0 * (t[0] * t[0] * c[0] + t[1] * t[1] * c[1] + 2.0 * t[0] * t[1] * c[2]) / n2).sqrt()
-            } else {
-                (c[0] + c[1]).sqrt()
+            // Σ = L Lᵀ (lower Cholesky; a covariance that is not positive definite, as
+            // from rounding, is clamped).
+            let l00 = c[0].max(0.0).sqrt();
+            let l10 = if l00 > 0.0 { c[2] / l00 } else { 0.0 };
+            let l11 = (c[1] - l10 * l10).max(0.0).sqrt();
+            let (mut s, mut s2) = (0.0, 0.0);
+            for z in &draws {
+                let d = debiased([t[0] + l00 * z[0], t[1] + l10 * z[0] + l11 * z[1]], c);
+                s += d;
+                s2 += d * d;
             }
+            let n = draws.len() as f64;
+            ((s2 - s * s / n) / (n - 1.0)).max(0.0).sqrt()
         })
     }
     /// The director's standard uncertainty in degrees: the angle is `½ atan2(T_cr, T_cc)`,
@@ -147,15 +172,7 @@ impl FabricField {
     /// The chance that noise of the patch's covariance about an isotropic patch shows at
     /// least the measured order: `exp(−m²/2)`, m² = T̄ᵀΣ⁻¹T̄ (χ² with 2 degrees of freedom).
     pub fn order_p_value(&self) -> Array2<f64> {
-        self.map_cov(|t, c| {
-            let det = c[0] * c[1] - c[2] * c[2];
-            let m2 = if det > 0.0 {
-                (c[1] * t[0] * t[0] - 2.0 * c[2] * t[0] * t[1] + c[0] * t[1] * t[1]) / det
-            } else {
-                2.0 * (t[0] * t[0] + t[1] * t[1]) / (c[0] + c[1])
-            };
-            if m2.is_nan() { 1.0 } else { (-0.5 * m2).exp() }
-        })
+        self.map_cov(p_value)
     }
     fn map_cov(&self, f: impl Fn([f64; 2], [f64; 3]) -> f64) -> Array2<f64> {
         Array2::from_shape_fn((self.grid.rows, self.grid.columns), |(i, j)| {
@@ -205,6 +222,49 @@ impl FabricField {
     }
 }
 
+/// [`FabricField::order_p_value`] of one patch.
+fn p_value(t: [f64; 2], c: [f64; 3]) -> f64 {
+    let det = c[0] * c[1] - c[2] * c[2];
+    let m2 = if det > 0.0 {
+        (c[1] * t[0] * t[0] - 2.0 * c[2] * t[0] * t[1] + c[0] * t[1] * t[1]) / det
+    } else {
+        2.0 * (t[0] * t[0] + t[1] * t[1]) / (c[0] + c[1])
+    };
+    if m2.is_nan() { 1.0 } else { (-0.5 * m2).exp() }
+}
+
+/// [`FabricField::order_debiased`] of one patch: `q = ‖T‖² − σ⊥² − a·σ∥²·p` with
+/// `σ∥² = 2uᵀΣu`, `σ⊥² = 2vᵀΣv` (u along `(T_cc, T_cr)`, v across; `σ∥² = σ⊥² = tr Σ`
+/// where T = 0).
+fn debiased(t: [f64; 2], c: [f64; 3]) -> f64 {
+    let n2 = t[0] * t[0] + t[1] * t[1];
+    let (along, across) = if n2 > 0.0 {
+        let a = (t[0] * t[0] * c[0] + t[1] * t[1] * c[1] + 2.0 * t[0] * t[1] * c[2]) / n2;
+        (2.0 * a, 2.0 * (c[0] + c[1]) - 2.0 * a)
+    } else {
+        (c[0] + c[1], c[0] + c[1])
+    };
+    let q = 2.0 * n2 - across - NULL_WEIGHT * along * p_value(t, c);
+    q.signum() * q.abs().sqrt()
+}
+
+/// `n` pairs of standard normal deviates from a fixed seed (Box–Muller over xorshift).
+fn standard_normal_pairs(n: usize) -> Vec<[f64; 2]> {
+    let mut s = 0x9E37_79B9_7F4A_7C15u64;
+    let mut u = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| {
+            let (r, a) = ((-2.0 * u().ln()).sqrt(), std::f64::consts::TAU * u());
+            [r * a.cos(), r * a.sin()]
+        })
+        .collect()
+}
+
 /// The median of finite values (NaN for none).
 fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {
@@ -235,4 +295,34 @@ pub fn noise_floor(w: usize) -> f64 {
             o.iter().sum::<f64>() / o.len() as f64
         })
         .unwrap_or(f64::NAN)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Isotropic Gaussian noise `(T_cc, T_cr) ~ N(T, s² I)` over `n` draws: the debiased
+    /// order's mean minus the truth ‖T‖, in units of σ = √(2 s²).
+    fn bias(order: f64, n: usize) -> f64 {
+        let s2 = 0.005f64;
+        let c = [s2, s2, 0.0];
+        let t0 = order / std::f64::consts::SQRT_2;
+        let sd = s2.sqrt();
+        let mean =
+            standard_normal_pairs(n).iter().map(|z| debiased([t0 + sd * z[0], sd * z[1]], c)).sum::<f64>() / n as f64;
+        (mean - order) / (2.0 * s2).sqrt()
+    }
+
+    #[test]
+    fn the_debiased_order_has_no_mean_on_isotropic_noise_and_none_where_well_measured() {
+        // NULL_WEIGHT was solved for a zero mean about T = 0 (mean's standard error here
+        // 0.003 σ); the signed Wardle–Kronberg root (a = 1 on both) reads −0.19 σ there.
+        let b0 = bias(0.0, 200_000);
+        assert!(b0.abs() < 0.01, "isotropic: {b0:+.4} σ");
+        // Four and six standard errors out: within 0.02 σ (Wardle–Kronberg: −0.15, −0.08 σ).
+        for snr in [4.0, 6.0] {
+            let b = bias(snr * 0.1, 200_000);
+            assert!(b.abs() < 0.02, "{snr} σ: {b:+.4} σ");
+        }
+    }
 }

@@ -31,10 +31,11 @@
 
 mod field;
 mod plan;
+mod spatial;
 mod time;
 mod window;
 
-pub use field::{FabricField, FabricSummary, UNIFORM_ANGLE_SD, WITHIN_NOISE, noise_floor};
+pub use field::{ERROR_DRAWS, FabricField, FabricSummary, NULL_WEIGHT, UNIFORM_ANGLE_SD, WITHIN_NOISE, noise_floor};
 pub use plan::PatchTensor;
 pub use time::TimeStatistics;
 pub use window::{PatchGrid, cell_tensor, director_angle, hann_window, order, structure_tensors};
@@ -90,16 +91,102 @@ pub fn fabric_image(img: &ArrayView2<f32>, settings: &FabricSettings) -> Result<
     let (h, w) = img.dim();
     let grid = PatchGrid::new([h, w], settings)?;
     check_finite("image", 0, img)?;
-    let t = FabricPlan::new(grid.patch).frame_tensors(img, &grid)?;
-    let counts = t.index_axis(ndarray::Axis(2), 0).mapv(|v| usize::from(v.is_finite()));
-    Ok(FabricField {
-        grid,
-        tensor: t.slice(ndarray::s![.., .., 0..2]).to_owned(),
-        covariance: t.slice(ndarray::s![.., .., 2..5]).to_owned(),
-        counts,
-        frames: 0..1,
-        per_frame: None,
-        time: TimeStatistics::default(),
+    let mut acc = Average::new(grid, 1);
+    acc.add(0, &FabricPlan::new(grid.patch).frame_tensors(img, &grid)?);
+    Ok(acc.finish(0..1, false))
+}
+
+/// The running sums of a time average: every frame's tensors and covariances, and the
+/// frames per patch.
+struct Average {
+    grid: PatchGrid,
+    sum: Array3<f64>,
+    counts: Array2<usize>,
+    per_frame: Array4<f32>,
+}
+
+impl Average {
+    /// Sums for `frames` frames of `grid`. Every frame's tensors are kept (8 bytes a patch
+    /// a frame: 40 MB for 1000 frames of 5000 patches) for the frames' scatter and
+    /// correlation ([`TimeStatistics`]).
+    fn new(grid: PatchGrid, frames: usize) -> Self {
+        Average {
+            grid,
+            sum: Array3::zeros((grid.rows, grid.columns, 5)),
+            counts: Array2::zeros((grid.rows, grid.columns)),
+            per_frame: Array4::from_elem((frames, grid.rows, grid.columns, 2), f32::NAN),
+        }
+    }
+
+    /// Adds frame `done`'s `[rows, columns, 5]` tensors and covariances (NaN where flat).
+    fn add(&mut self, done: usize, t: &Array3<f64>) {
+        for ((i, j), c) in self.counts.indexed_iter_mut() {
+            let v = t.slice(ndarray::s![i, j, ..]);
+            if v.iter().all(|x| x.is_finite()) {
+                *c += 1;
+                for (s, x) in self.sum.slice_mut(ndarray::s![i, j, ..]).iter_mut().zip(v) {
+                    *s += x;
+                }
+                self.per_frame[[done, i, j, 0]] = v[0] as f32;
+                self.per_frame[[done, i, j, 1]] = v[1] as f32;
+            }
+        }
+    }
+
+    /// T̄ = Σ T_f / n; the covariance of T̄ from the frames' own, Σ V_f / n² (frames taken
+    /// as independent), scaled by what the frames or the patches say of it
+    /// ([`TimeStatistics::apply`]).
+    fn finish(self, frames: std::ops::Range<usize>, keep_frames: bool) -> FabricField {
+        let Average { grid, sum, counts, per_frame } = self;
+        let (mut tensor, mut covariance) = (
+            Array3::from_elem((grid.rows, grid.columns, 2), f64::NAN),
+            Array3::from_elem((grid.rows, grid.columns, 3), f64::NAN),
+        );
+        for ((i, j), &c) in counts.indexed_iter() {
+            if c > 0 {
+                let n = c as f64;
+                for k in 0..2 {
+                    tensor[[i, j, k]] = sum[[i, j, k]] / n;
+                }
+                for k in 0..3 {
+                    covariance[[i, j, k]] = sum[[i, j, k + 2]] / (n * n);
+                }
+            }
+        }
+        let mut covariance = neighbourhood_covariance(&covariance);
+        let time = TimeStatistics::of(&per_frame, &tensor, &covariance, &counts, &grid);
+        for ((i, j), _) in counts.indexed_iter() {
+            let t = [tensor[[i, j, 0]], tensor[[i, j, 1]]];
+            let c = [covariance[[i, j, 0]], covariance[[i, j, 1]], covariance[[i, j, 2]]];
+            for (k, v) in time.apply(t, c).into_iter().enumerate() {
+                covariance[[i, j, k]] = v;
+            }
+        }
+        FabricField { grid, tensor, covariance, counts, frames, per_frame: keep_frames.then_some(per_frame), time }
+    }
+}
+
+/// Each patch's covariance replaced by the mean over its 3×3 neighbourhood (patches with
+/// a value). A patch's own spectrum gives its covariance at its *measured* T, which moves
+/// with the error: a patch that happens to read more aligned than it is gets a smaller
+/// error, one that reads isotropic a larger. The texture's statistics vary slowly over
+/// the image; its neighbours' mean decouples the error bar from the patch's own error.
+fn neighbourhood_covariance(c: &Array3<f64>) -> Array3<f64> {
+    let (rows, cols, _) = c.dim();
+    Array3::from_shape_fn(c.dim(), |(i, j, k)| {
+        if !c[[i, j, k]].is_finite() {
+            return f64::NAN;
+        }
+        let (mut s, mut n) = (0.0, 0.0);
+        for a in i.saturating_sub(1)..(i + 2).min(rows) {
+            for b in j.saturating_sub(1)..(j + 2).min(cols) {
+                if (0..3).all(|m| c[[a, b, m]].is_finite()) {
+                    s += c[[a, b, k]];
+                    n += 1.0;
+                }
+            }
+        }
+        s / n
     })
 }
 
@@ -143,55 +230,15 @@ pub fn fabric_stack(
         other => other,
     })?;
     let plan = FabricPlan::new(grid.patch);
-    let mut sum = Array3::<f64>::zeros((grid.rows, grid.columns, 5));
-    let mut counts = Array2::<usize>::zeros((grid.rows, grid.columns));
-    // Every frame's tensors are kept (8 bytes a patch a frame: 40 MB for 1000 frames of
-    // 5000 patches) for the frames' scatter and correlation ([`TimeStatistics`]).
-    let mut per_frame = Array4::<f32>::from_elem((frames.len(), grid.rows, grid.columns, 2), f32::NAN);
+    let mut acc = Average::new(grid, frames.len());
     for (done, k) in frames.clone().enumerate() {
         let img = src.frame(k)?;
         crate::stack::check_shape(&src.name(), k, &img.view(), shape)?;
         check_finite(&src.name(), k, &img.view())?;
-        let t = plan.frame_tensors(&img.view(), &grid)?;
-        for ((i, j), c) in counts.indexed_iter_mut() {
-            let v = t.slice(ndarray::s![i, j, ..]);
-            if v.iter().all(|x| x.is_finite()) {
-                *c += 1;
-                for (s, x) in sum.slice_mut(ndarray::s![i, j, ..]).iter_mut().zip(v) {
-                    *s += x;
-                }
-                per_frame[[done, i, j, 0]] = v[0] as f32;
-                per_frame[[done, i, j, 1]] = v[1] as f32;
-            }
-        }
+        acc.add(done, &plan.frame_tensors(&img.view(), &grid)?);
         progress(done + 1, frames.len());
     }
-    // T̄ = Σ T_f / n; the covariance of T̄ from the frames' own: Σ V_f / n² (frames taken
-    // as independent here; [`TimeStatistics`] corrects for what they share).
-    let (mut tensor, mut covariance) = (
-        Array3::from_elem((grid.rows, grid.columns, 2), f64::NAN),
-        Array3::from_elem((grid.rows, grid.columns, 3), f64::NAN),
-    );
-    for ((i, j), &c) in counts.indexed_iter() {
-        if c > 0 {
-            let n = c as f64;
-            for k in 0..2 {
-                tensor[[i, j, k]] = sum[[i, j, k]] / n;
-            }
-            for k in 0..3 {
-                covariance[[i, j, k]] = sum[[i, j, k + 2]] / (n * n);
-            }
-        }
-    }
-    let time = TimeStatistics::of(&per_frame, &tensor, &covariance, &counts);
-    for ((i, j), _) in counts.indexed_iter() {
-        let t = [tensor[[i, j, 0]], tensor[[i, j, 1]]];
-        let c = [covariance[[i, j, 0]], covariance[[i, j, 1]], covariance[[i, j, 2]]];
-        for (k, v) in time.apply(t, c).into_iter().enumerate() {
-            covariance[[i, j, k]] = v;
-        }
-    }
-    Ok(FabricField { grid, tensor, covariance, counts, frames, per_frame: keep_frames.then_some(per_frame), time })
+    Ok(acc.finish(frames, keep_frames))
 }
 
 #[cfg(test)]

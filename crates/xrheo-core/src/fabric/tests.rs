@@ -205,14 +205,15 @@ fn noise_stack(n: usize, independent: bool) -> crate::stack::MemoryStack {
 #[test]
 fn the_tensor_covariance_matches_the_scatter_of_white_noise() {
     // Over 20 × 100 independent patches of white noise (T = 0), the mean of T² per
-    // component against the mean predicted variance.
+    // component against the mean variance the per-frame model predicts.
     let settings = FabricSettings { patch: 48, overlap: 0.0 };
     let (mut seen, mut model) = (0.0, 0.0);
+    let (grid, plan) = (PatchGrid::new([480, 480], &settings).unwrap(), FabricPlan::new(48));
     for seed in 0..20 {
-        let f = fabric_image(&noise(480, 2 * seed + 7).view(), &settings).unwrap();
-        for ((i, j, k), &v) in f.tensor.indexed_iter() {
-            seen += v * v;
-            model += f.covariance[[i, j, k]];
+        let t = plan.frame_tensors(&noise(480, 2 * seed + 7).view(), &grid).unwrap();
+        for v in t.outer_iter().flat_map(|r| r.outer_iter().map(|v| v.to_owned()).collect::<Vec<_>>()) {
+            seen += v[0] * v[0] + v[1] * v[1];
+            model += v[2] + v[3];
         }
     }
     let ratio = seen / model;
@@ -231,12 +232,23 @@ fn the_frames_scatter_and_correlation_are_read_from_the_frames() {
     // error of T̄ is one frame's (up to the estimator's first 8 lags), not a sixteenth.
     let g = fabric_stack(&mut noise_stack(16, false), &settings, None, false, &|_, _| {}).unwrap();
     assert!(g.time.scatter_ratio.unwrap().iter().all(|&r| r < 1e-6), "{:?}", g.time);
-    let one = fabric_image(&noise(240, 101).view(), &settings).unwrap();
-    let ratio = g.covariance[[1, 1, 0]] / one.covariance[[1, 1, 0]];
+    let img = noise(240, 101);
+    let grid = PatchGrid::new([240, 240], &settings).unwrap();
+    let one = FabricPlan::new(48).frame_tensors(&img.view(), &grid).unwrap();
+    let ratio = g.covariance[[1, 1, 0]] / one[[1, 1, 2]];
     assert!(ratio > 0.5, "repeated frames: covariance of T̄ {ratio:.3} of one frame's ({:?})", g.time);
-    // One frame estimates neither.
+    // One frame estimates neither; its patches that do not overlap check the model instead.
     let h = fabric_stack(&mut noise_stack(1, true), &settings, None, false, &|_, _| {}).unwrap();
-    assert_eq!(h.time, TimeStatistics::default());
+    assert!(h.time.scatter_ratio.is_none() && h.time.correlation.is_none(), "{:?}", h.time);
+    assert!(h.time.spatial_ratio.is_some(), "{:?}", h.time);
+    // On a large frame of white noise, where the model holds, the twist contrast reads ≈ 1,
+    // at 50 % overlap (patches two steps apart) as without.
+    for overlap in [0.0, 0.5] {
+        let f = fabric_image(&noise(1920, 31).view(), &FabricSettings { patch: 48, overlap }).unwrap();
+        let r = f.time.spatial_ratio.unwrap();
+        eprintln!("white noise, one frame, overlap {overlap}: twist ratio {r:.3}");
+        assert!((0.85..1.15).contains(&r), "{r}");
+    }
 }
 
 #[test]
@@ -255,9 +267,16 @@ fn debiased_order_errors_and_p_value_follow_the_covariance() {
         time: TimeStatistics::default(),
     };
     let (d, e, a, p) = (f.order_debiased(), f.order_error(), f.angle_error(), f.order_p_value());
-    assert!((d[[0, 0]] - (0.5f64 - 0.04).sqrt()).abs() < 1e-12, "{d}");
-    assert!((d[[0, 1]] + 0.2).abs() < 1e-12, "{d}");
-    assert!((e[[0, 0]] - (0.02f64).sqrt()).abs() < 1e-12, "{e}");
+    // Well measured: only the across-noise σ⊥² = 0.02 comes off ‖T‖² (p = e^−12.5).
+    let p0 = (-12.5f64).exp();
+    assert!((d[[0, 0]] - (0.5f64 - 0.02 - NULL_WEIGHT * 0.02 * p0).sqrt()).abs() < 1e-12, "{d}");
+    // Isotropic: both, the along-noise weighted by a·p = a.
+    assert!((d[[0, 1]] + (0.02f64 + NULL_WEIGHT * 0.02).sqrt()).abs() < 1e-12, "{d}");
+    // The bootstrap error: σ∥ = √0.02 where the order is well measured (256 draws: ±4.4 %),
+    // about 1.3 σ where it is within noise (the estimator's spread there).
+    let sigma = 0.02f64.sqrt();
+    assert!((e[[0, 0]] / sigma - 1.0).abs() < 0.1, "{e}");
+    assert!((1.15..1.5).contains(&(e[[0, 1]] / sigma)), "{e}");
     // δθ = ½ |v|σ/|t|² = ½·0.5·0.1/0.25 rad.
     assert!((a[[0, 0]] - (0.1f64).to_degrees()).abs() < 1e-9, "{a}");
     assert_eq!(a[[0, 1]], UNIFORM_ANGLE_SD);

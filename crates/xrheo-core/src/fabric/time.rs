@@ -1,6 +1,8 @@
 //! What the frames of a time average say of its error: their scatter against the per-frame
-//! model's, and their correlation.
+//! model's, and their correlation; and, for one frame, what its far-apart patches say.
 
+use super::spatial::twist_ratio;
+use super::window::PatchGrid;
 use ndarray::{Array2, Array3, Array4};
 use serde::{Deserialize, Serialize};
 
@@ -18,6 +20,8 @@ use serde::{Deserialize, Serialize};
 /// change ‖T‖, which a Gaussian texture does not show). The covariance of T̄ is the
 /// model's over n², its variance along T̄ times `max(1, scatter_ratio[0]) ·
 /// max(1, correlation)` and across it times `max(1, scatter_ratio[1]) · max(1, correlation)`.
+/// One frame has no frames' scatter; `spatial_ratio` (the twist contrast of patches that
+/// do not overlap, [`super::spatial`]) stands in for `scatter_ratio` there.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct TimeStatistics {
     /// Observed over predicted frame-to-frame variance of T (from 2 frames on), along each
@@ -25,6 +29,11 @@ pub struct TimeStatistics {
     pub scatter_ratio: Option<[f64; 2]>,
     /// Integrated autocorrelation time of T in frames (from 8 frames on).
     pub correlation: Option<f64>,
+    /// Observed over predicted variance of T̄ from the twist contrast of patches that do
+    /// not overlap ([`super::spatial::twist_ratio`]), both components pooled: used, along
+    /// T̄ and across it alike, where the frames give no scatter (one frame).
+    #[serde(default)]
+    pub spatial_ratio: Option<f64>,
 }
 
 impl TimeStatistics {
@@ -36,7 +45,13 @@ impl TimeStatistics {
     /// The factors applied to the model's variance of T̄ along and across T̄.
     pub fn scales(&self) -> [f64; 2] {
         let tau = self.correlation.unwrap_or(1.0).max(1.0);
-        self.scatter_ratio.unwrap_or([1.0; 2]).map(|r| r.max(1.0) * tau)
+        self.checked_ratio().unwrap_or([1.0; 2]).map(|r| r.max(1.0) * tau)
+    }
+
+    /// The observed-over-model ratio the covariance is scaled by: the frames' scatter, or
+    /// the patches' twist contrast where there is none; `None` when neither checks the model.
+    pub fn checked_ratio(&self) -> Option<[f64; 2]> {
+        self.scatter_ratio.or(self.spatial_ratio.map(|r| [r; 2]))
     }
 
     /// The model's covariance `(Var T_cc, Var T_cr, Cov)` of a patch whose T̄ is `t`, scaled
@@ -60,8 +75,14 @@ impl TimeStatistics {
     }
 
     /// From every frame's tensors `[frames, rows, columns, 2]` (NaN where undetermined),
-    /// T̄, the model's covariance of T̄ (Σ V_f / n²) and the frames per patch.
-    pub fn of(per_frame: &Array4<f32>, mean: &Array3<f64>, covariance: &Array3<f64>, counts: &Array2<usize>) -> Self {
+    /// T̄, the model's covariance of T̄ (Σ V_f / n²), the frames per patch and the grid.
+    pub fn of(
+        per_frame: &Array4<f32>,
+        mean: &Array3<f64>,
+        covariance: &Array3<f64>,
+        counts: &Array2<usize>,
+        grid: &PatchGrid,
+    ) -> Self {
         let n = per_frame.shape()[0];
         let dev = |f: usize, i: usize, j: usize| -> Option<[f64; 2]> {
             let v = [per_frame[[f, i, j, 0]] as f64, per_frame[[f, i, j, 1]] as f64];
@@ -120,6 +141,7 @@ impl TimeStatistics {
         let scatter_ratio = scatter_ratio
             .filter(|r| r.iter().all(|v| v.is_finite()))
             .map(|r| if shared > 1e-3 { r.map(|v| v / shared) } else { r });
-        TimeStatistics { scatter_ratio, correlation }
+        let spatial_ratio = twist_ratio(mean, covariance, counts, grid);
+        TimeStatistics { scatter_ratio, correlation, spatial_ratio }
     }
 }
