@@ -37,6 +37,7 @@ mod window;
 
 pub use field::{ERROR_DRAWS, FabricField, FabricSummary, NULL_WEIGHT, UNIFORM_ANGLE_SD, WITHIN_NOISE, noise_floor};
 pub use plan::PatchTensor;
+pub use spatial::{MIN_TWIST_SQUARES, twist_gap, twist_ratio};
 pub use time::TimeStatistics;
 pub use window::{PatchGrid, cell_tensor, director_angle, hann_window, order, structure_tensors};
 

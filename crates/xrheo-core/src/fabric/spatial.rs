@@ -23,7 +23,7 @@ use super::window::PatchGrid;
 use ndarray::{Array2, Array3};
 
 /// Squares needed before the twist contrast is used (fewer say too little to scale by).
-pub const MIN_SQUARES: usize = 4;
+pub const MIN_TWIST_SQUARES: usize = 4;
 
 /// Patches between the corners of a twist square: the fewest steps at which patches of
 /// `grid` do not overlap, `⌈patch/step⌉`.
@@ -34,8 +34,13 @@ pub fn twist_gap(grid: &PatchGrid) -> usize {
 /// The observed-over-model variance of a field's `(T_cc, T_cr)` `[rows, columns, 2]` with
 /// covariance `(Var T_cc, Var T_cr, Cov)` `[rows, columns, 3]`, from the twist contrasts
 /// of every square of patches [`twist_gap`] steps apart whose corners all have a value
-/// (`counts` > 0), both components pooled. `None` when fewer than [`MIN_SQUARES`] squares
-/// have values or the model's variance is not positive.
+/// (`counts` > 0), both components pooled: `Σ c² / Σ Var c` with
+/// `c = ½ (T_{i,j} − T_{i,j+g} − T_{i+g,j} + T_{i+g,j+g})` and `Var c = ¼ Σ Var T` over the
+/// four corners. Why: one frame has no frames' scatter to check the per-frame model; the
+/// contrast removes any field that is a sum of a function of rows and one of columns, so
+/// what is left is noise (and, of a smooth field, its mixed second derivative, which only
+/// adds to the ratio). `None` when fewer than [`MIN_TWIST_SQUARES`] squares have values or the
+/// model's variance is not positive.
 pub fn twist_ratio(
     mean: &Array3<f64>,
     covariance: &Array3<f64>,
@@ -66,7 +71,7 @@ pub fn twist_ratio(
             squares += 1;
         }
     }
-    (squares >= MIN_SQUARES && model > 0.0).then(|| seen / model)
+    (squares >= MIN_TWIST_SQUARES && model > 0.0).then(|| seen / model)
 }
 
 #[cfg(test)]

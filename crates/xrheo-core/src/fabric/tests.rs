@@ -293,3 +293,23 @@ fn debiased_order_errors_and_p_value_follow_the_covariance() {
         s.warnings(48)
     );
 }
+
+#[test]
+fn each_patch_takes_its_neighbours_mean_covariance() {
+    // 3×4 patches of variance 1, one of 10 at (1, 1), one flat (NaN) at (0, 3).
+    let mut c = Array3::from_shape_fn((3, 4, 3), |(_, _, k)| if k < 2 { 1.0 } else { 0.0 });
+    for k in 0..2 {
+        c[[1, 1, k]] = 10.0;
+    }
+    for k in 0..3 {
+        c[[0, 3, k]] = f64::NAN;
+    }
+    let n = super::neighbourhood_covariance(&c);
+    // The centre's nine: (8·1 + 10)/9; a corner's four: (3 + 10)/4; the flat patch stays
+    // undetermined and is left out of its neighbours' means: (0, 2) has five others.
+    assert!((n[[1, 1, 0]] - 2.0).abs() < 1e-12, "{}", n[[1, 1, 0]]);
+    assert!((n[[0, 0, 1]] - 13.0 / 4.0).abs() < 1e-12, "{}", n[[0, 0, 1]]);
+    assert!(n[[0, 3, 0]].is_nan());
+    assert!((n[[0, 2, 0]] - 14.0 / 5.0).abs() < 1e-12, "{}", n[[0, 2, 0]]);
+    assert!((n[[2, 3, 0]] - 1.0).abs() < 1e-12 && n[[2, 3, 2]] == 0.0);
+}

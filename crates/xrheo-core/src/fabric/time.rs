@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 /// model's over n², its variance along T̄ times `max(1, scatter_ratio[0]) ·
 /// max(1, correlation)` and across it times `max(1, scatter_ratio[1]) · max(1, correlation)`.
 /// One frame has no frames' scatter; `spatial_ratio` (the twist contrast of patches that
-/// do not overlap, [`super::spatial`]) stands in for `scatter_ratio` there.
+/// do not overlap, [`super::twist_ratio`]) stands in for `scatter_ratio` there.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct TimeStatistics {
     /// Observed over predicted frame-to-frame variance of T (from 2 frames on), along each
@@ -30,7 +30,7 @@ pub struct TimeStatistics {
     /// Integrated autocorrelation time of T in frames (from 8 frames on).
     pub correlation: Option<f64>,
     /// Observed over predicted variance of T̄ from the twist contrast of patches that do
-    /// not overlap ([`super::spatial::twist_ratio`]), both components pooled: used, along
+    /// not overlap ([`super::twist_ratio`]), both components pooled: used, along
     /// T̄ and across it alike, where the frames give no scatter (one frame).
     #[serde(default)]
     pub spatial_ratio: Option<f64>,
