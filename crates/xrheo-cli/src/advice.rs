@@ -13,10 +13,10 @@ pub fn flags(w: &Warning) -> Option<String> {
         Warning::SamplingError { needed, .. } => format!("--pairs {needed}"),
         Warning::OrderWithinNoise { .. } => "--patch (larger) or more --frames".into(),
         Warning::SearchOutside { .. } => "--max-shift (smaller), or a grid inside the image".into(),
+        Warning::SharedConfiguration { .. } => "--alpha (0.1 to 1)".into(),
         Warning::Flat { .. }
         | Warning::OutsideImage { .. }
         | Warning::EdgeTail { .. }
-        | Warning::SharedConfiguration { .. }
         | Warning::NonUnique { .. }
         | Warning::ParallelAnalysis { .. }
         | Warning::FlatPatches { .. } => return None,
