@@ -77,7 +77,7 @@ fn a_public_piv_pair_with_the_defaults_agrees_with_openpiv() {
         eprintln!(
             "OpenPIV test1, model {}: {} of 165 windows rigid, {}/165 usable; mean displacement down the rows xrheo {:.3} px, \
              OpenPIV {:.3} px; |xrheo − OpenPIV| along the rows median {:.3} / 90 % {:.3} px, across median {:.3} / 90 % {:.3} px; \
-             reported sampling error RMS {:.3} px; deconvolution {:.2} s",
+             reported sampling error RMS {:.3} px; pixel-noise spike, median, {:.1} % of A(0); deconvolution {:.2} s",
             model.unwrap_or("auto (default)"),
             view["rigid_windows"],
             s.usable,
@@ -88,6 +88,7 @@ fn a_public_piv_pair_with_the_defaults_agrees_with_openpiv() {
             s.across[0],
             s.across[1],
             view["sampling_error_px_rms"].as_f64().unwrap_or(f64::NAN),
+            100.0 * view["pixel_noise_median"].as_f64().unwrap_or(f64::NAN),
             view["seconds"]["deconvolve"].as_f64().unwrap()
         );
         defaults.get_or_insert(s);
