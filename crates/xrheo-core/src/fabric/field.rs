@@ -319,7 +319,7 @@ mod tests {
         // 0.003 σ); the signed Wardle–Kronberg root (a = 1 on both) reads −0.19 σ there.
         let b0 = bias(0.0, 200_000);
         assert!(b0.abs() < 0.01, "isotropic: {b0:+.4} σ");
-        // Four and six standard errors out: within 0.02 σ (Wardle–Kronberg: −0.15, −0.08 σ).
+        // Four and six standard errors out: within 0.02 σ (Wardle–Kronberg: −0.15 σ at four, −0.11 σ at five).
         for snr in [4.0, 6.0] {
             let b = bias(snr * 0.1, 200_000);
             assert!(b.abs() < 0.02, "{snr} σ: {b:+.4} σ");
