@@ -249,7 +249,7 @@ fn debiased(t: [f64; 2], c: [f64; 3]) -> f64 {
 }
 
 /// `n` pairs of standard normal deviates from a fixed seed (Box–Muller over xorshift).
-fn standard_normal_pairs(n: usize) -> Vec<[f64; 2]> {
+pub(super) fn standard_normal_pairs(n: usize) -> Vec<[f64; 2]> {
     let mut s = 0x9E37_79B9_7F4A_7C15u64;
     let mut u = || {
         s ^= s << 13;

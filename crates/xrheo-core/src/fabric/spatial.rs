@@ -97,29 +97,22 @@ mod tests {
         let r = twist_ratio(&mean, &cov, &counts, &gr).unwrap();
         assert!(r.abs() < 1e-20, "{r}");
         // Independent noise of variance 2σ² on a model of σ²: the ratio reads 2.
-        let mut s = 0x2545_F491_4F6C_DD1Du64;
-        let mut gauss = || {
-            let mut u = || {
-                s ^= s << 13;
-                s ^= s >> 7;
-                s ^= s << 17;
-                ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-            };
-            (-2.0 * u().ln()).sqrt() * (std::f64::consts::TAU * u()).cos()
-        };
+        let draws = crate::fabric::field::standard_normal_pairs(80 * 80);
         let gr = grid(80, 80);
         let sigma2 = 1e-3f64;
-        let noisy = Array3::from_shape_fn((80, 80, 2), |(i, _, k)| {
-            (if k == 0 { 0.4 + 0.001 * i as f64 } else { 0.2 }) + (2.0 * sigma2).sqrt() * gauss()
+        let noisy = Array3::from_shape_fn((80, 80, 2), |(i, j, k)| {
+            (if k == 0 { 0.4 + 0.001 * i as f64 } else { 0.2 }) + (2.0 * sigma2).sqrt() * draws[80 * i + j][k]
         });
         let cov = Array3::from_shape_fn((80, 80, 3), |(_, _, k)| if k < 2 { sigma2 } else { 0.0 });
         let counts = Array2::from_elem((80, 80), 1);
         let r = twist_ratio(&noisy, &cov, &counts, &gr).unwrap();
         assert!((r - 2.0).abs() < 0.1, "{r}");
-        // A patch without a value leaves out the squares it is a corner of; too few squares: none.
-        let mut counts = Array2::from_elem((3, 3), 1);
-        assert!(twist_ratio(&noisy, &cov, &counts, &grid(3, 3)).is_none());
+        // Too small a grid: none. A 4×4 grid holds exactly the 4 squares needed; a patch
+        // without a value leaves out the square it is a corner of, and then there are too few.
+        assert!(twist_ratio(&noisy, &cov, &Array2::from_elem((2, 2), 1), &grid(2, 2)).is_none());
+        let mut counts = Array2::from_elem((4, 4), 1);
+        assert!(twist_ratio(&noisy, &cov, &counts, &grid(4, 4)).is_some());
         counts[[0, 0]] = 0;
-        assert!(twist_ratio(&noisy, &cov, &counts, &grid(2, 2)).is_none());
+        assert!(twist_ratio(&noisy, &cov, &counts, &grid(4, 4)).is_none());
     }
 }
