@@ -5,7 +5,7 @@ use common::*;
 use xrheo_core::Warning;
 use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::correlate::{pair_starts, window_frames};
-use xrheo_core::deconvolve::{DeconvolveSettings, Support};
+use xrheo_core::deconvolve::{DeconvolveSettings, Model, Support};
 use xrheo_core::pipeline::velocimetry::{ViewDeconvolution, deconvolve_view};
 use xrheo_core::synthetic::{SceneSpec, exact_pdf, grain_pdfs};
 
@@ -35,9 +35,19 @@ fn run(
     corr: &CorrelationSettings,
     photons: Option<f64>,
 ) -> (SceneSpec, xrheo_core::geom::View, ViewDeconvolution) {
+    run_with(scene, corr, &dec(), photons)
+}
+
+/// [`run`] with the deconvolution settings `dec`.
+fn run_with(
+    scene: Scene,
+    corr: &CorrelationSettings,
+    dec: &DeconvolveSettings,
+    photons: Option<f64>,
+) -> (SceneSpec, xrheo_core::geom::View, ViewDeconvolution) {
     let (scene, v, grid) = scene;
     let mut st = render_noisy(&scene, &v, photons);
-    let r = deconvolve_view(&mut st, &v, &grid, scene.dt, 1, corr, &dec(), &|_, _, _| {}).unwrap();
+    let r = deconvolve_view(&mut st, &v, &grid, scene.dt, 1, corr, dec, &|_, _, _| {}).unwrap();
     (scene, v, r)
 }
 
@@ -59,11 +69,15 @@ fn grain_truth(
 /// 3.8b) and the PDF of the grains each window actually holds in the frames the correlation
 /// reads ([`grain_pdfs`]). Their difference is sampling — ~64 grains of 45 px per window
 /// column do not fill the depth uniformly — and no deconvolution can remove it; the
-/// deconvolution's own error is the distance to the grain truth. Measured (2026-12-13),
-/// symmetric pairs (the default) against the thesis' one-way pairs:
+/// deconvolution's own error is the distance to the grain truth. Measured (the default
+/// model keeps the full PDF in every window), symmetric pairs (the default) against the
+/// thesis' one-way pairs:
 /// - grains: worst |mean error| 0.069 against 0.111 px, |std error| 0.094 against 0.400 px,
 ///   L1 0.376 against 0.521;
 /// - continuum: 0.205 against 0.185 px, 0.200 against 0.307 px, L1 0.392 against 0.523.
+///
+/// The band model (`model = "band"`: no spread across the rows): grains 0.080 px, 0.104 px,
+/// L1 0.205; continuum 0.205 px, 0.182 px, L1 0.233.
 ///
 /// The std bar (0.1 px) is met against the grains; the mean bar (0.05 px) is not, against
 /// either truth: at 20 pairs it is the sampling of the cross terms, and
@@ -75,8 +89,8 @@ fn grain_truth(
 #[test]
 fn layered_shear_mean_and_spread_match_the_exact_pdf() {
     // Worst |mean error|, |std error| and L1 against [continuum, grains].
-    let measure = |corr: &CorrelationSettings| {
-        let (scene, v, r) = run(layered_shear(8.0, 201), corr, None);
+    let measure = |corr: &CorrelationSettings, dec: &DeconvolveSettings| {
+        let (scene, v, r) = run_with(layered_shear(8.0, 201), corr, dec, None);
         let moments = |pdf: &xrheo_core::pdf::Pdf, f: &ndarray::Array2<f64>| {
             xrheo_core::pdf::Pdf { f: f.clone(), ..pdf.clone() }.moments_px()[1]
         };
@@ -98,16 +112,20 @@ fn layered_shear_mean_and_spread_match_the_exact_pdf() {
         }
         for (name, [m, s, l1]) in ["continuum", "grains"].into_iter().zip(worst) {
             eprintln!(
-                "symmetric {}: against the {name}: worst |mean error| {m:.3} px, |std error| {s:.3} px, L1 {l1:.3}",
-                corr.symmetric
+                "symmetric {}, model {:?}: against the {name}: worst |mean error| {m:.3} px, |std error| {s:.3} px, L1 {l1:.3}",
+                corr.symmetric, dec.model
             );
         }
         let (rms, se) = (rms_mean_error(&r, &grain_truth), r.sampling_error_rms().unwrap().0);
         eprintln!("RMS mean error {rms:.3} px, sampling error estimated {se:.3} px; warnings {:?}", r.warnings);
         (worst, rms, se, r.warnings)
     };
-    let ([[cm, cs, cl], [gm, gs, gl]], rms, se, warnings) = measure(&corr());
-    let ([_, [_, one_way_std, one_way_l1]], ..) = measure(&CorrelationSettings { symmetric: false, ..corr() });
+    let ([[cm, cs, cl], [gm, gs, gl]], rms, se, warnings) = measure(&corr(), &dec());
+    let ([_, [_, one_way_std, one_way_l1]], ..) = measure(&CorrelationSettings { symmetric: false, ..corr() }, &dec());
+    // The band (no spread across the rows) halves the L1 distance; the widths along the
+    // motion move by ±0.01 px.
+    let band = DeconvolveSettings { model: Model::Band, ..dec() };
+    let ([[acm, acs, acl], [agm, ags, agl]], arms, ase, _) = measure(&corr(), &band);
     // The sampling error tracks the measured RMS error, and stays below the
     // warning level (0.1 px) at 20 pairs.
     assert!(se > 0.5 * rms && se < 2.0 * rms, "sampling error {se} against a measured {rms}");
@@ -116,6 +134,9 @@ fn layered_shear_mean_and_spread_match_the_exact_pdf() {
     assert!(cm < 0.25 && cs < 0.25 && cl < 0.45, "continuum: {cm} {cs} {cl}");
     assert!(gm < 0.09 && gs < 0.1 && gl < 0.45, "grains: {gm} {gs} {gl}");
     assert!(one_way_std > 2.0 * gs && one_way_l1 > gl + 0.05, "one way: std {one_way_std}, L1 {one_way_l1}");
+    assert!(ase > 0.5 * arms && ase < 2.0 * arms, "band: sampling error {ase} against a measured {arms}");
+    assert!(acm < 0.25 && acs < 0.25 && acl < 0.3, "band, continuum: {acm} {acs} {acl}");
+    assert!(agm < 0.09 && ags < 0.11 && agl < 0.25 && agl < gl - 0.1, "band, grains: {agm} {ags} {agl} (full {gl})");
 }
 
 /// Worst |mean error| and |std error| along the columns over the windows against the grain
@@ -300,22 +321,42 @@ struct Streamed {
     /// Per window and image axis: the mean's error against the grain truth, and the
     /// reported error, px per lag.
     errors: Vec<(f64, f64)>,
-    /// The worst |std error| along the columns against the grains, px per lag.
+    /// The worst |std error| along the columns (the motion) against the grains, px per lag.
     worst_std: f64,
+    /// The worst |std error| along the rows, across the motion, where the grains have none.
+    worst_across: f64,
+    /// Windows that kept the band model (no spread across the rows).
+    bands: usize,
     /// The blocks' growth ([`ViewDeconvolution::blocking`]).
     growth: Option<f64>,
     /// Warnings raised.
     warnings: usize,
 }
 
-/// Renders and deconvolves `scene` with `seed` and measures it against its grains.
-fn streamed_errors(scene: Scene, seed: u64) -> Streamed {
+/// Renders `scene` with `seed`, deconvolves it under each of `decs` and measures each
+/// against its grains.
+fn streamed_errors(scene: Scene, seed: u64, decs: &[DeconvolveSettings]) -> Vec<Streamed> {
     let (scene, v, grid) = scene;
     let scene = SceneSpec { seed, ..scene };
     let corr = corr();
-    let (scene, v, r) = run((scene, v, grid), &corr, None);
-    let truth = grain_truth(&scene, &v, &r, &corr);
-    let (mut errors, mut worst_std) = (Vec::new(), 0.0f64);
+    let st = render_noisy(&scene, &v, None);
+    decs.iter()
+        .map(|dec| {
+            let r = deconvolve_view(&mut st.clone(), &v, &grid, scene.dt, 1, &corr, dec, &|_, _, _| {}).unwrap();
+            measure_streamed(&scene, &v, &r, &corr)
+        })
+        .collect()
+}
+
+/// [`Streamed`] of the deconvolution `r` of `scene`.
+fn measure_streamed(
+    scene: &SceneSpec,
+    v: &xrheo_core::geom::View,
+    r: &ViewDeconvolution,
+    corr: &CorrelationSettings,
+) -> Streamed {
+    let truth = grain_truth(scene, v, r, corr);
+    let (mut errors, mut worst_std, mut worst_across) = (Vec::new(), 0.0f64, 0.0f64);
     for (i, pdf) in r.pdfs.pdfs.iter().enumerate() {
         let Some(pdf) = pdf else { panic!("window {i} unusable: {:?}", r.flags[i]) };
         let t = xrheo_core::pdf::Pdf { f: truth[i].clone(), ..pdf.clone() }.moments_px();
@@ -325,27 +366,49 @@ fn streamed_errors(scene: Scene, seed: u64) -> Streamed {
             errors.push((m[k].0 - t[k].0, e[k]));
         }
         worst_std = worst_std.max((m[1].1 - t[1].1).abs());
+        worst_across = worst_across.max((m[0].1 - t[0].1).abs());
     }
-    Streamed { errors, worst_std, growth: r.blocking.as_ref().map(|b| b.1), warnings: r.warnings.len() }
+    let bands =
+        r.results.iter().flatten().filter(|d| d.model == Model::Band && d.band.is_some_and(|b| b[0] == 0)).count();
+    Streamed {
+        errors,
+        worst_std,
+        worst_across,
+        bands,
+        growth: r.blocking.as_ref().map(|b| b.1),
+        warnings: r.warnings.len(),
+    }
 }
 
 /// Streamed scenes, one packing advected as in a real stack (44 frames, 20 pairs, 180 px
 /// windows), five seeds each of the layered shear and of a rotation: the reported
 /// sampling error covers the error of the mean against the grains. Pooled over the seeds
 /// (90 windows × axes a flow), at least 90 % of the errors lie within twice the reported
-/// error, and the reported RMS is within 0.5–2× of the RMS error.
+/// error, and the reported RMS is within 0.5–2× of the RMS error. The band model
+/// (`model = "band"`: their motion lies along the columns) keeps the width across the
+/// motion within ½ px of the grains' zero, where the full PDF's is over 1 px off.
 #[test]
 fn streamed_scenes_get_error_bars_that_cover_the_error() {
     for (name, scene) in [("layered shear", layered_shear(8.0, 44)), ("rotation", rotation(44))] {
-        let (mut all, mut worst_std) = (Vec::new(), 0.0f64);
+        let (mut all, mut worst_std, mut worst_across) = (Vec::new(), 0.0f64, 0.0f64);
+        let (mut band_all, mut band_along, mut band_across) = (Vec::new(), 0.0f64, 0.0f64);
+        let band = DeconvolveSettings { model: Model::Band, ..dec() };
         for seed in 1..=5 {
-            let Streamed { errors: pairs, worst_std: ws, growth, warnings } = streamed_errors(scene.clone(), seed);
+            let [default, banded]: [Streamed; 2] =
+                streamed_errors(scene.clone(), seed, &[dec(), band]).try_into().ok().unwrap();
+            // The motion lies along the columns: every band lies across the rows.
+            assert_eq!(banded.bands, 9, "{name}, seed {seed}: {} of 9 bands across the rows", banded.bands);
+            band_along = band_along.max(banded.worst_std);
+            band_across = band_across.max(banded.worst_across);
+            band_all.extend(banded.errors);
+            let Streamed { errors: pairs, worst_std: ws, worst_across: wa, growth, warnings, .. } = default;
             let (e2, r2) = pairs.iter().fold((0.0, 0.0), |(a, b), (e, r)| (a + e * e, b + r * r));
             let n = pairs.len() as f64;
             let within = pairs.iter().filter(|(e, r)| e.abs() <= 2.0 * r).count();
             worst_std = worst_std.max(ws);
+            worst_across = worst_across.max(wa);
             eprintln!(
-                "{name}, seed {seed}: RMS error {:.3} px, reported {:.3} px, {within}/{} within 2×; blocks' growth {growth:?}; worst |std error| {ws:.3} px; {} warnings",
+                "{name}, seed {seed}: RMS error {:.3} px, reported {:.3} px, {within}/{} within 2×; blocks' growth {growth:?}; worst |std error| {ws:.3} px along, {wa:.3} px across; {} warnings",
                 (e2 / n).sqrt(),
                 (r2 / n).sqrt(),
                 pairs.len(),
@@ -358,9 +421,19 @@ fn streamed_scenes_get_error_bars_that_cover_the_error() {
         let (rms, rep) = ((e2 / n).sqrt(), (r2 / n).sqrt());
         let within = all.iter().filter(|(e, r)| e.abs() <= 2.0 * r).count() as f64 / n;
         eprintln!(
-            "{name}: RMS error {rms:.3} px, reported {rep:.3} px, {:.1} % within 2×; worst |std error| {worst_std:.3} px",
+            "{name}: RMS error {rms:.3} px, reported {rep:.3} px, {:.1} % within 2×; worst |std error| {worst_std:.3} px along, {worst_across:.3} px across",
             100.0 * within
         );
+        let band_within = band_all.iter().filter(|(e, r)| e.abs() <= 2.0 * r).count() as f64 / band_all.len() as f64;
+        eprintln!(
+            "{name}, band model: {:.1} % within 2×; worst |std error| {band_along:.3} px along, {band_across:.3} px across",
+            100.0 * band_within
+        );
+        // The full PDF spreads 1.2–1.4 px across the motion here; the band holds it within
+        // ½ px (a sub-pixel offset's own two lines), its error bars as well as the full's.
+        assert!(worst_across > 1.0, "{name}: the full PDF's worst |std error| across the motion {worst_across}");
+        assert!(band_across < 0.5, "{name}: the band's worst |std error| across the motion {band_across}");
+        assert!(band_within >= 0.9, "{name}: band: {:.1} % within twice the reported error", 100.0 * band_within);
         assert!(within >= 0.9, "{name}: {:.1} % within twice the reported error", 100.0 * within);
         assert!(rep > 0.5 * rms && rep < 2.0 * rms, "{name}: reported {rep} against an RMS error {rms}");
     }

@@ -13,7 +13,7 @@ pub fn flags(w: &Warning) -> Option<String> {
         Warning::SamplingError { needed, .. } => format!("--pairs {needed}"),
         Warning::OrderWithinNoise { .. } => "--patch (larger) or more --frames".into(),
         Warning::SearchOutside { .. } => "--max-shift (smaller), or a grid inside the image".into(),
-        Warning::SharedConfiguration { .. } => "--alpha (0.1 to 1)".into(),
+        Warning::SharedConfiguration { .. } => "--model band (motion along an image axis)".into(),
         Warning::Flat { .. }
         | Warning::OutsideImage { .. }
         | Warning::EdgeTail { .. }

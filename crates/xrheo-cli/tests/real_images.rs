@@ -239,13 +239,15 @@ fn a_real_radiograph_moved_by_known_sub_pixel_steps_reads_them_with_the_defaults
         let max = errors.iter().flatten().fold(0.0f64, |a, e| a.max(e.abs()));
         eprintln!(
             "DynamiX radiograph, step {step:?} px per frame, normalisation {}: 9 windows, worst |mean − step| {max:.3} px \
-             (rows, columns per window: {:?}); reported sampling error RMS {}",
+             (rows, columns per window: {:?}); reported sampling error RMS {}; models: {} rigid, {} band",
             view["normalisation"]["used"],
             errors
                 .iter()
                 .map(|e| [(e[0] * 1000.0).round() / 1000.0, (e[1] * 1000.0).round() / 1000.0])
                 .collect::<Vec<_>>(),
             view["sampling_error_px_rms"],
+            view["rigid_windows"],
+            view["band_windows"],
         );
         worst = worst.max(max);
         // The first pair alone: the defaults give it the one-point model.

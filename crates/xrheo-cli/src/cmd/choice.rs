@@ -56,12 +56,15 @@ impl From<NormalisationArg> for Normalisation {
 /// `--model`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ModelArg {
-    /// The one-point model for a single pair, the full PDF otherwise.
+    /// The one-point model for a single pair; with more, where the pairs' noise allows it,
+    /// the full PDF elsewhere.
     Auto,
     /// Always the full PDF.
     Full,
     /// Always the one-point model.
     Rigid,
+    /// The PDF on the two rows or columns that hold its mean: no spread across one axis.
+    Band,
 }
 
 impl From<ModelArg> for xrheo_core::deconvolve::Model {
@@ -71,6 +74,7 @@ impl From<ModelArg> for xrheo_core::deconvolve::Model {
             ModelArg::Auto => Model::Auto,
             ModelArg::Full => Model::Full,
             ModelArg::Rigid => Model::Rigid,
+            ModelArg::Band => Model::Band,
         }
     }
 }

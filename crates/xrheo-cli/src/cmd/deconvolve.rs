@@ -277,6 +277,7 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "sampling_error_blocks_growth": vd.blocking.as_ref().map(|b| b.1),
             "seconds": { "mean": vd.seconds[0], "correlate": vd.seconds[1], "deconvolve": vd.seconds[2] },
             "rigid_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Rigid).count(),
+            "band_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Band).count(),
             "normalisation": vd.normalisation,
             "max_shift": vd.shift.0,
             "shift_reach": vd.shift.1,

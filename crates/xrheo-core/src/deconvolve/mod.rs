@@ -36,10 +36,12 @@ mod interior;
 mod operator;
 mod problem;
 mod rigid;
+mod select;
 mod simplex;
 mod uncertainty;
 
 pub use problem::auto_support;
+pub use select::{ModelTest, band, simplest};
 pub use uncertainty::{Block, MeanError, mean_error};
 
 use crate::error::{Error, Result};
@@ -109,14 +111,19 @@ pub enum Model {
     /// (10 pairs) 3.4 / 6.7–7.4 / 9.6–10.3. A ratio threshold that took most of the PIV
     /// pair (1.5) also took windows of the demo's rotating scene, whose PDFs are spread
     /// through the depth, and the quick demo's matched rotation fell from above 0.6 to 0.59
-    /// of the truth; at 1.05 it still read 0.585. A test that knows the noise of C (from
-    /// the spread of the pairs) is what a choice between the two needs.
+    /// of the truth. Nor by the noise the blocks of pairs show ([`simplest`], measured
+    /// there): it keeps the point wherever a spread is below the noise, and the demo's
+    /// rotation lost 5 % of its tangential slope.
     #[default]
     Auto,
     /// Always the full, regularised PDF of eq. 3.12.
     Full,
     /// Always the one-point model.
     Rigid,
+    /// The PDF confined to the two neighbouring rows or columns of the support that hold
+    /// its mean: no spread across one image axis ([`band`]). Asked for, never chosen by
+    /// [`Model::Auto`].
+    Band,
 }
 
 /// The one-point model's fit of a window ([`Model`]).
@@ -240,6 +247,10 @@ pub struct Deconvolution {
     pub model: Model,
     /// The one-point fit, where it was kept.
     pub rigid: Option<RigidFit>,
+    /// Where the band model was kept: the axis it has no spread across (0: the PDF lies on
+    /// two neighbouring rows) and the first of its two lines (a support index).
+    #[serde(default)]
+    pub band: Option<[usize; 2]>,
 }
 
 /// Deconvolves one window: `a` and `c` are the averaged correlations on `(2S+1)` shifts
@@ -310,6 +321,7 @@ fn deconvolve_with(
             kernel: p.k,
             model: Model::Full,
             rigid: None,
+            band: None,
         });
     }
     if set.model == Model::Rigid {
@@ -325,7 +337,7 @@ fn deconvolve_with(
     let (objective, residual) = p.objective_by(&mut op, &f);
     let edge_mass = edge(&f);
     let edge_peak = edge_peak(&f);
-    Ok(Deconvolution {
+    let full = Deconvolution {
         f,
         status,
         iterations,
@@ -338,7 +350,12 @@ fn deconvolve_with(
         kernel: p.k,
         model: Model::Full,
         rigid: None,
-    })
+        band: None,
+    };
+    if set.model == Model::Band {
+        return select::band(a, c, &full, set);
+    }
+    Ok(full)
 }
 
 /// The one-point model alone ([`Model::Rigid`]), without the QP: started from C's highest
@@ -374,6 +391,7 @@ fn rigid_only(p: &problem::Problem, c: ArrayView2<f64>, t0: std::time::Instant) 
         kernel: p.k,
         model: Model::Rigid,
         rigid: Some(RigidFit { displacement: d, residual }),
+        band: None,
     }
 }
 

@@ -18,7 +18,7 @@ fn gauss_kernel(s: usize, w: f64) -> Array2<f64> {
 }
 
 /// C = A * f_true on the full grid (2S+1)², A truncated to radius k.
-fn synth(f_true: &Array2<f64>, s: usize, k: usize, w: f64) -> (Array2<f64>, Array2<f64>) {
+pub(super) fn synth(f_true: &Array2<f64>, s: usize, k: usize, w: f64) -> (Array2<f64>, Array2<f64>) {
     let a_full = gauss_kernel(s, w);
     let mut a = Array2::zeros(a_full.dim());
     a.slice_mut(s![s - k..=s + k, s - k..=s + k]).assign(&a_full.slice(s![s - k..=s + k, s - k..=s + k]));
@@ -440,7 +440,7 @@ fn rigid_window(f: &Array2<f64>, noise: f64) -> (Array2<f64>, Array2<f64>) {
 
 /// `c` plus white noise of standard deviation `noise` from the linear congruential
 /// sequence started at `seed`.
-fn noisy(c: &Array2<f64>, noise: f64, seed: u64) -> Array2<f64> {
+pub(super) fn noisy(c: &Array2<f64>, noise: f64, seed: u64) -> Array2<f64> {
     let mut state = seed;
     c.mapv(|v| {
         state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -448,7 +448,7 @@ fn noisy(c: &Array2<f64>, noise: f64, seed: u64) -> Array2<f64> {
     })
 }
 
-fn pdf_mean(f: &Array2<f64>) -> [f64; 2] {
+pub(super) fn pdf_mean(f: &Array2<f64>) -> [f64; 2] {
     let m = [(f.nrows() / 2) as f64, (f.ncols() / 2) as f64];
     std::array::from_fn(|k| f.indexed_iter().map(|(ij, v)| ([ij.0, ij.1][k] as f64 - m[k]) * v).sum::<f64>())
 }

@@ -71,6 +71,19 @@ pub struct MeanError {
     pub blocks: Vec<[f64; 2]>,
 }
 
+impl MeanError {
+    /// Each estimate at least `other`'s, axis by axis (block levels that `other` lacks are
+    /// kept as they are).
+    pub fn widen(&mut self, other: &MeanError) {
+        for k in 0..2 {
+            self.residual[k] = self.residual[k].max(other.residual[k]);
+            for (b, o) in self.blocks.iter_mut().zip(&other.blocks) {
+                b[k] = b[k].max(o[k]);
+            }
+        }
+    }
+}
+
 /// The correlations of one block of a window's pairs: A, C (normalised as the whole's)
 /// and its pairs.
 pub type Block<'a> = (ArrayView2<'a, f64>, ArrayView2<'a, f64>, usize);
@@ -101,7 +114,11 @@ pub fn mean_error(
     let p = problem_on(a, c, set, Some(d.support))?;
     let mut op = Conv::new(&p);
     let rigid = (d.model == Model::Rigid).then(|| d.rigid.map(|r| r.displacement)).flatten();
-    let Some((residual, gains)) = residual_error(&p, &mut op, &d.f, rigid) else { return Ok(None) };
+    let free = match d.band {
+        Some(band) => band_free(&d.f, band),
+        None => free_set(&d.f),
+    };
+    let Some((residual, gains)) = residual_error(&p, &mut op, &d.f, &free, rigid) else { return Ok(None) };
     // Each block moves the mean by −gᵀ r_b, r_b the residual of f on the block's excess
     // over the whole (A_b − A, C_b − C).
     let total = blocks.iter().map(|b| b.2).sum::<usize>().max(1) as f64;
@@ -141,17 +158,22 @@ fn batch_error(shifts: &[(f64, [f64; 2])]) -> [f64; 2] {
 
 /// The residual error of `f` on `p` ([`MeanError::residual`]), `rigid` when `f` is the
 /// one-point model at that displacement, with the gains `g` per axis.
-fn residual_error(p: &Problem, op: &mut Conv, f: &Array2<f64>, rigid: Option<[f64; 2]>) -> Option<([f64; 2], Gains)> {
+fn residual_error(
+    p: &Problem,
+    op: &mut Conv,
+    f: &Array2<f64>,
+    free: &Array2<bool>,
+    rigid: Option<[f64; 2]>,
+) -> Option<([f64; 2], Gains)> {
     let mut kf = Array2::zeros(p.c.dim());
     op.apply(f, &mut kf);
     let r = &kf - &p.c;
-    let free = free_set(f);
     let (gains, jac) = match rigid {
         Some(d) => {
             let (g, j) = rigid_gains(p, op, d)?;
             (g, Some(j))
         }
-        None => (full_gains(p, op, f, &free), None),
+        None => (full_gains(p, op, f, free), None),
     };
     let n = r.len() as f64;
     let spectrum = Spectrum::new(r.dim());
@@ -166,7 +188,7 @@ fn residual_error(p: &Problem, op: &mut Conv, f: &Array2<f64>, rigid: Option<[f6
             None => {
                 let mut b = Array2::zeros(f.dim());
                 op.adjoint(&z, &mut b);
-                let w = face_cg(p, op, &free, &b.mapv(|v| -v));
+                let w = face_cg(p, op, free, &b.mapv(|v| -v));
                 let mut out = Array2::zeros(p.c.dim());
                 op.apply(&w, &mut out);
                 out
@@ -196,6 +218,27 @@ const MAX_KAPPA: f64 = 100.0;
 fn free_set(f: &Array2<f64>) -> Array2<bool> {
     let top = f.iter().cloned().fold(0.0, f64::max);
     f.mapv(|v| v > ACTIVE * top)
+}
+
+/// The free points of a band PDF ([`Deconvolution::band`]): both of its lines wherever
+/// either holds mass. Why not [`free_set`]: where the band's mass sits on one line, the
+/// other's points are at zero and the linearisation would hold the band's offset across
+/// its lines fixed, which the fit is free to move (a streamed rotation: an error of 0.20 px
+/// across the rows reported as 0.000).
+fn band_free(f: &Array2<f64>, [axis, first]: [usize; 2]) -> Array2<bool> {
+    let held = free_set(f);
+    let mut free = Array2::from_elem(f.dim(), false);
+    for ((i, j), &h) in held.indexed_iter() {
+        if h {
+            for line in [first, first + 1] {
+                let at = if axis == 0 { (line, j) } else { (i, line) };
+                if at.0 < f.nrows() && at.1 < f.ncols() {
+                    free[at] = true;
+                }
+            }
+        }
+    }
+    free
 }
 
 /// The part of `z` in the span of the columns `j` (least squares).

@@ -27,7 +27,7 @@ pub fn view_image(g: &Grid, vd: &ViewTable) -> ImageData {
     let lookup: HashMap<[usize; 2], usize> = vd.pdfs.windows.iter().enumerate().map(|(i, w)| (w.index, i)).collect();
     let (mut mean, mut std, mut quality, mut noise) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut sampling = Vec::new();
-    let mut rigid = Vec::new();
+    let (mut rigid, mut band) = (Vec::new(), Vec::new());
     for k in 0..dims[2] {
         for j in 0..dims[1] {
             for i in 0..dims[0] {
@@ -45,6 +45,7 @@ pub fn view_image(g: &Grid, vd: &ViewTable) -> ImageData {
                 noise.push(w.map_or(f64::NAN, |w| vd.pixel_noise[w]));
                 let model = w.zip(pdf).and_then(|(w, _)| vd.models[w]);
                 rigid.push(model.map_or(f64::NAN, |m| if m == Model::Rigid { 1.0 } else { 0.0 }));
+                band.push(model.map_or(f64::NAN, |m| if m == Model::Band { 1.0 } else { 0.0 }));
             }
         }
     }
@@ -59,6 +60,7 @@ pub fn view_image(g: &Grid, vd: &ViewTable) -> ImageData {
             DataArray { name: "pixel_noise".into(), components: 1, values: noise },
             DataArray { name: "sampling_error".into(), components: 3, values: sampling },
             DataArray { name: "rigid".into(), components: 1, values: rigid },
+            DataArray { name: "band".into(), components: 1, values: band },
         ],
     }
 }

@@ -19,7 +19,7 @@
 //!   - attribute `choices` (JSON): what the settings left to the data came to:
 //!     `normalisation` (asked, used, and under `auto` the share of a frame's high-passed
 //!     power the temporal mean keeps), `max_shift` with the peak offset it holds, and
-//!     `models`: per window the PDF model kept (`"rigid"` or `"full"`, null if unsolved),
+//!     `models`: per window the PDF model kept (`"rigid"`, `"band"` or `"full"`, null if unsolved),
 //!     `blocking`: [`crate::pipeline::velocimetry::ViewDeconvolution::blocking`];
 //!   - `support`: `[windows, 2]` each PDF's support half-widths (rows, columns), −1 where
 //!     not solved; `error_residual`: `[windows, 2]` and `error_blocks`: `[windows, levels,

@@ -2,7 +2,9 @@
 //! with the quality flags and warnings of the failure regimes in docs/design.md.
 
 use crate::correlate::{CorrelationSettings, correlate_stack, grid_windows, shift_from_data};
-use crate::deconvolve::{Deconvolution, DeconvolveSettings, MeanError, Model, PILE_UP, Status, deconvolve, mean_error};
+use crate::deconvolve::{
+    Deconvolution, DeconvolveSettings, MeanError, Model, PILE_UP, Status, band, deconvolve, mean_error,
+};
 use crate::error::Result;
 use crate::geom::{Grid, View};
 use crate::pdf::Pdf;
@@ -15,6 +17,36 @@ use serde::{Deserialize, Serialize};
 /// Static fraction above which a window's texture is reported as not moving, when it also
 /// exceeds `3/pairs` (renewing texture averages to about `1/pairs`).
 pub const STATIC_WARNING: f64 = 0.25;
+
+/// One window's PDF under `dec` (under [`Model::Band`] the band from the full PDF,
+/// [`band`]), with the sampling error of its mean when `estimate`. The band's error is
+/// taken at least as large as the full PDF's, axis by axis: on its own linearisation it
+/// covered 88.9 % of the streamed rotation's errors within twice it (with the full PDF's
+/// as a bound, 92.2 %).
+fn solve_window(
+    c: &crate::correlate::WindowCorrelation,
+    dec: &DeconvolveSettings,
+    estimate: bool,
+) -> (Option<Deconvolution>, Option<MeanError>) {
+    let blocks: Vec<_> = c.blocks.iter().map(|b| (b.auto.view(), b.cross.view(), b.pairs)).collect();
+    let first = if dec.model == Model::Band { &DeconvolveSettings { model: Model::Full, ..*dec } } else { dec };
+    let Ok(full) = deconvolve(c.auto.view(), c.cross.view(), first) else { return (None, None) };
+    let kept = match dec.model {
+        Model::Band => band(c.auto.view(), c.cross.view(), &full, dec).unwrap_or_else(|_| full.clone()),
+        Model::Auto | Model::Full | Model::Rigid => full.clone(),
+    };
+    if !(estimate && kept.status.usable()) {
+        return (Some(kept), None);
+    }
+    let error = |d: &Deconvolution| mean_error(c.auto.view(), c.cross.view(), &blocks, d, dec).ok().flatten();
+    let mut e = error(&kept);
+    if kept.model != full.model
+        && let (Some(e), Some(f)) = (e.as_mut(), error(&full))
+    {
+        e.widen(&f);
+    }
+    (Some(kept), e)
+}
 
 /// Growth of the blocks' sampling error with the block length
 /// ([`ViewDeconvolution::blocking`]) above which a warning says that pairs share their
@@ -256,18 +288,10 @@ pub fn deconvolve_shard(
         .par_iter()
         .zip(corrs.par_iter())
         .map(|(w, c)| {
-            let r = if w.excluded.is_some() || c.pairs == 0 {
-                None
+            let (r, error) = if w.excluded.is_some() || c.pairs == 0 {
+                (None, None)
             } else {
-                deconvolve(c.auto.view(), c.cross.view(), dec).ok()
-            };
-            // The errors only where the PDF will be used.
-            let error = match &r {
-                Some(d) if estimate && d.status.usable() && c.quality >= corr.min_quality => {
-                    let blocks: Vec<_> = c.blocks.iter().map(|b| (b.auto.view(), b.cross.view(), b.pairs)).collect();
-                    mean_error(c.auto.view(), c.cross.view(), &blocks, d, dec).ok().flatten()
-                }
-                _ => None,
+                solve_window(c, dec, estimate && c.quality >= corr.min_quality)
             };
             progress(Stage::Deconvolve, done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, part.len());
             (r, error)
