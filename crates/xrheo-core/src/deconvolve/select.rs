@@ -29,7 +29,7 @@
 use super::interior::solve_clarabel_set;
 use super::operator::Conv;
 use super::problem::{Problem, problem_on};
-use super::uncertainty::Block;
+use super::uncertainty::{Block, block_residuals};
 use super::{Deconvolution, DeconvolveSettings, Model, Status, edge, edge_peak, rigid_only};
 use crate::error::Result;
 use ndarray::{Array2, ArrayView2};
@@ -178,15 +178,7 @@ fn block_noise(
     if blocks.len() < 2 {
         return Ok(None);
     }
-    let total = blocks.iter().map(|b| b.2).sum::<usize>().max(1) as f64;
-    let mut parts = Vec::with_capacity(blocks.len());
-    for (ab, cb, pairs) in blocks {
-        let pb = problem_on((ab - &a).view(), (cb - &c).view(), set, Some(support))?;
-        let mut r = Array2::zeros(pb.c.dim());
-        Conv::new(&pb).apply(f, &mut r);
-        r -= &pb.c;
-        parts.push((*pairs as f64 / total, r));
-    }
+    let parts = block_residuals(a, c, blocks, f, set, support)?;
     let b = parts.len() as f64;
     let mean = parts.iter().fold(Array2::<f64>::zeros(parts[0].1.dim()), |acc, (w, r)| acc + &(r * *w));
     let ss: f64 = parts.iter().map(|(w, r)| w * w * (r - &mean).iter().map(|v| v * v).sum::<f64>()).sum();

@@ -121,15 +121,10 @@ pub fn mean_error(
     let Some((residual, gains)) = residual_error(&p, &mut op, &d.f, &free, rigid) else { return Ok(None) };
     // Each block moves the mean by −gᵀ r_b, r_b the residual of f on the block's excess
     // over the whole (A_b − A, C_b − C).
-    let total = blocks.iter().map(|b| b.2).sum::<usize>().max(1) as f64;
     let mut shifts = Vec::with_capacity(blocks.len());
-    for (ab, cb, pairs) in blocks {
-        let pb = problem_on((ab - &a).view(), (cb - &c).view(), set, Some(d.support))?;
-        let mut r = Array2::zeros(pb.c.dim());
-        Conv::new(&pb).apply(&d.f, &mut r);
-        r -= &pb.c;
+    for (w, r) in block_residuals(a, c, blocks, &d.f, set, d.support)? {
         let dm: [f64; 2] = std::array::from_fn(|k| gains[k].as_ref().map_or(0.0, |g| -(g * &r).sum()));
-        shifts.push((*pairs as f64 / total, dm));
+        shifts.push((w, dm));
     }
     let mut levels = Vec::new();
     while shifts.len() >= 2 {
@@ -143,6 +138,29 @@ pub fn mean_error(
             .collect();
     }
     Ok(Some(MeanError { residual, blocks: levels }))
+}
+
+/// Per block, its share of the pairs and the residual of `f` on its excess over the whole,
+/// `(A_b − A) * f − (C_b − C)` over the fitted shifts of the support `support`.
+pub(super) fn block_residuals(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    blocks: &[Block],
+    f: &Array2<f64>,
+    set: &DeconvolveSettings,
+    support: [usize; 2],
+) -> Result<Vec<(f64, Array2<f64>)>> {
+    let total = blocks.iter().map(|b| b.2).sum::<usize>().max(1) as f64;
+    blocks
+        .iter()
+        .map(|(ab, cb, pairs)| {
+            let pb = problem_on((ab - &a).view(), (cb - &c).view(), set, Some(support))?;
+            let mut r = Array2::zeros(pb.c.dim());
+            Conv::new(&pb).apply(f, &mut r);
+            r -= &pb.c;
+            Ok((*pairs as f64 / total, r))
+        })
+        .collect()
 }
 
 /// The batch-means standard error of weighted block shifts `(w_b, δm_b)`.
