@@ -321,6 +321,9 @@ struct Streamed {
     /// Per window and image axis: the mean's error against the grain truth, and the
     /// reported error, px per lag.
     errors: Vec<(f64, f64)>,
+    /// Per window, along the columns then the rows: the width's (standard deviation's)
+    /// error against the grain truth, and its reported error, px per lag.
+    widths: [Vec<(f64, f64)>; 2],
     /// The worst |std error| along the columns (the motion) against the grains, px per lag.
     worst_std: f64,
     /// The worst |std error| along the rows, across the motion, where the grains have none.
@@ -357,6 +360,8 @@ fn measure_streamed(
 ) -> Streamed {
     let truth = grain_truth(scene, v, r, corr);
     let (mut errors, mut worst_std, mut worst_across) = (Vec::new(), 0.0f64, 0.0f64);
+    let mut widths = [Vec::new(), Vec::new()];
+    let width_error = r.width_error();
     for (i, pdf) in r.pdfs.pdfs.iter().enumerate() {
         let Some(pdf) = pdf else { panic!("window {i} unusable: {:?}", r.flags[i]) };
         let t = xrheo_core::pdf::Pdf { f: truth[i].clone(), ..pdf.clone() }.moments_px();
@@ -365,6 +370,9 @@ fn measure_streamed(
         for k in 0..2 {
             errors.push((m[k].0 - t[k].0, e[k]));
         }
+        let w = width_error[i].expect("a width error estimate");
+        widths[0].push((m[1].1 - t[1].1, w[1]));
+        widths[1].push((m[0].1 - t[0].1, w[0]));
         worst_std = worst_std.max((m[1].1 - t[1].1).abs());
         worst_across = worst_across.max((m[0].1 - t[0].1).abs());
     }
@@ -372,6 +380,7 @@ fn measure_streamed(
         r.results.iter().flatten().filter(|d| d.model == Model::Band && d.band.is_some_and(|b| b[0] == 0)).count();
     Streamed {
         errors,
+        widths,
         worst_std,
         worst_across,
         bands,
@@ -386,13 +395,17 @@ fn measure_streamed(
 /// (90 windows × axes a flow), at least 90 % of the errors lie within twice the reported
 /// error, and the reported RMS is within 0.5–2× of the RMS error. The band model
 /// (`model = "band"`: their motion lies along the columns) keeps the width across the
-/// motion within ½ px of the grains' zero, where the full PDF's is over 1 px off.
+/// motion within ½ px of the grains' zero, where the full PDF's is over 1 px off. The
+/// widths' reported errors cover at least 90 % of the widths' errors within twice them
+/// along the motion (both models) and across it (the band); the full PDF's width across
+/// is too large in every window, a bias that its error bar does not see.
 #[test]
 fn streamed_scenes_get_error_bars_that_cover_the_error() {
     for (name, scene) in [("layered shear", layered_shear(8.0, 44)), ("rotation", rotation(44))] {
         let (mut all, mut worst_std, mut worst_across) = (Vec::new(), 0.0f64, 0.0f64);
         let (mut band_all, mut band_along, mut band_across) = (Vec::new(), 0.0f64, 0.0f64);
         let band = DeconvolveSettings { model: Model::Band, ..dec() };
+        let (mut widths, mut band_widths) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
         for seed in 1..=5 {
             let [default, banded]: [Streamed; 2] =
                 streamed_errors(scene.clone(), seed, &[dec(), band]).try_into().ok().unwrap();
@@ -401,6 +414,10 @@ fn streamed_scenes_get_error_bars_that_cover_the_error() {
             band_along = band_along.max(banded.worst_std);
             band_across = band_across.max(banded.worst_across);
             band_all.extend(banded.errors);
+            for k in 0..2 {
+                widths[k].extend(default.widths[k].iter().copied());
+                band_widths[k].extend(banded.widths[k].iter().copied());
+            }
             let Streamed { errors: pairs, worst_std: ws, worst_across: wa, growth, warnings, .. } = default;
             let (e2, r2) = pairs.iter().fold((0.0, 0.0), |(a, b), (e, r)| (a + e * e, b + r * r));
             let n = pairs.len() as f64;
@@ -429,6 +446,35 @@ fn streamed_scenes_get_error_bars_that_cover_the_error() {
             "{name}, band model: {:.1} % within 2×; worst |std error| {band_along:.3} px along, {band_across:.3} px across",
             100.0 * band_within
         );
+        // The widths' errors: along the motion the reported error covers the error; across
+        // it, where the grains have no spread, the full PDF's width is too large in every
+        // window, a bias its error bar does not see, and the band's is covered.
+        let cover = |w: &[(f64, f64)]| {
+            let n = w.len() as f64;
+            let (e2, r2) = w.iter().fold((0.0, 0.0), |(a, b), (e, r)| (a + e * e, b + r * r));
+            (w.iter().filter(|(e, r)| e.abs() <= 2.0 * r).count() as f64 / n, (e2 / n).sqrt(), (r2 / n).sqrt())
+        };
+        let mut covered = [[0.0; 3]; 4];
+        for (i, (what, w)) in
+            [("full", &widths[0]), ("band", &band_widths[0]), ("full", &widths[1]), ("band", &band_widths[1])]
+                .into_iter()
+                .enumerate()
+        {
+            let (within, rms, rep) = cover(w);
+            covered[i] = [within, rms, rep];
+            eprintln!(
+                "{name}, {what} PDF: width {}: RMS error {rms:.3} px, reported {rep:.3} px, {:.1} % within 2×; mean error {:+.3} px",
+                if i < 2 { "along the motion" } else { "across it" },
+                100.0 * within,
+                w.iter().map(|x| x.0).sum::<f64>() / w.len() as f64
+            );
+        }
+        for (i, what) in [(0, "full"), (1, "band"), (3, "band")] {
+            let [within, rms, rep] = covered[i];
+            assert!(within >= 0.9, "{name}: {what}: {:.1} % of the widths within twice their error", 100.0 * within);
+            assert!(rep > 0.5 * rms, "{name}: {what}: widths' error reported {rep} against an RMS error {rms}");
+        }
+        assert!(widths[1].iter().all(|w| w.0 > 0.0), "{name}: the full PDF's width across the motion is biased high");
         // The full PDF spreads 1.2–1.4 px across the motion here; the band holds it within
         // ½ px (a sub-pixel offset's own two lines), its error bars as well as the full's.
         assert!(worst_across > 1.0, "{name}: the full PDF's worst |std error| across the motion {worst_across}");

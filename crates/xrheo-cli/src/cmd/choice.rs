@@ -56,8 +56,7 @@ impl From<NormalisationArg> for Normalisation {
 /// `--model`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ModelArg {
-    /// The one-point model for a single pair; with more, where the pairs' noise allows it,
-    /// the full PDF elsewhere.
+    /// The one-point model for a single pair, the full PDF with more.
     Auto,
     /// Always the full PDF.
     Full,

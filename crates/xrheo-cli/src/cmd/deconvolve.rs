@@ -248,6 +248,10 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
         let sampling = vd
             .sampling_error_rms()
             .map_or(String::new(), |(e, _)| format!(", means ±{e:.3} px per lag (sampling, RMS)"));
+        let sampling = match vd.width_error_rms() {
+            Some((e, _)) if !sampling.is_empty() => format!("{sampling}, widths ±{e:.3}"),
+            _ => sampling,
+        };
         let sampling = match &vd.blocking {
             Some((_, g)) if !sampling.is_empty() => format!("{sampling}, blocks' growth {g:.2}×"),
             _ => sampling,
@@ -273,6 +277,7 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "edge_tail_warnings": vd.edge_tail.iter().filter(|e| **e).count(),
             "pixel_noise_median": vd.median_pixel_noise(),
             "sampling_error_px_rms": vd.sampling_error_rms().map(|e| e.0),
+            "width_error_px_rms": vd.width_error_rms().map(|e| e.0),
             "sampling_error_blocks_px_rms": vd.blocking.as_ref().map(|b| &b.0),
             "sampling_error_blocks_growth": vd.blocking.as_ref().map(|b| b.1),
             "seconds": { "mean": vd.seconds[0], "correlate": vd.seconds[1], "deconvolve": vd.seconds[2] },

@@ -238,11 +238,12 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     let (px, pdf_mean_err, pdf_grain_err) = (we.px, we.mean_vs_exact, we.mean_vs_grains);
     // The sampling error the deconvolution estimates (residual and blocks of the pairs), against
     // the mean error measured above (both RMS over windows and image axes, px per lag).
-    let (se_sum, se_n) = dec
-        .iter()
-        .filter_map(|d| d.sampling_error_rms())
-        .fold((0.0, 0usize), |(s, n), (e, k)| (s + e * e * k as f64, n + k));
-    let sampling_rms = (se_n > 0).then(|| (se_sum / se_n as f64).sqrt());
+    let pooled = |rms: &dyn Fn(&xrheo_core::pipeline::velocimetry::ViewDeconvolution) -> Option<(f64, usize)>| {
+        let (sum, n) = dec.iter().filter_map(rms).fold((0.0, 0usize), |(s, n), (e, k)| (s + e * e * k as f64, n + k));
+        (n > 0).then(|| (sum / n as f64).sqrt())
+    };
+    let sampling_rms = pooled(&|d| d.sampling_error_rms());
+    let width_rms = pooled(&|d| d.width_error_rms());
     let panels_data: Vec<(String, Array2<f64>)> = (0..3)
         .flat_map(|c| {
             let name = ["u", "v", "w"][c];
@@ -274,7 +275,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
          Cylinder R = {r} mm, {} grains of 1.5 mm, {frames} frames of {npx}² px at {ps} mm/px per view, {ng}³ grid, {win} px windows, {pairs} pairs.\n\n\
          | stage | result | seconds |\n|---|---|---|\n\
          | project | 3 stacks of {frames} frames; solid volume shown against the grains', worst view: {:.2e} relative (one ray per pixel; goal: < 1e-3 at 4×4) | {t_project:.1} |\n\
-         | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max; vs the grains' PDF (the window's own grains in the frames the {pairs} pairs read): {pdf_grain_err:.3}; in pixels per lag against the grains, per window and image axis, mean RMS {:.3} / worst {:.3} px, standard deviation RMS {:.3} / worst {:.3} px; sampling error the deconvolution estimates for the means (the fit's residual and blocks of the pairs): {} | {t_dec:.1} |\n\
+         | deconvolve | {usable}/{windows} windows usable; RMS error of the per-window mean velocity vs the exact PDF: {pdf_mean_err:.3} of v_max; vs the grains' PDF (the window's own grains in the frames the {pairs} pairs read): {pdf_grain_err:.3}; in pixels per lag against the grains, per window and image axis, mean RMS {:.3} / worst {:.3} px, standard deviation RMS {:.3} / worst {:.3} px; sampling error the deconvolution estimates for the means (the fit's residual and blocks of the pairs): {}, for the standard deviations: {} | {t_dec:.1} |\n\
          | match | RMS error / v_max: u {:.3}, v {:.3}, w {:.3} | {t_match:.1} |\n\n![velocity slices](three_view/velocity_mid_height.png)\n\n![velocity errors](three_view/velocity_error_mid_height.png)\n\n",
         sf.scene.grains.count,
         volume_error,
@@ -283,6 +284,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         px.rms(1),
         px.worst[1],
         sampling_rms.map_or("not estimated".to_string(), |e| format!("RMS {e:.3} px")),
+        width_rms.map_or("not estimated".to_string(), |e| format!("RMS {e:.3} px")),
         errs[0],
         errs[1],
         errs[2],
@@ -331,7 +333,7 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     report.insert(
         "three_view".into(),
         serde_json::json!({ "rms_over_vmax": { "u": errs[0], "v": errs[1], "w": errs[2] }, "uncertainty_rms_over_vmax": { "u": unc[0], "v": unc[1], "w": unc[2] }, "slope_ratio": { "truth": m_truth, "matched": m_rec }, "pdf_mean_error_over_vmax": pdf_mean_err, "pdf_grain_error_over_vmax": pdf_grain_err,
-            "projected_volume_error": volume_error, "pdf_grain_error_px": { "mean_rms": px.rms(0), "mean_worst": px.worst[0], "std_rms": px.rms(1), "std_worst": px.worst[1], "sampling_error_estimate_rms": sampling_rms }, "windows": windows, "usable": usable,
+            "projected_volume_error": volume_error, "pdf_grain_error_px": { "mean_rms": px.rms(0), "mean_worst": px.worst[0], "std_rms": px.rms(1), "std_worst": px.worst[1], "sampling_error_estimate_rms": sampling_rms, "std_error_estimate_rms": width_rms }, "windows": windows, "usable": usable,
             "seconds": { "project": t_project, "deconvolve": t_dec, "match": t_match }, "warnings": warnings }),
     );
     fabric_demo(a, p, &mut md, &mut report)?;

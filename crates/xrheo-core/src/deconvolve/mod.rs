@@ -42,7 +42,7 @@ mod uncertainty;
 
 pub use problem::auto_support;
 pub use select::{ModelTest, band, simplest};
-pub use uncertainty::{Block, MeanError, mean_error};
+pub use uncertainty::{Block, MeanError, MomentError, mean_error};
 
 use crate::error::{Error, Result};
 use fista::solve_fast_near;

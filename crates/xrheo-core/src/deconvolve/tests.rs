@@ -453,6 +453,15 @@ pub(super) fn pdf_mean(f: &Array2<f64>) -> [f64; 2] {
     std::array::from_fn(|k| f.indexed_iter().map(|(ij, v)| ([ij.0, ij.1][k] as f64 - m[k]) * v).sum::<f64>())
 }
 
+/// The standard deviation of `f` per axis, support points.
+fn pdf_width(f: &Array2<f64>) -> [f64; 2] {
+    let m = pdf_mean(f);
+    let c = [(f.nrows() / 2) as f64, (f.ncols() / 2) as f64];
+    std::array::from_fn(|k| {
+        f.indexed_iter().map(|(ij, v)| ([ij.0, ij.1][k] as f64 - c[k] - m[k]).powi(2) * v).sum::<f64>().sqrt()
+    })
+}
+
 fn solve_model(a: &Array2<f64>, c: &Array2<f64>, model: Model) -> Deconvolution {
     let set = DeconvolveSettings { model, support: Support::Fixed(6), ..Default::default() };
     deconvolve(a.view(), c.view(), &set).unwrap()
@@ -512,7 +521,7 @@ fn spread_and_reported(means: &[[f64; 2]], reported: &[[f64; 2]]) -> [(f64, f64)
 }
 
 #[test]
-fn the_residual_error_matches_the_spread_of_the_mean_over_noise_draws() {
+fn the_residual_error_matches_the_spread_of_the_mean_and_width_over_noise_draws() {
     // 40 draws of white noise (1 % of A(0)) on C of a point and of a Gaussian spread: the
     // residual's first-order error of the mean against the standard deviation of the
     // means over the draws, for the one-point model and the full PDF.
@@ -526,21 +535,38 @@ fn the_residual_error_matches_the_spread_of_the_mean_over_noise_draws() {
         let (a, c0) = synth(&f, 12, 12, 1.6);
         let set = DeconvolveSettings { model, support: Support::Fixed(6), ..Default::default() };
         let (mut means, mut reported) = (Vec::new(), Vec::new());
+        let (mut widths, mut width_reported) = (Vec::new(), Vec::new());
         for draw in 0..40u64 {
             let c = noisy(&c0, 0.01, 1000 + draw);
             let d = deconvolve(a.view(), c.view(), &set).unwrap();
             means.push(pdf_mean(&d.f));
-            reported.push(mean_error(a.view(), c.view(), &[], &d, &set).unwrap().unwrap().residual);
+            let e = mean_error(a.view(), c.view(), &[], &d, &set).unwrap().unwrap();
+            reported.push(e.residual);
+            // The one-point model fits no width; the full PDF's is reported.
+            assert_eq!(e.width.is_some(), model == Model::Full, "{name}");
+            if let Some(w) = e.width {
+                widths.push(pdf_width(&d.f));
+                width_reported.push(w.residual);
+            }
         }
         for (k, (sd, rep)) in spread_and_reported(&means, &reported).into_iter().enumerate() {
             eprintln!("{name}, axis {k}: spread of the means {sd:.4} px, reported {rep:.4} px");
             assert!(rep > 0.6 * sd && rep < 1.6 * sd, "{name}, axis {k}: reported {rep} against a spread {sd}");
         }
+        if !widths.is_empty() {
+            for (k, (sd, rep)) in spread_and_reported(&widths, &width_reported).into_iter().enumerate() {
+                eprintln!("{name}, axis {k}: spread of the widths {sd:.4} px, reported {rep:.4} px");
+                assert!(
+                    rep > 0.6 * sd && rep < 1.6 * sd,
+                    "{name}, axis {k}: width reported {rep} against a spread {sd}"
+                );
+            }
+        }
     }
 }
 
 #[test]
-fn the_blocks_error_matches_the_spread_of_the_whole_mean() {
+fn the_blocks_error_matches_the_spread_of_the_whole_mean_and_width() {
     // Eight blocks, each C with its own noise (3 % of A(0)), averaged into the whole: over
     // 30 repeats the blocks' error of the whole's mean against the standard deviation of
     // the whole's means; merged blocks estimate the same, and identical blocks give 0.
@@ -551,6 +577,7 @@ fn the_blocks_error_matches_the_spread_of_the_whole_mean() {
     let (a, c0) = synth(&f, 12, 12, 1.6);
     let set = DeconvolveSettings { model: Model::Full, support: Support::Fixed(6), ..Default::default() };
     let (mut means, mut reported, mut merged) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut widths, mut width_reported) = (Vec::new(), Vec::new());
     for repeat in 0..30u64 {
         let blocks: Vec<Array2<f64>> = (0..8).map(|b| noisy(&c0, 0.03, 7 + 8 * repeat + b)).collect();
         let c = blocks.iter().fold(Array2::zeros(c0.dim()), |s, b| s + b) / 8.0;
@@ -561,6 +588,8 @@ fn the_blocks_error_matches_the_spread_of_the_whole_mean() {
         means.push(pdf_mean(&d.f));
         reported.push(e.blocks[0]);
         merged.push(e.blocks[1]);
+        widths.push(pdf_width(&d.f));
+        width_reported.push(e.width.as_ref().expect("the full PDF's width error").blocks[0]);
         if repeat == 0 {
             let small = Array2::<f64>::zeros((3, 3));
             assert!(mean_error(a.view(), c.view(), &[(small.view(), small.view(), 1)], &d, &set).is_err());
@@ -571,6 +600,10 @@ fn the_blocks_error_matches_the_spread_of_the_whole_mean() {
     }
     let spread = spread_and_reported(&means, &reported);
     let four = spread_and_reported(&means, &merged);
+    for (k, (sd, rep)) in spread_and_reported(&widths, &width_reported).into_iter().enumerate() {
+        eprintln!("axis {k}: spread of the whole's widths {sd:.4} px, blocks of 1/8 {rep:.4} px");
+        assert!(rep > 0.6 * sd && rep < 1.6 * sd, "axis {k}: width reported {rep} against a spread {sd}");
+    }
     for k in 0..2 {
         let ((sd, rep), (_, rep4)) = (spread[k], four[k]);
         eprintln!("axis {k}: spread of the whole's means {sd:.4} px, blocks of 1/8 {rep:.4} px, of 1/4 {rep4:.4} px");

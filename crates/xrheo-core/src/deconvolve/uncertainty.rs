@@ -7,7 +7,8 @@
 //! `δf = (P H P)⁺ P Kᵀ δc` on the free set (`H = KᵀK + α DᵀD`, `P` the projection onto
 //! zero-sum changes of the free points), so `g = K (P H P)⁺ P x`. For the one-point model
 //! (Gauss–Newton) `g = J (JᵀJ)⁻¹ e_k`, `J = ∂(A * δ(d))/∂d`. A change of A enters as
-//! `δc − δA * f`.
+//! `δc − δA * f`. The full PDF's width `σ` alike, with `(x − m)²/(2σ)` for `x`
+//! ([`MeanError::width`]).
 //!
 //! Two estimates, each blind where the other sees ([`MeanError`]):
 //!
@@ -69,18 +70,57 @@ pub struct MeanError {
     /// where the errors grow from one entry to the next, blocks that long still share it.
     /// Empty without blocks.
     pub blocks: Vec<[f64; 2]>,
+    /// The same two estimates of the PDF's standard deviation per axis (its width), `None`
+    /// for the one-point model (whose width is not fitted). To first order
+    /// `δσ² = Σ (x − m)² δf` (the mean's own change drops out, `Σ (x − m) f = 0`), so the
+    /// width takes the gains of `(x − m)²/(2σ)` in place of `x`. Why: a width the pairs
+    /// leave uncertain must say so as the mean does (a streamed shear's full PDF spread
+    /// over 1 px across a motion that has none).
+    #[serde(default)]
+    pub width: Option<MomentError>,
 }
 
-impl MeanError {
-    /// Each estimate at least `other`'s, axis by axis (block levels that `other` lacks are
-    /// kept as they are).
-    pub fn widen(&mut self, other: &MeanError) {
+/// The two standard errors of one moment of a PDF per axis, as in [`MeanError`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MomentError {
+    /// From the residual's noise ([`MeanError::residual`]).
+    pub residual: [f64; 2],
+    /// From the blocks, shortest first ([`MeanError::blocks`]).
+    pub blocks: Vec<[f64; 2]>,
+}
+
+impl MomentError {
+    /// The larger of the residual's error and the shortest blocks' error times `growth`,
+    /// axis by axis: each is a lower bound under its own blind spot.
+    pub fn combined(&self, growth: f64) -> [f64; 2] {
+        let b = self.blocks.first().copied().unwrap_or([0.0; 2]);
+        std::array::from_fn(|k| self.residual[k].max(growth * b[k]))
+    }
+    fn widen(&mut self, other: &MomentError) {
         for k in 0..2 {
             self.residual[k] = self.residual[k].max(other.residual[k]);
             for (b, o) in self.blocks.iter_mut().zip(&other.blocks) {
                 b[k] = b[k].max(o[k]);
             }
         }
+    }
+}
+
+impl MeanError {
+    /// Each estimate at least `other`'s, axis by axis (block levels that `other` lacks are
+    /// kept as they are).
+    /// The width's estimates are widened alike where both have them.
+    pub fn widen(&mut self, other: &MeanError) {
+        let mut mean = self.moment();
+        mean.widen(&other.moment());
+        (self.residual, self.blocks) = (mean.residual, mean.blocks);
+        if let (Some(w), Some(o)) = (self.width.as_mut(), other.width.as_ref()) {
+            w.widen(o);
+        }
+    }
+    /// The mean's two estimates as a [`MomentError`].
+    pub fn moment(&self) -> MomentError {
+        MomentError { residual: self.residual, blocks: self.blocks.clone() }
     }
 }
 
@@ -118,14 +158,33 @@ pub fn mean_error(
         Some(band) => band_free(&d.f, band),
         None => free_set(&d.f),
     };
-    let Some((residual, gains)) = residual_error(&p, &mut op, &d.f, &free, rigid) else { return Ok(None) };
-    // Each block moves the mean by −gᵀ r_b, r_b the residual of f on the block's excess
-    // over the whole (A_b − A, C_b − C).
-    let mut shifts = Vec::with_capacity(blocks.len());
-    for (w, r) in block_residuals(a, c, blocks, &d.f, set, d.support)? {
-        let dm: [f64; 2] = std::array::from_fn(|k| gains[k].as_ref().map_or(0.0, |g| -(g * &r).sum()));
-        shifts.push((w, dm));
+    let (gains, jac) = match rigid {
+        Some(d) => {
+            let Some((g, j)) = rigid_gains(&p, &mut op, d) else { return Ok(None) };
+            (g, Some(j))
+        }
+        None => (full_gains(&p, &mut op, &d.f, &free, Moment::Mean), None),
+    };
+    let widths = rigid.is_none().then(|| full_gains(&p, &mut op, &d.f, &free, Moment::Width));
+    let noise = ResidualNoise::new(&p, &mut op, &d.f, &free, jac.as_ref());
+    let residual = noise.error(&gains);
+    if !residual.iter().all(|v| v.is_finite()) {
+        return Ok(None);
     }
+    let parts = block_residuals(a, c, blocks, &d.f, set, d.support)?;
+    let width = widths.map(|g| MomentError { residual: noise.error(&g), blocks: block_levels(&parts, &g) });
+    let width = width.filter(|w| w.residual.iter().all(|v| v.is_finite()));
+    Ok(Some(MeanError { residual, blocks: block_levels(&parts, &gains), width }))
+}
+
+/// The batch-means errors of the moment with the gains `gains` over the blocks' residuals
+/// `parts` ([`block_residuals`]), with the blocks as given, then merged in pairs while two
+/// or more remain ([`MeanError::blocks`]). Each block moves the moment by −gᵀ r_b.
+fn block_levels(parts: &[(f64, Array2<f64>)], gains: &Gains) -> Vec<[f64; 2]> {
+    let mut shifts: Vec<(f64, [f64; 2])> = parts
+        .iter()
+        .map(|(w, r)| (*w, std::array::from_fn(|k| gains[k].as_ref().map_or(0.0, |g| -(g * r).sum()))))
+        .collect();
     let mut levels = Vec::new();
     while shifts.len() >= 2 {
         levels.push(batch_error(&shifts));
@@ -137,7 +196,7 @@ pub fn mean_error(
             })
             .collect();
     }
-    Ok(Some(MeanError { residual, blocks: levels }))
+    levels
 }
 
 /// Per block, its share of the pairs and the residual of `f` on its excess over the whole,
@@ -174,55 +233,57 @@ fn batch_error(shifts: &[(f64, [f64; 2])]) -> [f64; 2] {
     })
 }
 
-/// The residual error of `f` on `p` ([`MeanError::residual`]), `rigid` when `f` is the
-/// one-point model at that displacement, with the gains `g` per axis.
-fn residual_error(
-    p: &Problem,
-    op: &mut Conv,
-    f: &Array2<f64>,
-    free: &Array2<bool>,
-    rigid: Option<[f64; 2]>,
-) -> Option<([f64; 2], Gains)> {
-    let mut kf = Array2::zeros(p.c.dim());
-    op.apply(f, &mut kf);
-    let r = &kf - &p.c;
-    let (gains, jac) = match rigid {
-        Some(d) => {
-            let (g, j) = rigid_gains(p, op, d)?;
-            (g, Some(j))
+/// The noise the residual of `f` on `p` shows ([`MeanError::residual`]): its power
+/// spectrum and how much of noise like it the fit takes up (`jac`, the one-point model's
+/// Jacobian, for that model; else the full PDF's linearised fit on the free set `free`).
+struct ResidualNoise {
+    spectrum: Spectrum,
+    power: Vec<f64>,
+    kappa: f64,
+    n: f64,
+}
+
+impl ResidualNoise {
+    fn new(p: &Problem, op: &mut Conv, f: &Array2<f64>, free: &Array2<bool>, jac: Option<&Gains>) -> Self {
+        let mut kf = Array2::zeros(p.c.dim());
+        op.apply(f, &mut kf);
+        let r = &kf - &p.c;
+        let spectrum = Spectrum::new(r.dim());
+        let power = spectrum.power(&r);
+        // How much of noise like r's the fit takes up: probes with r's spectrum and random
+        // phases, fitted by the same linearised model.
+        let (mut total, mut left) = (0.0, 0.0);
+        for k in 0..PROBES {
+            let z = spectrum.surrogate(&power, 0x5DEE_CE66_D1CE_u64.wrapping_add(k as u64));
+            let fit = match jac {
+                Some(j) => project_onto(j, &z),
+                None => {
+                    let mut b = Array2::zeros(f.dim());
+                    op.adjoint(&z, &mut b);
+                    let w = face_cg(p, op, free, &b.mapv(|v| -v));
+                    let mut out = Array2::zeros(p.c.dim());
+                    op.apply(&w, &mut out);
+                    out
+                }
+            };
+            total += z.iter().map(|v| v * v).sum::<f64>();
+            left += (&z - &fit).iter().map(|v| v * v).sum::<f64>();
         }
-        None => (full_gains(p, op, f, free), None),
-    };
-    let n = r.len() as f64;
-    let spectrum = Spectrum::new(r.dim());
-    let rr = spectrum.power(&r);
-    // How much of noise like r's the fit takes up: probes with r's spectrum and random
-    // phases, fitted by the same linearised model.
-    let (mut total, mut left) = (0.0, 0.0);
-    for k in 0..PROBES {
-        let z = spectrum.surrogate(&rr, 0x5DEE_CE66_D1CE_u64.wrapping_add(k as u64));
-        let fit = match &jac {
-            Some(j) => project_onto(j, &z),
-            None => {
-                let mut b = Array2::zeros(f.dim());
-                op.adjoint(&z, &mut b);
-                let w = face_cg(p, op, free, &b.mapv(|v| -v));
-                let mut out = Array2::zeros(p.c.dim());
-                op.apply(&w, &mut out);
-                out
-            }
-        };
-        total += z.iter().map(|v| v * v).sum::<f64>();
-        left += (&z - &fit).iter().map(|v| v * v).sum::<f64>();
+        let kappa = if left > 0.0 { (total / left).min(MAX_KAPPA) } else { MAX_KAPPA };
+        ResidualNoise { spectrum, power, kappa, n: r.len() as f64 }
     }
-    let kappa = if left > 0.0 { (total / left).min(MAX_KAPPA) } else { MAX_KAPPA };
-    let mut out = [0.0; 2];
-    for (k, g) in gains.iter().enumerate() {
-        let Some(g) = g else { continue };
-        let var = spectrum.power(g).iter().zip(&rr).map(|(a, b)| a * b).sum::<f64>() / (n * spectrum.len());
-        out[k] = (var * kappa).sqrt();
+
+    /// The standard error per axis of the moment whose gains are `gains` (0 on an axis
+    /// without).
+    fn error(&self, gains: &Gains) -> [f64; 2] {
+        std::array::from_fn(|k| {
+            gains[k].as_ref().map_or(0.0, |g| {
+                let var = self.spectrum.power(g).iter().zip(&self.power).map(|(a, b)| a * b).sum::<f64>()
+                    / (self.n * self.spectrum.len());
+                (var * self.kappa).sqrt()
+            })
+        })
     }
-    out.iter().all(|v| v.is_finite()).then_some((out, gains))
 }
 
 /// Probes of the share of the noise the fit takes up.
@@ -274,13 +335,38 @@ fn project_onto(j: &Gains, z: &Array2<f64>) -> Array2<f64> {
     }
 }
 
-/// `g` per axis for the full PDF on the free set `free` (`None` on an axis of radius 0).
-fn full_gains(p: &Problem, op: &mut Conv, f: &Array2<f64>, free: &Array2<bool>) -> Gains {
+/// Which moment of the PDF the gains are of.
+#[derive(Clone, Copy)]
+enum Moment {
+    /// The mean, `Σ x f`.
+    Mean,
+    /// The standard deviation, to first order `Σ (x − m)² δf / (2σ)`.
+    Width,
+}
+
+/// Widths below this (pixels) are taken at it in the width's gains, `1/(2σ)`: a PDF on a
+/// single line has no first-order width change to speak of.
+const MIN_WIDTH: f64 = 0.1;
+
+/// `g` per axis for the moment `moment` of the full PDF on the free set `free` (`None` on
+/// an axis of radius 0).
+fn full_gains(p: &Problem, op: &mut Conv, f: &Array2<f64>, free: &Array2<bool>, moment: Moment) -> Gains {
     let params = free.iter().filter(|&&x| x).count().saturating_sub(1);
+    let mass = f.sum().max(1e-300);
     std::array::from_fn(|axis| {
         (p.m[axis] > 0 && params > 0).then(|| {
-            // `face_cg` solves P H P w = −P v: with v = −x, w = (P H P)⁺ P x.
-            let x = Array2::from_shape_fn(f.dim(), |(i, j)| p.m[axis] as f64 - [i, j][axis] as f64);
+            let at = |i: usize, j: usize| [i, j][axis] as f64;
+            // `face_cg` solves P H P w = −P v: with v = −x, w = (P H P)⁺ P x (the sign
+            // does not matter to a variance).
+            let x = match moment {
+                Moment::Mean => Array2::from_shape_fn(f.dim(), |(i, j)| p.m[axis] as f64 - at(i, j)),
+                Moment::Width => {
+                    let m = f.indexed_iter().map(|((i, j), v)| at(i, j) * v).sum::<f64>() / mass;
+                    let var = f.indexed_iter().map(|((i, j), v)| (at(i, j) - m).powi(2) * v).sum::<f64>() / mass;
+                    let half = 0.5 / var.sqrt().max(MIN_WIDTH);
+                    Array2::from_shape_fn(f.dim(), |(i, j)| -(at(i, j) - m).powi(2) * half)
+                }
+            };
             let w = face_cg(p, op, free, &x);
             let mut g = Array2::zeros(p.c.dim());
             op.apply(&w, &mut g);

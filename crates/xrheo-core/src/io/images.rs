@@ -26,7 +26,8 @@ pub fn view_image(g: &Grid, vd: &ViewTable) -> ImageData {
     origin[ba] = 0.5 * (g.lower[ba] + g.upper[ba]);
     let lookup: HashMap<[usize; 2], usize> = vd.pdfs.windows.iter().enumerate().map(|(i, w)| (w.index, i)).collect();
     let (mut mean, mut std, mut quality, mut noise) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut sampling = Vec::new();
+    let (mut sampling, mut width) = (Vec::new(), Vec::new());
+    let widths = vd.width_errors();
     let (mut rigid, mut band) = (Vec::new(), Vec::new());
     for k in 0..dims[2] {
         for j in 0..dims[1] {
@@ -42,6 +43,8 @@ pub fn view_image(g: &Grid, vd: &ViewTable) -> ImageData {
                     .zip(pdf)
                     .and_then(|(w, p)| vd.pdfs.mean_errors.get(w).copied().flatten().map(|e| p.velocity_spread(e)));
                 sampling.extend(se.unwrap_or([f64::NAN; 3]));
+                let we = w.zip(pdf).and_then(|(w, p)| widths[w].map(|e| p.velocity_spread(e)));
+                width.extend(we.unwrap_or([f64::NAN; 3]));
                 noise.push(w.map_or(f64::NAN, |w| vd.pixel_noise[w]));
                 let model = w.zip(pdf).and_then(|(w, _)| vd.models[w]);
                 rigid.push(model.map_or(f64::NAN, |m| if m == Model::Rigid { 1.0 } else { 0.0 }));
@@ -59,6 +62,7 @@ pub fn view_image(g: &Grid, vd: &ViewTable) -> ImageData {
             DataArray { name: "quality".into(), components: 1, values: quality },
             DataArray { name: "pixel_noise".into(), components: 1, values: noise },
             DataArray { name: "sampling_error".into(), components: 3, values: sampling },
+            DataArray { name: "width_error".into(), components: 3, values: width },
             DataArray { name: "rigid".into(), components: 1, values: rigid },
             DataArray { name: "band".into(), components: 1, values: band },
         ],

@@ -25,13 +25,17 @@
 //!     not solved; `error_residual`: `[windows, 2]` and `error_blocks`: `[windows, levels,
 //!     2]` the two estimates behind `sampling_error` ([`crate::deconvolve::MeanError`],
 //!     NaN where absent), from which joining shards recomputes the view's blocking;
+//!     `width_error`: `[windows, 2]` the sampling error of each PDF's standard deviation
+//!     along (rows, columns), pixels per lag, combined as `sampling_error` is (NaN where not
+//!     estimated, and for the one-point model, whose width is not fitted), with its two
+//!     estimates `width_residual` and `width_blocks` alike;
 //! - root attribute `settings` (JSON: the correlation and deconvolution settings and the
 //!   lag), which the shards of one run must share; a view's `meta` names `shard`, the
 //!   windows `[start, end)` a shard holds (`null` when it holds them all).
 
 use super::hdf5::h5err;
 use crate::correlate::{CorrelationSettings, Window};
-use crate::deconvolve::{DeconvolveSettings, MeanError};
+use crate::deconvolve::{DeconvolveSettings, MeanError, MomentError};
 use crate::error::{Error, Result};
 use crate::io::config::Experiment;
 use crate::pdf::Pdf;
@@ -128,13 +132,21 @@ pub fn write_pdfs(path: &Path, exp: &Experiment, settings: &RunSettings, views: 
             write("texture_centroid", pairs(&|i| v.centroids.get(i).copied().flatten()).view().into_dyn())?;
             let support = Array2::from_shape_fn((nw, 2), |(i, k)| t.support[i].map_or(-1i64, |m| m[k] as i64));
             gv.new_dataset_builder().with_data(&support).create("support").map_err(|e| h5err(path, "support", e))?;
-            write("error_residual", pairs(&|i| t.errors[i].as_ref().map(|e| e.residual)).view().into_dyn())?;
-            let levels = t.errors.iter().flatten().map(|e| e.blocks.len()).max().unwrap_or(0);
-            if levels > 0 {
-                let blocks = Array3::from_shape_fn((nw, levels, 2), |(i, l, k)| {
-                    t.errors[i].as_ref().and_then(|e| e.blocks.get(l)).map_or(f64::NAN, |b| b[k])
-                });
-                write("error_blocks", blocks.view().into_dyn())?;
+            let widths = t.width_errors();
+            write("width_error", pairs(&|i| widths[i]).view().into_dyn())?;
+            for (prefix, moment) in
+                [("error", &|e: &MeanError| Some(e.moment())), ("width", &|e: &MeanError| e.width.clone())]
+                    as [(&str, &dyn Fn(&MeanError) -> Option<MomentError>); 2]
+            {
+                let m: Vec<Option<MomentError>> = t.errors.iter().map(|e| e.as_ref().and_then(moment)).collect();
+                write(&format!("{prefix}_residual"), pairs(&|i| m[i].as_ref().map(|e| e.residual)).view().into_dyn())?;
+                let levels = m.iter().flatten().map(|e| e.blocks.len()).max().unwrap_or(0);
+                if levels > 0 {
+                    let blocks = Array3::from_shape_fn((nw, levels, 2), |(i, l, k)| {
+                        m[i].as_ref().and_then(|e| e.blocks.get(l)).map_or(f64::NAN, |b| b[k])
+                    });
+                    write(&format!("{prefix}_blocks"), blocks.view().into_dyn())?;
+                }
             }
             let (dt, lag) = v.pdfs.iter().flatten().next().map_or((0.0, 0), |p| (p.dt, p.lag));
             let (cu, ru) = v.view.in_plane();
@@ -306,30 +318,39 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
         })
         .collect();
 
-    let blocks: Option<Array3<f64>> = match gv.dataset("error_blocks") {
-        Err(_) => None,
-        Ok(d) => Some(
-            d.read()
-                .ok()
-                .filter(|b: &Array3<f64>| b.dim().0 == nw && b.dim().2 == 2)
-                .ok_or_else(|| bad("error_blocks", &format!("[{nw}, levels, 2]")))?,
-        ),
-    };
-    let errors = pairs("error_residual")?
-        .into_iter()
-        .enumerate()
-        .map(|(i, r)| {
-            r.map(|residual| MeanError {
-                residual,
-                blocks: blocks.as_ref().map_or(Vec::new(), |b| {
-                    b.slice(s![i, .., ..])
-                        .outer_iter()
-                        .map(|l| [l[0], l[1]])
-                        .take_while(|l| l.iter().all(|v| v.is_finite()))
-                        .collect()
-                }),
+    let moments = |prefix: &str| -> Result<Vec<Option<MomentError>>> {
+        let name = format!("{prefix}_blocks");
+        let blocks: Option<Array3<f64>> = match gv.dataset(&name) {
+            Err(_) => None,
+            Ok(d) => Some(
+                d.read()
+                    .ok()
+                    .filter(|b: &Array3<f64>| b.dim().0 == nw && b.dim().2 == 2)
+                    .ok_or_else(|| bad(&name, &format!("[{nw}, levels, 2]")))?,
+            ),
+        };
+        Ok(pairs(&format!("{prefix}_residual"))?
+            .into_iter()
+            .enumerate()
+            .map(|(i, r)| {
+                r.map(|residual| MomentError {
+                    residual,
+                    blocks: blocks.as_ref().map_or(Vec::new(), |b| {
+                        b.slice(s![i, .., ..])
+                            .outer_iter()
+                            .map(|l| [l[0], l[1]])
+                            .take_while(|l| l.iter().all(|v| v.is_finite()))
+                            .collect()
+                    }),
+                })
             })
-        })
+            .collect())
+    };
+    // Older files have no widths' estimates: none known.
+    let errors = moments("error")?
+        .into_iter()
+        .zip(moments("width")?)
+        .map(|(m, width)| m.map(|m| MeanError { residual: m.residual, blocks: m.blocks, width }))
         .collect();
     let choices: serde_json::Value = match gv.attr("choices") {
         Err(_) => serde_json::Value::Null,

@@ -1,7 +1,7 @@
 //! One view's per-window results as plain data: what the PDFs file stores, what the
 //! `<view>.vti` image shows, and what the shards of one run are joined by.
 
-use super::velocimetry::{ViewDeconvolution, blocking, sampling_errors};
+use super::velocimetry::{ViewDeconvolution, blocking, sampling_errors, width_errors};
 use crate::deconvolve::{MeanError, Model};
 use crate::error::{Error, Result};
 use crate::rheography::ViewPdfs;
@@ -67,6 +67,11 @@ impl From<&ViewDeconvolution> for ViewTable {
 }
 
 impl ViewTable {
+    /// Per-window sampling error of the PDF's width ([`width_errors`]).
+    pub fn width_errors(&self) -> Vec<Option<[f64; 2]>> {
+        width_errors(&self.errors, self.blocking.as_ref().map_or(1.0, |b| b.1))
+    }
+
     /// The windows `start..end` the table holds.
     pub fn range(&self) -> std::ops::Range<usize> {
         self.shard.map_or(0..self.pdfs.windows.len(), |[a, b]| a..b)

@@ -144,8 +144,16 @@ impl ViewDeconvolution {
     /// pixel) of [`ViewDeconvolution::sampling_error`], pixels per lag, with the number of
     /// windows; `None` without estimates.
     pub fn sampling_error_rms(&self) -> Option<(f64, usize)> {
+        self.rms_over(&self.sampling_error)
+    }
+    /// [`ViewDeconvolution::sampling_error_rms`] of the widths' errors
+    /// ([`ViewDeconvolution::width_error`]): windows of the one-point model have none.
+    pub fn width_error_rms(&self) -> Option<(f64, usize)> {
+        self.rms_over(&self.width_error())
+    }
+    fn rms_over(&self, errors: &[Option<[f64; 2]>]) -> Option<(f64, usize)> {
         let (mut sum, mut n, mut windows) = (0.0, 0usize, 0usize);
-        for ((e, r), p) in self.sampling_error.iter().zip(&self.results).zip(&self.pdfs.pdfs) {
+        for ((e, r), p) in errors.iter().zip(&self.results).zip(&self.pdfs.pdfs) {
             if let (Some(e), Some(r), Some(_)) = (e, r, p) {
                 for (e, _) in e.iter().zip(r.support).filter(|&(_, m)| m > 0) {
                     sum += e * e;
@@ -155,6 +163,10 @@ impl ViewDeconvolution {
             }
         }
         (n > 0).then(|| ((sum / n as f64).sqrt(), windows))
+    }
+    /// Per-window sampling error of the PDF's width ([`width_errors`]).
+    pub fn width_error(&self) -> Vec<Option<[f64; 2]>> {
+        width_errors(&self.mean_errors, self.blocking.as_ref().map_or(1.0, |b| b.1))
     }
     /// Median over the solved windows of the share of A(0) removed as pixel noise: a
     /// noise figure of the view for summaries. `None` when no window was solved.
@@ -464,13 +476,13 @@ pub fn blocking(errors: &[Option<MeanError>], supports: &[Option<[usize; 2]>]) -
 /// blocking `growth`: per axis the larger of the residual's error and the shortest blocks'
 /// error times the growth.
 pub fn sampling_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<[f64; 2]>> {
-    errors
-        .iter()
-        .map(|e| {
-            e.as_ref().map(|e| {
-                let b = e.blocks.first().copied().unwrap_or([0.0; 2]);
-                std::array::from_fn(|k| e.residual[k].max(growth * b[k]))
-            })
-        })
-        .collect()
+    errors.iter().map(|e| e.as_ref().map(|e| e.moment().combined(growth))).collect()
+}
+
+/// The sampling error of each window's width (standard deviation, px per lag along rows,
+/// columns) from its estimates ([`MeanError::width`]) and the view's blocking `growth` of
+/// the mean, combined as [`sampling_errors`]; `None` where there is none (the one-point
+/// model's width is not fitted).
+pub fn width_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<[f64; 2]>> {
+    errors.iter().map(|e| e.as_ref().and_then(|e| e.width.as_ref()).map(|w| w.combined(growth))).collect()
 }
