@@ -2,9 +2,11 @@
 //!
 //! - projection: 20 000 spheres of radius 6–14 px on 1536×1920 ( numpy: 0.32 s);
 //!   2 000 "jasmine rice" ellipsoids (a = 3.6, b = 1.0, c = 0.85 mm);
-//! - correlation: one 1536×1920 pair, 180² windows at 50 % overlap (320 windows);
+//! - correlation: one 1536×1920 pair, 180² windows at 50 % overlap (320 windows), and the
+//!   pixel-noise bound of one window (S = 20);
 //! - deconvolution: one 41×41-support problem with a 17×17 kernel, Clarabel and fast; a
-//!   rigid window (17×17 support) by the one-point model and by both QP solvers; the
+//!   rigid window (17×17 support) by the one-point model and by both QP solvers; the band
+//!   model on the 41×41 case after its full PDF; the
 //!   sampling error of the 41×41 window (residual and eight blocks) against two more solves;
 //! - matching: one 21×21 slice with 5000 paths (×63 slices for a 21³ field, 3 components);
 //! - fabric: one 1536×1920 radiograph of 2000 rice grains, 64 px patches every 32 px
@@ -104,6 +106,13 @@ fn bench_correlation(c: &mut Criterion) {
             b.iter(|| black_box(correlate_pair(l1.view(), l2.view(), &wins, 20, symmetric)))
         });
     }
+    // The pixel-noise bound, once per window of a stack: three DFTs of the 41² shifts.
+    let w = &correlate_pair(l1.view(), l2.view(), &wins[..1], 20, true)[0];
+    let mut unit = ndarray::Array2::zeros(w.auto.dim());
+    unit[[20, 20]] = 1.0;
+    g.bench_function("pixel-noise bound of one window, S = 20", |b| {
+        b.iter(|| black_box(xrheo_core::correlate::incoherent_bound(w.auto.view(), w.cross.view(), unit.view())))
+    });
     g.finish();
 }
 
@@ -130,6 +139,13 @@ fn bench_deconvolution(c: &mut Criterion) {
             b.iter(|| black_box(deconvolve(a.view(), cc.view(), &set).unwrap()))
         });
     }
+    // The band model: the full PDF (its centre) and then the two lines' QP.
+    let (a, cc, _) = qp_case();
+    let set = DeconvolveSettings { support: Support::Fixed(20), kernel: Some(8), ..Default::default() };
+    let full = deconvolve(a.view(), cc.view(), &set).unwrap();
+    g.bench_function("41x41 support, 17x17 kernel, the band from the full PDF", |b| {
+        b.iter(|| black_box(xrheo_core::deconvolve::band(a.view(), cc.view(), &full, &set).unwrap()))
+    });
     g.finish();
     bench_sampling_error(c);
 }

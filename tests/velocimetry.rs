@@ -398,7 +398,8 @@ fn measure_streamed(
 /// motion within ½ px of the grains' zero, where the full PDF's is over 1 px off. The
 /// widths' reported errors cover at least 90 % of the widths' errors within twice them
 /// along the motion (both models) and across it (the band); the full PDF's width across
-/// is too large in every window, a bias that its error bar does not see.
+/// is too large in every window, a bias that its error bar does not see. `SEED0=k` runs
+/// seeds k…k+4 instead of 1…5.
 #[test]
 fn streamed_scenes_get_error_bars_that_cover_the_error() {
     for (name, scene) in [("layered shear", layered_shear(8.0, 44)), ("rotation", rotation(44))] {
@@ -406,7 +407,8 @@ fn streamed_scenes_get_error_bars_that_cover_the_error() {
         let (mut band_all, mut band_along, mut band_across) = (Vec::new(), 0.0f64, 0.0f64);
         let band = DeconvolveSettings { model: Model::Band, ..dec() };
         let (mut widths, mut band_widths) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
-        for seed in 1..=5 {
+        let first: u64 = std::env::var("SEED0").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
+        for seed in first..first + 5 {
             let [default, banded]: [Streamed; 2] =
                 streamed_errors(scene.clone(), seed, &[dec(), band]).try_into().ok().unwrap();
             // The motion lies along the columns: every band lies across the rows.

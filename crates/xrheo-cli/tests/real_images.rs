@@ -77,7 +77,7 @@ fn a_public_piv_pair_with_the_defaults_agrees_with_openpiv() {
         eprintln!(
             "OpenPIV test1, model {}: {} of 165 windows rigid, {}/165 usable; mean displacement down the rows xrheo {:.3} px, \
              OpenPIV {:.3} px; |xrheo − OpenPIV| along the rows median {:.3} / 90 % {:.3} px, across median {:.3} / 90 % {:.3} px; \
-             reported sampling error RMS {:.3} px; pixel-noise spike, median, {:.1} % of A(0); deconvolution {:.2} s",
+             reported sampling error RMS {:.3} px; pixel-noise spike, median, {:.1} % of A(0) (the frames leave room for {:.1} %); deconvolution {:.2} s",
             model.unwrap_or("auto (default)"),
             view["rigid_windows"],
             s.usable,
@@ -89,8 +89,14 @@ fn a_public_piv_pair_with_the_defaults_agrees_with_openpiv() {
             s.across[1],
             view["sampling_error_px_rms"].as_f64().unwrap_or(f64::NAN),
             100.0 * view["pixel_noise_median"].as_f64().unwrap_or(f64::NAN),
+            100.0 * view["pixel_noise_bound_median"].as_f64().unwrap_or(f64::NAN),
             view["seconds"]["deconvolve"].as_f64().unwrap()
         );
+        // The particle images are sharper than the Gaussian through A's neighbours: the
+        // spike removed is more than the two frames leave incoherent.
+        let (spike, bound) =
+            (view["pixel_noise_median"].as_f64().unwrap(), view["pixel_noise_bound_median"].as_f64().unwrap());
+        assert!(bound < spike - 0.03, "pixel-noise spike {spike}, the frames' bound {bound}");
         defaults.get_or_insert(s);
     }
     let s = defaults.unwrap();

@@ -245,6 +245,10 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
         let usable = vd.pdfs.pdfs.iter().filter(|p| p.is_some()).count();
         let noise =
             vd.median_pixel_noise().map_or(String::new(), |n| format!(", pixel noise {:.1} % of A(0)", 100.0 * n));
+        let noise = match vd.median_pixel_noise_bound() {
+            Some(b) if !noise.is_empty() => format!("{noise} (the frames leave room for {:.1} %)", 100.0 * b),
+            _ => noise,
+        };
         let sampling = vd
             .sampling_error_rms()
             .map_or(String::new(), |(e, _)| format!(", means ±{e:.3} px per lag (sampling, RMS)"));
@@ -276,6 +280,7 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "edge_warnings": vd.edge.iter().filter(|e| **e).count(),
             "edge_tail_warnings": vd.edge_tail.iter().filter(|e| **e).count(),
             "pixel_noise_median": vd.median_pixel_noise(),
+            "pixel_noise_bound_median": vd.median_pixel_noise_bound(),
             "sampling_error_px_rms": vd.sampling_error_rms().map(|e| e.0),
             "width_error_px_rms": vd.width_error_rms().map(|e| e.0),
             "sampling_error_blocks_px_rms": vd.blocking.as_ref().map(|b| &b.0),

@@ -1,6 +1,6 @@
 //! Sums of a window's spectra over pairs, and their normalisation into A and C.
 
-use super::pixel_noise::pixel_noise_spike;
+use super::pixel_noise::{incoherent_bound, pixel_noise_spike};
 use super::plan::{CorrelationPlan, Scratch};
 use super::{BlockCorrelation, Window, WindowCorrelation};
 use ndarray::{Array2, ArrayView2, s};
@@ -242,14 +242,17 @@ pub(super) fn sums(
 
 /// Normalised A and C of `sums` (`A[S, S] = 1`, C scaled alike), each shift first made an
 /// average over the pixels that have data there (`overlap`, [`overlap_factor`]), with the pixel-noise spike
-/// removed when `spike` (the filtered unit spike of [`spike_image`]) is given; also C's peak
-/// over A(0) as measured (the quality) and the share of A(0) removed as the spike.
+/// ([`pixel_noise_spike`]) removed when `spike` (the filtered unit spike of
+/// [`spike_image`]) is given; also C's peak over A(0) as measured (the quality), the share
+/// of A(0) removed as the spike, and when `with_bound` the share the frames leave
+/// incoherent ([`incoherent_bound`]) where a spike was found.
 pub(super) fn normalise(
     plan: &CorrelationPlan,
     mut sums: Sums,
     spike: Option<&Array2<f64>>,
     overlap: Option<&Array2<f64>>,
-) -> (Array2<f64>, Array2<f64>, f64, f64) {
+    with_bound: bool,
+) -> (Array2<f64>, Array2<f64>, f64, f64, Option<f64>) {
     if let Some(k) = overlap {
         sums.auto *= k;
         sums.cross *= k;
@@ -264,6 +267,12 @@ pub(super) fn normalise(
     let a0 = auto[c0].max(1e-300);
     let quality = cross.iter().cloned().fold(f64::NEG_INFINITY, f64::max) / a0;
     let mut pixel_noise = 0.0;
+    // How much of the spike the frames leave room for, as a share of A(0).
+    let bound = spike
+        .filter(|_| with_bound)
+        .zip(noise)
+        .filter(|(_, (height, raw0))| *height > 0.0 && *raw0 > 0.0)
+        .and_then(|(h, (_, raw0))| incoherent_bound(auto.view(), cross.view(), h.view()).map(|b| b / raw0));
     if let (Some(h), Some((height, raw0))) = (spike, noise)
         && height > 0.0
         && auto[c0] - height * h[c0] > 0.0
@@ -275,7 +284,7 @@ pub(super) fn normalise(
     let k = 1.0 / auto[c0].max(1e-300);
     auto *= k;
     cross *= k;
-    (auto, cross, quality, pixel_noise)
+    (auto, cross, quality, pixel_noise, bound)
 }
 
 /// The averaged, filtered and normalised correlations of one window. `gains` is the
@@ -300,6 +309,7 @@ pub(super) fn finish(
             flat_pairs: acc.flat,
             quality: 0.0,
             pixel_noise: 0.0,
+            pixel_noise_bound: None,
             static_fraction: None,
             blocks: Vec::new(),
             centroid: None,
@@ -324,13 +334,14 @@ pub(super) fn finish(
             .filter(|b| b.pairs > 0)
             .map(|b| {
                 let pairs = b.pairs;
-                let (auto, cross, _, _) = normalise(plan, b, spike, acc.overlap.as_ref());
+                let (auto, cross, ..) = normalise(plan, b, spike, acc.overlap.as_ref(), false);
                 BlockCorrelation { auto, cross, pairs }
             })
             .collect();
         (all, blocks)
     };
-    let (auto, cross, quality, pixel_noise) = normalise(plan, all, spike, acc.overlap.as_ref());
+    let (auto, cross, quality, pixel_noise, pixel_noise_bound) =
+        normalise(plan, all, spike, acc.overlap.as_ref(), true);
     let static_fraction = (acc.pairs > 1 && total > 0.0).then(|| still / total);
     WindowCorrelation {
         auto,
@@ -339,6 +350,7 @@ pub(super) fn finish(
         flat_pairs: acc.flat,
         quality,
         pixel_noise,
+        pixel_noise_bound,
         static_fraction,
         blocks,
         centroid: Some((acc.centroid.0 / p, acc.centroid.1 / p)),

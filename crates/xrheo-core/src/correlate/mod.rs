@@ -25,7 +25,7 @@ mod plan;
 mod windows;
 
 pub use pairs::{pair_starts, window_frames};
-pub use pixel_noise::pixel_noise_spike;
+pub use pixel_noise::{incoherent_bound, pixel_noise_spike};
 pub(crate) use plan::fast_len;
 pub use windows::{Window, grid_windows, regular_windows};
 
@@ -155,6 +155,11 @@ pub struct WindowCorrelation {
     /// ([`pixel_noise_spike`]; 0 when off or when none was found).
     #[serde(default)]
     pub pixel_noise: f64,
+    /// Share of the unfiltered `A(0)` that the two frames leave incoherent at the highest
+    /// frequencies ([`incoherent_bound`]): at most the pixel noise's, where the window
+    /// moves rigidly about as much; `None` where no spike was removed.
+    #[serde(default)]
+    pub pixel_noise_bound: Option<f64>,
     /// Share of the window's texture that does not move over the stack, as the correlation
     /// sees it: `Σ_k g²|⟨F⟩|² / Σ_k g²⟨|F|²⟩` over the window spectra F of the pairs' first
     /// frames, g the high-pass. About 1/pairs for texture that renews; towards 1 for static

@@ -1,8 +1,11 @@
-//! The high-pass filter and the pixel-noise spike of A at zero shift.
+//! The high-pass filter and the pixel-noise spike of A at zero shift: its height from A's
+//! peak ([`pixel_noise_spike`]), and an upper bound on the noise from what A and C leave
+//! incoherent between the frames ([`incoherent_bound`]).
 
 use super::plan::{CorrelationPlan, Scratch};
 use ndarray::{Array2, ArrayView2};
-use rustfft::num_complex::Complex32;
+use rustfft::FftPlanner;
+use rustfft::num_complex::{Complex32, Complex64};
 
 /// The high-pass `G(k) = 1 − exp(−2π²σ²|k|²)` of width `sigma` px on the plan's spectrum
 /// layout (`[column frequency][row frequency]`), computed once per stack.
@@ -42,8 +45,8 @@ pub(super) fn spike_image(plan: &CorrelationPlan, gains: Option<&[f32]>, sc: &mu
 /// finer than a pixel, or S < 2) nothing is removed. Noise correlated over neighbouring
 /// pixels raises `a₁` too, and the spike is then under-estimated rather than over. Texture
 /// that is sharp at the pixel scale also stands above that Gaussian and is removed with
-/// the noise: the unblurred edges of the demo's small rendered spheres read 1.7–3.3 % of
-/// `A(0)` with no noise at all.
+/// the noise (the unblurred edges of the demo's small rendered spheres read 1.7–3.3 % of
+/// `A(0)` with no noise at all); [`incoherent_bound`] bounds the noise from the frames.
 pub fn pixel_noise_spike(raw: ArrayView2<f64>) -> f64 {
     let (h, w) = raw.dim();
     if h < 5 || w < 5 {
@@ -58,4 +61,99 @@ pub fn pixel_noise_spike(raw: ArrayView2<f64>) -> f64 {
         (Some(r), Some(c)) => (a0 - 0.5 * (r + c)).max(0.0),
         _ => 0.0,
     }
+}
+
+/// Frequencies (cycles per pixel, `|f|`) above which the incoherent power of A and C
+/// bounds the pixel noise ([`incoherent_bound`]): where a texture smooth at the grain
+/// scale has little power left, and the high-pass none of its own.
+const HIGH: f64 = 0.45;
+
+/// An upper bound on the pixel-noise spike's height from A and C themselves: `auto` and
+/// `cross` (filtered, indexed `[S + m_row, S + m_col]`) and `unit` the filtered unit spike
+/// (the high-pass's impulse response) on the same shifts; `None` where it cannot be formed.
+///
+/// Why: [`pixel_noise_spike`] takes what stands above a Gaussian peak for noise, and
+/// texture sharp at the pixel scale stands above it too (a public PIV recording's particle
+/// images: 29 % of A(0) extrapolated where the two frames leave at most 23 %). Noise
+/// independent from frame to frame adds its height `N` times the filter's gain to A's
+/// spectrum at every frequency and nothing to C's, while C is the texture's A moved by the
+/// displacement `d`: `Ĉ(f) = Â_tex(f) φ(f)` with `|φ| ≤ 1` (e^{−2πi f·d} for a rigid
+/// window). So per frequency `Re Â(f) − Re(Ĉ(f) e^{2πi f·d}) ≥ N ĥ(f)` in expectation,
+/// the excess being texture that changes between the frames. Summed over the highest
+/// frequencies and divided by the unit spike's `Σ ĥ`, the bound is tight where the window
+/// moves rigidly (texture coherent to the pixel scale) and loose where the PDF spreads;
+/// `d` is C's highest point refined by a three-point Gaussian (or parabola) per axis. On
+/// the DFT of the (2S+1)² shifts, periodic: the truncation adds leakage, not bias, where A
+/// has decayed by the edge.
+///
+/// Reported beside the spike removed, not used to lower it: capped by it, the spike of the
+/// public pair fell from 28.8 to 22.4 % of A(0) (the two frames' own spectra, with no
+/// shifts' truncation, bound it at 23.4 %), but the streamed scenes' coverage of their
+/// errors by their error bars fell from 90.0 to 88.9 % (rotation; RMS mean errors 0.110 →
+/// 0.109 px) and the public pair's full PDF read 4.39 px where it read 4.48 px (peer:
+/// 5.29 px), so the removal stays the Gaussian's and the bound tells how much of it may be
+/// texture.
+pub fn incoherent_bound(auto: ArrayView2<f64>, cross: ArrayView2<f64>, unit: ArrayView2<f64>) -> Option<f64> {
+    let n = auto.dim();
+    if n.0 < 5 || n.1 < 5 || cross.dim() != n || unit.dim() != n {
+        return None;
+    }
+    let d = peak_offset(cross);
+    let (fa, fc, fh) = (centred_dft(auto), centred_dft(cross), centred_dft(unit));
+    let freq = |u: usize, len: usize| if u <= len / 2 { u as f64 } else { u as f64 - len as f64 } / len as f64;
+    let (mut excess, mut gain) = (0.0, 0.0);
+    for u in 0..n.0 {
+        for v in 0..n.1 {
+            let (fr, fcol) = (freq(u, n.0), freq(v, n.1));
+            if fr.hypot(fcol) <= HIGH {
+                continue;
+            }
+            let i = u * n.1 + v;
+            let phase = Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * (fr * d[0] + fcol * d[1]));
+            excess += fa[i].re - (fc[i] * phase).re;
+            gain += fh[i].re;
+        }
+    }
+    (gain > 0.0 && excess.is_finite()).then(|| (excess / gain).max(0.0))
+}
+
+/// The offset of `c`'s highest point from the centre shift `[S, S]`, pixels, refined per
+/// axis by the Gaussian through it and its neighbours (a parabola where one is not
+/// positive); no refinement on the grid's edge.
+fn peak_offset(c: ArrayView2<f64>) -> [f64; 2] {
+    let (h, w) = c.dim();
+    let (mut at, mut top) = ((0, 0), f64::NEG_INFINITY);
+    for ((i, j), &v) in c.indexed_iter() {
+        if v > top {
+            (at, top) = ((i, j), v);
+        }
+    }
+    let refine = |m: f64, z: f64, p: f64| {
+        let (m, z, p) = if m > 0.0 && z > 0.0 && p > 0.0 { (m.ln(), z.ln(), p.ln()) } else { (m, z, p) };
+        let curv = m - 2.0 * z + p;
+        if curv < 0.0 { (0.5 * (m - p) / curv).clamp(-0.5, 0.5) } else { 0.0 }
+    };
+    let (i, j) = at;
+    let dr = if i > 0 && i + 1 < h { refine(c[[i - 1, j]], c[[i, j]], c[[i + 1, j]]) } else { 0.0 };
+    let dc = if j > 0 && j + 1 < w { refine(c[[i, j - 1]], c[[i, j]], c[[i, j + 1]]) } else { 0.0 };
+    [i as f64 - (h / 2) as f64 + dr, j as f64 - (w / 2) as f64 + dc]
+}
+
+/// The 2-D DFT of `x` with its centre `[h/2, w/2]` as the origin, row-major.
+fn centred_dft(x: ArrayView2<f64>) -> Vec<Complex64> {
+    let (h, w) = x.dim();
+    let mut z: Vec<Complex64> =
+        (0..h * w).map(|k| Complex64::new(x[[(k / w + h / 2) % h, (k % w + w / 2) % w]], 0.0)).collect();
+    let mut planner = FftPlanner::new();
+    let (rows, cols) = (planner.plan_fft_forward(w), planner.plan_fft_forward(h));
+    for row in z.chunks_exact_mut(w) {
+        rows.process(row);
+    }
+    let mut col = vec![Complex64::default(); h];
+    for j in 0..w {
+        col.iter_mut().enumerate().for_each(|(i, c)| *c = z[i * w + j]);
+        cols.process(&mut col);
+        col.iter().enumerate().for_each(|(i, c)| z[i * w + j] = *c);
+    }
+    z
 }

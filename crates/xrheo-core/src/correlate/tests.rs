@@ -234,3 +234,80 @@ fn correlate_direct(
     }
     (aa, cc, nn)
 }
+
+/// `frames` frames of 96² px: 300 particle images at random places, each a Gaussian of
+/// its own width (σ uniform in 0.5–1.5 px) and brightness (exponential), moved by `d` px per
+/// frame; with independent Gaussian noise of standard deviation `noise`, and without.
+fn particle_frames(d: [f64; 2], noise: f64, frames: usize, seed: u64) -> (Vec<Array2<f32>>, Vec<Array2<f32>>) {
+    use rand_distr::{Distribution, StandardNormal};
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let particles: Vec<[f64; 4]> = (0..300)
+        .map(|_| {
+            let bright = -(1.0 - rng.random_range(0.0..1.0f64)).ln();
+            [rng.random_range(-8.0..104.0), rng.random_range(-8.0..104.0), rng.random_range(0.5..1.5), bright]
+        })
+        .collect();
+    let (mut clean, mut noisy) = (Vec::new(), Vec::new());
+    for t in 0..frames {
+        let mut img = Array2::<f32>::zeros((96, 96));
+        for &[r, c, sigma, a] in &particles {
+            let (cr, cc) = (r + t as f64 * d[0], c + t as f64 * d[1]);
+            let reach = 4.0 * sigma;
+            let (r0, r1) = ((cr - reach).floor().max(0.0) as usize, ((cr + reach).ceil().max(0.0) as usize).min(96));
+            let (c0, c1) = ((cc - reach).floor().max(0.0) as usize, ((cc + reach).ceil().max(0.0) as usize).min(96));
+            for i in r0..r1 {
+                for j in c0..c1 {
+                    let q = ((i as f64 - cr).powi(2) + (j as f64 - cc).powi(2)) / (2.0 * sigma * sigma);
+                    img[[i, j]] += (a * (-q).exp()) as f32;
+                }
+            }
+        }
+        noisy.push(img.mapv(|v| {
+            let e: f64 = StandardNormal.sample(&mut rng);
+            v + (noise * e) as f32
+        }));
+        clean.push(img);
+    }
+    (clean, noisy)
+}
+
+#[test]
+fn the_frames_incoherence_bounds_the_noise_where_sharp_texture_stands_above_the_gaussian() {
+    // Particle images of mixed widths stand above the Gaussian through A's neighbours;
+    // what the two frames leave incoherent bounds the noise. Rigid motion, integer and
+    // sub-pixel, one pair and four: with no noise the bound is ~0 where the Gaussian (the
+    // spike removed) reads over 4 % of A(0); with noise the bound is the noise's share.
+    use crate::stack::{MemoryStack, Normalisation};
+    let windows = vec![win((24, 72), (24, 72))];
+    for (d, noise, pairs) in
+        [([2.0, -3.0], 0.0, 1), ([1.4, 2.3], 0.0, 4), ([2.0, -3.0], 0.25, 1), ([-0.6, 1.7], 0.25, 4)]
+    {
+        let (clean, noisy) = particle_frames(d, noise, pairs + 1, 5);
+        let part = clean[0].slice(s![24..72, 24..72]);
+        let var = mean_ss(part).1 / part.len() as f64;
+        let truth = noise * noise / (var + noise * noise);
+        let gaussian = {
+            let r = &correlate_pair(noisy[0].view(), noisy[1].view(), &windows, 8, true)[0];
+            pixel_noise_spike(r.auto.view()) / r.auto[[8, 8]]
+        };
+        let set = CorrelationSettings {
+            window: 48,
+            pairs,
+            max_shift: Some(8),
+            normalisation: Normalisation::Log,
+            ..Default::default()
+        };
+        let frames: Vec<Array2<f32>> = noisy.iter().map(|f| f.mapv(f32::exp)).collect();
+        let mut st = MemoryStack::new(frames, "t").unwrap();
+        let mut norm = Normalised::with(&mut st, Normalisation::Log, &|_, _| {}).unwrap();
+        let w = &correlate_stack(&mut norm, &windows, &set, 1, &|_, _| {}).unwrap()[0];
+        let bound = w.pixel_noise_bound.expect("a bound where a spike is removed");
+        eprintln!(
+            "d {d:?}, {pairs} pairs: noise share {truth:.3}, bound {bound:.3}, removed {:.3}, the raw Gaussian {gaussian:.3}",
+            w.pixel_noise
+        );
+        assert!(gaussian > truth + 0.04, "the texture is not sharp enough to test: {gaussian} against {truth}");
+        assert!(w.pixel_noise > bound + 0.02, "the spike removed {} against the bound {bound}", w.pixel_noise);
+        assert!((bound - truth).abs() < 0.02, "d {d:?}, {pairs} pairs: bound {bound} where the noise is {truth}");
+    }
+}

@@ -101,6 +101,10 @@ pub struct ViewDeconvolution {
     /// Per-window share of A(0) removed as the pixel-noise spike
     /// ([`crate::correlate::WindowCorrelation::pixel_noise`]; 0 where none was removed).
     pub pixel_noise: Vec<f64>,
+    /// Per-window upper bound on the pixel noise from the frames' incoherence
+    /// ([`crate::correlate::WindowCorrelation::pixel_noise_bound`]).
+    #[serde(default)]
+    pub pixel_noise_bound: Vec<Option<f64>>,
     /// Per-window share of texture that stays put over the stack (see
     /// [`crate::correlate::WindowCorrelation::static_fraction`]).
     pub static_fraction: Vec<Option<f64>>,
@@ -171,15 +175,23 @@ impl ViewDeconvolution {
     /// Median over the solved windows of the share of A(0) removed as pixel noise: a
     /// noise figure of the view for summaries. `None` when no window was solved.
     pub fn median_pixel_noise(&self) -> Option<f64> {
-        let mut v: Vec<f64> =
-            self.results.iter().zip(&self.pixel_noise).filter_map(|(r, &n)| r.as_ref().map(|_| n)).collect();
-        if v.is_empty() {
-            return None;
-        }
-        v.sort_by(f64::total_cmp);
-        let k = v.len() / 2;
-        Some(if v.len().is_multiple_of(2) { 0.5 * (v[k - 1] + v[k]) } else { v[k] })
+        median(self.results.iter().zip(&self.pixel_noise).filter_map(|(r, &n)| r.as_ref().map(|_| n)).collect())
     }
+    /// The median over the solved windows of [`ViewDeconvolution::pixel_noise_bound`], where
+    /// one was formed.
+    pub fn median_pixel_noise_bound(&self) -> Option<f64> {
+        median(self.results.iter().zip(&self.pixel_noise_bound).filter_map(|(r, &n)| r.as_ref().and(n)).collect())
+    }
+}
+
+/// The median of `v`; `None` when empty.
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let k = v.len() / 2;
+    Some(if v.len().is_multiple_of(2) { 0.5 * (v[k - 1] + v[k]) } else { v[k] })
 }
 
 /// Where the stage is, for progress bars.
@@ -407,6 +419,7 @@ pub fn deconvolve_shard(
         results,
         quality: corrs.iter().map(|c| c.quality).collect(),
         pixel_noise: corrs.iter().map(|c| c.pixel_noise).collect(),
+        pixel_noise_bound: corrs.iter().map(|c| c.pixel_noise_bound).collect(),
         static_fraction: corrs.iter().map(|c| c.static_fraction).collect(),
         sampling_error,
         mean_errors,
