@@ -156,8 +156,8 @@ pub struct WindowCorrelation {
     #[serde(default)]
     pub pixel_noise: f64,
     /// Share of the unfiltered `A(0)` that the two frames leave incoherent at the highest
-    /// frequencies ([`incoherent_bound`]): at most the pixel noise's, where the window
-    /// moves rigidly about as much; `None` where no spike was removed.
+    /// frequencies ([`incoherent_bound`]): an upper bound on the pixel noise's share, about
+    /// equal to it where the window moves rigidly; `None` where no spike was removed.
     #[serde(default)]
     pub pixel_noise_bound: Option<f64>,
     /// Share of the window's texture that does not move over the stack, as the correlation

@@ -83,8 +83,9 @@ const HIGH: f64 = 0.45;
 /// frequencies and divided by the unit spike's `Σ ĥ`, the bound is tight where the window
 /// moves rigidly (texture coherent to the pixel scale) and loose where the PDF spreads;
 /// `d` is C's highest point refined by a three-point Gaussian (or parabola) per axis. On
-/// the DFT of the (2S+1)² shifts, periodic: the truncation adds leakage, not bias, where A
-/// has decayed by the edge.
+/// the DFT of the (2S+1)² shifts, periodic: the truncation leaks power between
+/// frequencies, little where A has decayed by the edge (rigid test windows: within 0.02 of
+/// the noise's share).
 ///
 /// Reported beside the spike removed, not used to lower it: capped by it, the spike of the
 /// public pair fell from 28.8 to 22.4 % of A(0) (the two frames' own spectra, with no

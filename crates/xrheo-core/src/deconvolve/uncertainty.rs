@@ -93,8 +93,7 @@ impl MomentError {
     /// The larger of the residual's error and the shortest blocks' error times `growth`,
     /// axis by axis: each is a lower bound under its own blind spot.
     pub fn combined(&self, growth: f64) -> [f64; 2] {
-        let b = self.blocks.first().copied().unwrap_or([0.0; 2]);
-        std::array::from_fn(|k| self.residual[k].max(growth * b[k]))
+        combine(&self.residual, &self.blocks, growth)
     }
     fn widen(&mut self, other: &MomentError) {
         for k in 0..2 {
@@ -118,10 +117,20 @@ impl MeanError {
             w.widen(o);
         }
     }
+    /// [`MomentError::combined`] of the mean's two estimates.
+    pub fn combined(&self, growth: f64) -> [f64; 2] {
+        combine(&self.residual, &self.blocks, growth)
+    }
     /// The mean's two estimates as a [`MomentError`].
     pub fn moment(&self) -> MomentError {
         MomentError { residual: self.residual, blocks: self.blocks.clone() }
     }
+}
+
+/// Per axis the larger of `residual` and the shortest of `blocks` times `growth`.
+fn combine(residual: &[f64; 2], blocks: &[[f64; 2]], growth: f64) -> [f64; 2] {
+    let b = blocks.first().copied().unwrap_or([0.0; 2]);
+    std::array::from_fn(|k| residual[k].max(growth * b[k]))
 }
 
 /// The correlations of one block of a window's pairs: A, C (normalised as the whole's)

@@ -489,7 +489,7 @@ pub fn blocking(errors: &[Option<MeanError>], supports: &[Option<[usize; 2]>]) -
 /// blocking `growth`: per axis the larger of the residual's error and the shortest blocks'
 /// error times the growth.
 pub fn sampling_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<[f64; 2]>> {
-    errors.iter().map(|e| e.as_ref().map(|e| e.moment().combined(growth))).collect()
+    errors.iter().map(|e| e.as_ref().map(|e| e.combined(growth))).collect()
 }
 
 /// The sampling error of each window's width (standard deviation, px per lag along rows,
