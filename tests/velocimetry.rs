@@ -158,7 +158,7 @@ fn worst_errors(r: &ViewDeconvolution, truth: &[ndarray::Array2<f64>]) -> [f64; 
 }
 
 /// Too few pairs: 4 pairs over 21 frames of the layered shear leave the per-window means
-/// uncertain by more than 0.1 px (measured: an RMS sampling error of 0.137 px), and the
+/// uncertain by more than 0.1 px (measured: an RMS sampling error of 0.140 px), and the
 /// deconvolution says so, with the pairs it would take; with the estimate off there is no
 /// estimate and no warning. (At 20 pairs the same scene stays silent:
 /// [`layered_shear_mean_and_spread_match_the_exact_pdf`].)
@@ -389,17 +389,22 @@ fn measure_streamed(
     }
 }
 
+/// Seeds of each streamed scene in [`streamed_scenes_get_error_bars_that_cover_the_error`]:
+/// five seeds' shares of errors within twice their error bars range 87.8–98.9 % (four
+/// runs of five), so ten are pooled for a figure the seeds do not decide.
+const SEEDS: u64 = 10;
+
 /// Streamed scenes, one packing advected as in a real stack (44 frames, 20 pairs, 180 px
-/// windows), five seeds each of the layered shear and of a rotation: the reported
+/// windows), [`SEEDS`] seeds each of the layered shear and of a rotation: the reported
 /// sampling error covers the error of the mean against the grains. Pooled over the seeds
-/// (90 windows × axes a flow), at least 90 % of the errors lie within twice the reported
+/// (180 windows × axes a flow), at least 90 % of the errors lie within twice the reported
 /// error, and the reported RMS is within 0.5–2× of the RMS error. The band model
 /// (`model = "band"`: their motion lies along the columns) keeps the width across the
 /// motion within ½ px of the grains' zero, where the full PDF's is over 1 px off. The
 /// widths' reported errors cover at least 90 % of the widths' errors within twice them
 /// along the motion (both models) and across it (the band); the full PDF's width across
 /// is too large in every window, a bias that its error bar does not see. `SEED0=k` runs
-/// seeds k…k+4 instead of 1…5.
+/// seeds k…k+9 instead of 1…10.
 #[test]
 fn streamed_scenes_get_error_bars_that_cover_the_error() {
     for (name, scene) in [("layered shear", layered_shear(8.0, 44)), ("rotation", rotation(44))] {
@@ -408,7 +413,7 @@ fn streamed_scenes_get_error_bars_that_cover_the_error() {
         let band = DeconvolveSettings { model: Model::Band, ..dec() };
         let (mut widths, mut band_widths) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
         let first: u64 = std::env::var("SEED0").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
-        for seed in first..first + 5 {
+        for seed in first..first + SEEDS {
             let [default, banded]: [Streamed; 2] =
                 streamed_errors(scene.clone(), seed, &[dec(), band]).try_into().ok().unwrap();
             // The motion lies along the columns: every band lies across the rows.

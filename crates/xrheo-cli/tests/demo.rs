@@ -28,13 +28,13 @@ fn quick_demo_reports_errors_within_the_goals() {
     // (measured 2026-12-14: 1.8e-4 relative at one ray per pixel).
     assert!(b["projected_volume_error"].as_f64().unwrap() < 1e-3, "{}", b["projected_volume_error"]);
     // The deconvolution's sampling error tracks the per-window mean error it
-    // cannot see (measured, quick: 0.081 px estimated, 0.091 px against the grains).
+    // cannot see (measured, quick: 0.079 px estimated, 0.092 px against the grains).
     let px = &b["pdf_grain_error_px"];
     let (est, meas) = (px["sampling_error_estimate_rms"].as_f64().unwrap(), px["mean_rms"].as_f64().unwrap());
     assert!(est > 0.5 * meas && est < 2.0 * meas, "sampling error {est} px against a measured {meas} px");
     // (d) 20 independent pairs of the layered shear miss the 0.05 px mean bar (the full
     // demo adds 200, which meet it), and the estimate is there to say so (measured
-    // worst 0.109 px, RMS 0.057 px, estimated 0.063 px).
+    // worst 0.109 px, RMS 0.057 px, estimated 0.061 px).
     let d = &j["pairs"][0];
     assert_eq!(d["pairs"], 20);
     let (worst, est) = (d["mean_worst_px"].as_f64().unwrap(), d["sampling_error_estimate_px"].as_f64().unwrap());

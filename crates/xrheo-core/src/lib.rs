@@ -47,6 +47,7 @@ pub mod coarse;
 pub mod compare;
 pub mod correlate;
 pub mod deconvolve;
+mod dft;
 pub mod error;
 pub mod fabric;
 pub mod field;

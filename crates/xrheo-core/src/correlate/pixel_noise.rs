@@ -3,8 +3,8 @@
 //! incoherent between the frames ([`incoherent_bound`]).
 
 use super::plan::{CorrelationPlan, Scratch};
+use crate::dft::Fft2;
 use ndarray::{Array2, ArrayView2};
-use rustfft::FftPlanner;
 use rustfft::num_complex::{Complex32, Complex64};
 
 /// The high-pass `G(k) = 1 − exp(−2π²σ²|k|²)` of width `sigma` px on the plan's spectrum
@@ -100,7 +100,8 @@ pub fn incoherent_bound(auto: ArrayView2<f64>, cross: ArrayView2<f64>, unit: Arr
         return None;
     }
     let d = peak_offset(cross);
-    let (fa, fc, fh) = (centred_dft(auto), centred_dft(cross), centred_dft(unit));
+    let fft = Fft2::forward(n);
+    let (fa, fc, fh) = (centred_dft(auto, &fft), centred_dft(cross, &fft), centred_dft(unit, &fft));
     let freq = |u: usize, len: usize| if u <= len / 2 { u as f64 } else { u as f64 - len as f64 } / len as f64;
     let (mut excess, mut gain) = (0.0, 0.0);
     for u in 0..n.0 {
@@ -140,21 +141,12 @@ fn peak_offset(c: ArrayView2<f64>) -> [f64; 2] {
     [i as f64 - (h / 2) as f64 + dr, j as f64 - (w / 2) as f64 + dc]
 }
 
-/// The 2-D DFT of `x` with its centre `[h/2, w/2]` as the origin, row-major.
-fn centred_dft(x: ArrayView2<f64>) -> Vec<Complex64> {
+/// The 2-D DFT of `x` with its centre `[h/2, w/2]` as the origin, row-major (`fft` of
+/// `x`'s shape).
+fn centred_dft(x: ArrayView2<f64>, fft: &Fft2) -> Vec<Complex64> {
     let (h, w) = x.dim();
     let mut z: Vec<Complex64> =
         (0..h * w).map(|k| Complex64::new(x[[(k / w + h / 2) % h, (k % w + w / 2) % w]], 0.0)).collect();
-    let mut planner = FftPlanner::new();
-    let (rows, cols) = (planner.plan_fft_forward(w), planner.plan_fft_forward(h));
-    for row in z.chunks_exact_mut(w) {
-        rows.process(row);
-    }
-    let mut col = vec![Complex64::default(); h];
-    for j in 0..w {
-        col.iter_mut().enumerate().for_each(|(i, c)| *c = z[i * w + j]);
-        cols.process(&mut col);
-        col.iter().enumerate().for_each(|(i, c)| z[i * w + j] = *c);
-    }
+    fft.process(&mut z, h);
     z
 }

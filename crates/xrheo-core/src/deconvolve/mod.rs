@@ -33,6 +33,7 @@
 mod certificate;
 mod fista;
 mod interior;
+mod moderate;
 mod operator;
 mod problem;
 mod rigid;
@@ -40,6 +41,7 @@ mod select;
 mod simplex;
 mod uncertainty;
 
+pub use moderate::Prior;
 pub use problem::auto_support;
 pub use select::{ModelTest, band, simplest};
 pub use uncertainty::{Block, MeanError, MomentError, mean_error};
@@ -253,6 +255,28 @@ pub struct Deconvolution {
     pub band: Option<[usize; 2]>,
 }
 
+impl Deconvolution {
+    /// `f` of `model` on the problem `p`, with its objective and residual, the seconds it
+    /// took and its edge figures; no iterations, rigid fit or band (a caller sets its own).
+    fn of(p: &problem::Problem, f: Array2<f64>, status: Status, fit: (f64, f64), seconds: f64, model: Model) -> Self {
+        Deconvolution {
+            edge_mass: edge(&f),
+            edge_peak: edge_peak(&f),
+            f,
+            status,
+            iterations: 0,
+            objective: fit.0,
+            residual: fit.1,
+            seconds,
+            support: p.m,
+            kernel: p.k,
+            model,
+            rigid: None,
+            band: None,
+        }
+    }
+}
+
 /// Deconvolves one window: `a` and `c` are the averaged correlations on `(2S+1)` shifts
 /// per axis (a 1-row array gives the 1-D problem of the thesis' chapter 3).
 ///
@@ -308,21 +332,9 @@ fn deconvolve_with(
     let p = problem_on(a, c, set, near.map(|n| n.0))?;
     let n = p.n();
     if p.c.iter().all(|&v| v == 0.0) && p.a.iter().all(|&v| v == 0.0) {
-        return Ok(Deconvolution {
-            f: Array2::from_elem((n[0], n[1]), 1.0 / (n[0] * n[1]) as f64),
-            status: Status::NoData,
-            iterations: 0,
-            objective: 0.0,
-            residual: 0.0,
-            edge_mass: 0.0,
-            edge_peak: 0.0,
-            seconds: 0.0,
-            support: p.m,
-            kernel: p.k,
-            model: Model::Full,
-            rigid: None,
-            band: None,
-        });
+        let f = Array2::from_elem((n[0], n[1]), 1.0 / (n[0] * n[1]) as f64);
+        let none = Deconvolution::of(&p, f, Status::NoData, (0.0, 0.0), 0.0, Model::Full);
+        return Ok(Deconvolution { edge_mass: 0.0, edge_peak: 0.0, ..none });
     }
     if set.model == Model::Rigid {
         return Ok(rigid_only(&p, c, t0));
@@ -334,24 +346,9 @@ fn deconvolve_with(
         Solver::Auto => solve_clarabel(&p, &mut op, Some((set.max_iter, set.tol))),
         Solver::Fast => solve_fast_near(&p, &mut op, set.max_iter, set.tol, true, near.map(|n| n.1)),
     };
-    let (objective, residual) = p.objective_by(&mut op, &f);
-    let edge_mass = edge(&f);
-    let edge_peak = edge_peak(&f);
-    let full = Deconvolution {
-        f,
-        status,
-        iterations,
-        objective,
-        residual,
-        edge_mass,
-        edge_peak,
-        seconds: t0.elapsed().as_secs_f64(),
-        support: p.m,
-        kernel: p.k,
-        model: Model::Full,
-        rigid: None,
-        band: None,
-    };
+    let fit = p.objective_by(&mut op, &f);
+    let full =
+        Deconvolution { iterations, ..Deconvolution::of(&p, f, status, fit, t0.elapsed().as_secs_f64(), Model::Full) };
     if set.model == Model::Band {
         return select::band(a, c, &full, set);
     }
@@ -379,19 +376,8 @@ fn rigid_only(p: &problem::Problem, c: ArrayView2<f64>, t0: std::time::Instant) 
     let residual = (rr / p.c.iter().map(|v| v * v).sum::<f64>().max(1e-300)).sqrt();
     let status = if residual.is_finite() { Status::Solved } else { Status::Failed("non-finite residual".into()) };
     Deconvolution {
-        edge_mass: edge(&f),
-        edge_peak: edge_peak(&f),
-        f,
-        status,
-        iterations: 0,
-        objective,
-        residual,
-        seconds: t0.elapsed().as_secs_f64(),
-        support: m,
-        kernel: p.k,
-        model: Model::Rigid,
         rigid: Some(RigidFit { displacement: d, residual }),
-        band: None,
+        ..Deconvolution::of(p, f, status, (objective, residual), t0.elapsed().as_secs_f64(), Model::Rigid)
     }
 }
 

@@ -30,7 +30,7 @@ use super::interior::solve_clarabel_set;
 use super::operator::Conv;
 use super::problem::{Problem, problem_on};
 use super::uncertainty::{Block, block_residuals};
-use super::{Deconvolution, DeconvolveSettings, Model, Status, edge, edge_peak, rigid_only};
+use super::{Deconvolution, DeconvolveSettings, Model, Status, rigid_only};
 use crate::error::Result;
 use ndarray::{Array2, ArrayView2};
 
@@ -116,22 +116,9 @@ pub fn band(
         }
     }
     let Some((_, f, status, lines)) = best else { return Ok(full.clone()) };
-    let (objective, residual) = p.objective_by(&mut op, &f);
-    Ok(Deconvolution {
-        edge_mass: edge(&f),
-        edge_peak: edge_peak(&f),
-        f,
-        status,
-        iterations: 0,
-        objective,
-        residual,
-        seconds: full.seconds + t0.elapsed().as_secs_f64(),
-        support: p.m,
-        kernel: p.k,
-        model: Model::Band,
-        rigid: None,
-        band: Some(lines),
-    })
+    let fit = p.objective_by(&mut op, &f);
+    let seconds = full.seconds + t0.elapsed().as_secs_f64();
+    Ok(Deconvolution { band: Some(lines), ..Deconvolution::of(&p, f, status, fit, seconds, Model::Band) })
 }
 
 /// The mean of `f` per axis, in support indices.

@@ -33,15 +33,17 @@
 //! costs a second solve. Measured on streamed scenes (44 frames, 20 pairs, five seeds
 //! each; `tests/velocimetry.rs`): the residual alone read 0.46–0.95 of the RMS error, the
 //! larger of the two (with the blocks' growth) 1.05–1.28 of it, 90–93 % of the errors
-//! within twice it. Cost: a few conjugate-gradient solves and FFTs per window.
+//! within twice it; with each window's blocks' error moderated by the view's
+//! ([`super::Prior`]), 93.1 % and 94.7 % over twenty seeds. Cost: a few
+//! conjugate-gradient solves and FFTs per window.
 
 use super::fista::face_cg;
 use super::operator::Conv;
 use super::problem::{Problem, problem_on};
 use super::{Deconvolution, DeconvolveSettings, Model, rigid};
+use crate::dft::Fft2;
 use crate::error::Result;
 use ndarray::{Array2, ArrayView2};
-use rustfft::FftPlanner;
 use rustfft::num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 
@@ -90,10 +92,15 @@ pub struct MomentError {
 }
 
 impl MomentError {
-    /// The larger of the residual's error and the shortest blocks' error times `growth`,
-    /// axis by axis: each is a lower bound under its own blind spot.
-    pub fn combined(&self, growth: f64) -> [f64; 2] {
-        combine(&self.residual, &self.blocks, growth)
+    /// The shortest blocks' error per axis, 0 without blocks.
+    pub fn shortest(&self) -> [f64; 2] {
+        self.blocks.first().copied().unwrap_or([0.0; 2])
+    }
+    /// Degrees of freedom of the shortest blocks' error, `B − 1` for `B` blocks, taken as
+    /// `2^L − 1` from its `L` levels (exact where the blocks halve evenly, as the
+    /// [`crate::correlate::BLOCKS`] blocks of any stack of that many pairs do).
+    pub fn dof(&self) -> f64 {
+        (1u64 << self.blocks.len().min(62)) as f64 - 1.0
     }
     fn widen(&mut self, other: &MomentError) {
         for k in 0..2 {
@@ -117,20 +124,10 @@ impl MeanError {
             w.widen(o);
         }
     }
-    /// [`MomentError::combined`] of the mean's two estimates.
-    pub fn combined(&self, growth: f64) -> [f64; 2] {
-        combine(&self.residual, &self.blocks, growth)
-    }
     /// The mean's two estimates as a [`MomentError`].
     pub fn moment(&self) -> MomentError {
         MomentError { residual: self.residual, blocks: self.blocks.clone() }
     }
-}
-
-/// Per axis the larger of `residual` and the shortest of `blocks` times `growth`.
-fn combine(residual: &[f64; 2], blocks: &[[f64; 2]], growth: f64) -> [f64; 2] {
-    let b = blocks.first().copied().unwrap_or([0.0; 2]);
-    std::array::from_fn(|k| residual[k].max(growth * b[k]))
 }
 
 /// The correlations of one block of a window's pairs: A, C (normalised as the whole's)
@@ -426,15 +423,13 @@ fn rigid_gains(p: &Problem, op: &mut Conv, d: [f64; 2]) -> Option<(Gains, Gains)
 struct Spectrum {
     shape: (usize, usize),
     padded: (usize, usize),
-    rows: std::sync::Arc<dyn rustfft::Fft<f64>>,
-    cols: std::sync::Arc<dyn rustfft::Fft<f64>>,
+    fft: Fft2,
 }
 
 impl Spectrum {
     fn new(shape: (usize, usize)) -> Self {
         let padded = (2 * shape.0, 2 * shape.1);
-        let mut planner = FftPlanner::new();
-        Spectrum { shape, padded, rows: planner.plan_fft_forward(padded.1), cols: planner.plan_fft_forward(padded.0) }
+        Spectrum { shape, padded, fft: Fft2::forward(padded) }
     }
     /// Number of frequencies `N_p`.
     fn len(&self) -> f64 {
@@ -457,9 +452,7 @@ impl Spectrum {
         });
         let mut z = self.transform(&noise, true);
         z.iter_mut().zip(power).for_each(|(c, p)| *c *= p.sqrt());
-        let mut planner = FftPlanner::new();
-        let (rows, cols) = (planner.plan_fft_inverse(w), planner.plan_fft_inverse(h));
-        Self::pass(&mut z, (h, w), h, &*rows, &*cols);
+        Fft2::inverse((h, w)).process(&mut z, h);
         Array2::from_shape_fn(self.shape, |(i, j)| z[i * w + j].re)
     }
     /// The 2-D transform of `x` placed at the origin of the padded grid (all rows when
@@ -470,27 +463,8 @@ impl Spectrum {
         for ((i, j), &v) in x.indexed_iter() {
             z[i * w + j] = Complex64::new(v, 0.0);
         }
-        let rows = if full { h } else { x.nrows() };
-        Self::pass(&mut z, (h, w), rows, &*self.rows, &*self.cols);
+        self.fft.process(&mut z, if full { h } else { x.nrows() });
         z
-    }
-    /// Row transforms of the first `rows` rows, then column transforms.
-    fn pass(
-        z: &mut [Complex64],
-        (h, w): (usize, usize),
-        rows: usize,
-        fr: &dyn rustfft::Fft<f64>,
-        fc: &dyn rustfft::Fft<f64>,
-    ) {
-        for row in z.chunks_exact_mut(w).take(rows) {
-            fr.process(row);
-        }
-        let mut col = vec![Complex64::default(); h];
-        for j in 0..w {
-            col.iter_mut().enumerate().for_each(|(i, c)| *c = z[i * w + j]);
-            fc.process(&mut col);
-            col.iter().enumerate().for_each(|(i, c)| z[i * w + j] = *c);
-        }
     }
     fn power(&self, x: &Array2<f64>) -> Vec<f64> {
         self.transform(x, false).iter().map(|c| c.norm_sqr()).collect()

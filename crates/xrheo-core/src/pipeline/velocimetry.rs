@@ -3,7 +3,8 @@
 
 use crate::correlate::{CorrelationSettings, correlate_stack, grid_windows, shift_from_data};
 use crate::deconvolve::{
-    Deconvolution, DeconvolveSettings, MeanError, Model, PILE_UP, Status, band, deconvolve, mean_error,
+    Deconvolution, DeconvolveSettings, MeanError, Model, MomentError, PILE_UP, Prior, Status, band, deconvolve,
+    mean_error,
 };
 use crate::error::Result;
 use crate::geom::{Grid, View};
@@ -110,8 +111,9 @@ pub struct ViewDeconvolution {
     pub static_fraction: Vec<Option<f64>>,
     /// Per-window sampling error of the PDF's mean, pixels per lag along (rows, columns):
     /// the larger of the two estimates of [`MeanError`] — the residual's, and the blocks'
-    /// times the view's [`ViewDeconvolution::blocking`] growth — each a lower bound under
-    /// its own blind spot. `None` where a PDF is not usable, the estimate was off
+    /// moderated by the view's other windows ([`Prior`]) times the view's
+    /// [`ViewDeconvolution::blocking`] growth — each a lower bound under its own blind
+    /// spot ([`sampling_errors`]). `None` where a PDF is not usable, the estimate was off
     /// ([`crate::correlate::CorrelationSettings::sampling_error`]) or singular.
     pub sampling_error: Vec<Option<[f64; 2]>>,
     /// Per-window estimates behind [`ViewDeconvolution::sampling_error`].
@@ -487,9 +489,10 @@ pub fn blocking(errors: &[Option<MeanError>], supports: &[Option<[usize; 2]>]) -
 
 /// [`ViewDeconvolution::sampling_error`] from the windows' estimates and the view's
 /// blocking `growth`: per axis the larger of the residual's error and the shortest blocks'
-/// error times the growth.
+/// error, moderated by the view's other windows ([`Prior`]), times the growth. Each is a
+/// lower bound under its own blind spot.
 pub fn sampling_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<[f64; 2]>> {
-    errors.iter().map(|e| e.as_ref().map(|e| e.combined(growth))).collect()
+    combined(&errors.iter().map(|e| e.as_ref().map(MeanError::moment)).collect::<Vec<_>>(), growth)
 }
 
 /// The sampling error of each window's width (standard deviation, px per lag along rows,
@@ -497,5 +500,31 @@ pub fn sampling_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<
 /// the mean, combined as [`sampling_errors`]; `None` where there is none (the one-point
 /// model's width is not fitted).
 pub fn width_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<[f64; 2]>> {
-    errors.iter().map(|e| e.as_ref().and_then(|e| e.width.as_ref()).map(|w| w.combined(growth))).collect()
+    combined(&errors.iter().map(|e| e.as_ref().and_then(|e| e.width.clone())).collect::<Vec<_>>(), growth)
+}
+
+/// Per window and axis `max(residual, growth · s̃)`, `s̃` the shortest blocks' error
+/// moderated by a prior fitted, axis by axis, to the windows with the most block levels.
+fn combined(moments: &[Option<MomentError>], growth: f64) -> Vec<Option<[f64; 2]>> {
+    let levels = moments.iter().flatten().map(|m| m.blocks.len()).max().unwrap_or(0);
+    let priors: [Option<Prior>; 2] = std::array::from_fn(|k| {
+        let fitted = moments.iter().flatten().filter(|m| m.blocks.len() == levels);
+        let s2: Vec<f64> = fitted.clone().map(|m| m.shortest()[k].powi(2)).collect();
+        Prior::fit(&s2, fitted.map(MomentError::dof).next().unwrap_or(0.0))
+    });
+    moments
+        .iter()
+        .map(|m| {
+            m.as_ref().map(|m| {
+                std::array::from_fn(|k| {
+                    let own = m.shortest()[k];
+                    let blocks = match priors[k] {
+                        Some(p) if own > 0.0 => p.moderate(own * own, m.dof()).sqrt(),
+                        _ => own,
+                    };
+                    m.residual[k].max(growth * blocks)
+                })
+            })
+        })
+        .collect()
 }
