@@ -15,13 +15,14 @@
 //! `s₀² = exp(ē + ψ(d₀/2) − ln(d₀/2))`. Where the windows scatter no more than `d` degrees
 //! of freedom would make them, `d₀ = ∞` and every window takes `s₀²`; where they differ
 //! widely (windows of different motion or texture), `d₀` is small and each keeps its own.
-//! It redistributes the errors over the windows rather than scaling them: the view's
-//! mean of `ln s̃²` stays near that of `ln s²`.
+//! It redistributes the errors over the windows more than it scales them (`ē` corrects
+//! the mean log of a χ² variance, which is low by `ψ(d/2) − ln(d/2)`, 16 % at `d = 7`;
+//! on the streamed scenes below the reported RMS fell by 3–5 %).
 //!
 //! Measured on the streamed scenes of `tests/velocimetry.rs` (44 frames, 20 pairs, nine
 //! windows a view, docs/results.md): the share of the means' errors within twice the
-//! reported error rose from 91.1 to 93.1 % (layered shear, seeds 1–20) and from 90.0 to
-//! 94.4 % (rotation, seeds 1–15), the reported RMS within 4 % of what it was.
+//! reported error rose from 91.1 to 93.1 % (layered shear) and from 90.6 to 94.7 %
+//! (rotation), over seeds 1–20.
 
 /// The prior fitted to a view's variances: `d₀` degrees of freedom (possibly infinite)
 /// around the variance `s₀²`.

@@ -235,8 +235,9 @@ pub fn deconvolve_view(
 /// alike — the temporal mean and the normalisation chosen from it, the shift range from
 /// the first pair's peaks over all windows, the correlation plan sized by the largest
 /// window — so a window's PDF is the same bit for bit whichever shard solves it. Only the
-/// view's blocking growth (an RMS over its windows, [`blocking`]) needs every window; the
-/// join recomputes it and the sampling errors it scales.
+/// view's blocking growth (an RMS over its windows, [`blocking`]) and the prior that
+/// moderates each window's blocks' error ([`sampling_errors`]) need every window; the join
+/// recomputes them and the sampling errors they give.
 ///
 /// # Errors
 /// As [`deconvolve_view`]; [`crate::Error::Invalid`] for an empty shard or one past the
@@ -527,4 +528,47 @@ fn combined(moments: &[Option<MomentError>], growth: f64) -> Vec<Option<[f64; 2]
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn estimate(residual: f64, shortest: f64) -> Option<MeanError> {
+        let blocks = vec![[shortest, shortest], [shortest * 1.2; 2], [shortest * 1.3; 2]];
+        Some(MeanError { residual: [residual; 2], blocks, width: None })
+    }
+
+    /// Windows of one view whose blocks' errors scatter about one level take errors close
+    /// to it (the low ones raised, the high ones lowered); windows at levels a hundred
+    /// times apart keep nearly their own; the residual's error and the growth still set a
+    /// floor and a scale, and an axis of one support point (no blocks' error) stays 0.
+    #[test]
+    fn the_blocks_errors_are_moderated_by_the_views_windows() {
+        let alike: Vec<_> = [0.07, 0.1, 0.13, 0.09, 0.11, 0.1, 0.12, 0.08].iter().map(|&b| estimate(0.0, b)).collect();
+        let e = sampling_errors(&alike, 1.0);
+        let spread = |v: &[Option<[f64; 2]>]| {
+            let x: Vec<f64> = v.iter().flatten().map(|e| e[1]).collect();
+            x.iter().cloned().fold(0.0, f64::max) / x.iter().cloned().fold(f64::INFINITY, f64::min)
+        };
+        assert!(spread(&e) < 13.0 / 7.0 * 0.9, "{e:?}");
+        let unlike: Vec<_> = [0.001, 0.1, 0.0012, 0.09, 0.0009, 0.11].iter().map(|&b| estimate(0.0, b)).collect();
+        let u = sampling_errors(&unlike, 1.0);
+        for (w, e) in unlike.iter().zip(&u) {
+            let own = w.as_ref().unwrap().blocks[0][1];
+            let got = e.unwrap()[1];
+            assert!(got / own > 0.5 && got / own < 3.0, "{own} → {got}");
+        }
+        let floor = sampling_errors(&[estimate(0.5, 0.1), estimate(0.0, 0.1), estimate(0.0, 0.1)], 2.0);
+        // Three equal estimates scatter less than seven degrees of freedom would: each
+        // takes the prior's level, their own corrected for the mean log of a χ² variance
+        // being low (`exp(−(ψ(7/2) − ln(7/2))/2)` = 1.078 times it), times the growth.
+        assert!((floor[0].unwrap()[0] - 0.5).abs() < 1e-12, "{floor:?}");
+        assert!((floor[1].unwrap()[0] / (2.0 * 0.1) - 1.0776).abs() < 1e-3, "{floor:?}");
+        let mut one_row = estimate(0.0, 0.1);
+        one_row.as_mut().unwrap().blocks.iter_mut().for_each(|b| b[0] = 0.0);
+        let rows = sampling_errors(&[one_row, estimate(0.0, 0.1), estimate(0.0, 0.2)], 1.0);
+        assert_eq!(rows[0].unwrap()[0], 0.0);
+        assert_eq!(sampling_errors(&[None, estimate(0.0, 0.1)], 1.0)[0], None);
+    }
 }
