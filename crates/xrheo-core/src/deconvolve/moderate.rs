@@ -1,5 +1,5 @@
 //! The blocks' error of each window moderated by the errors of the view's other windows
-//! (empirical Bayes, Smyth 2004, *Stat. Appl. Genet. Mol. Biol.* 3(1), art. 3, §6).
+//! (empirical Bayes, Smyth 2004, *Stat. Appl. Genet. Mol. Biol.* 3(1), art. 3).
 //!
 //! Why: a window's blocks' error comes from a handful of blocks ([`crate::correlate::BLOCKS`]
 //! at most, `d = B − 1` degrees of freedom), so on its own it scatters by about

@@ -424,12 +424,13 @@ struct Spectrum {
     shape: (usize, usize),
     padded: (usize, usize),
     fft: Fft2,
+    inverse: Fft2,
 }
 
 impl Spectrum {
     fn new(shape: (usize, usize)) -> Self {
         let padded = (2 * shape.0, 2 * shape.1);
-        Spectrum { shape, padded, fft: Fft2::forward(padded) }
+        Spectrum { shape, padded, fft: Fft2::forward(padded), inverse: Fft2::inverse(padded) }
     }
     /// Number of frequencies `N_p`.
     fn len(&self) -> f64 {
@@ -452,7 +453,7 @@ impl Spectrum {
         });
         let mut z = self.transform(&noise, true);
         z.iter_mut().zip(power).for_each(|(c, p)| *c *= p.sqrt());
-        Fft2::inverse((h, w)).process(&mut z, h);
+        self.inverse.process(&mut z, h);
         Array2::from_shape_fn(self.shape, |(i, j)| z[i * w + j].re)
     }
     /// The 2-D transform of `x` placed at the origin of the padded grid (all rows when
