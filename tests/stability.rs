@@ -51,17 +51,19 @@ fn run_settings(film: &Film, normalisation: Normalisation, dec: DeconvolveSettin
     run_full(film, normalisation, dec, Correlation::default())
 }
 
-/// The two correlation settings the noise sweep varies (defaults: both on).
+/// The correlation settings the tests vary: the two the noise sweep does (defaults: both
+/// on) and the shift range (default ±16 px; `None`: from the data).
 #[derive(Clone, Copy)]
 struct Correlation {
     pixel_noise: bool,
     symmetric: bool,
+    max_shift: Option<usize>,
 }
 
 impl Default for Correlation {
     fn default() -> Self {
         let d = CorrelationSettings::default();
-        Correlation { pixel_noise: d.pixel_noise, symmetric: d.symmetric }
+        Correlation { pixel_noise: d.pixel_noise, symmetric: d.symmetric, max_shift: Some(16) }
     }
 }
 
@@ -110,7 +112,7 @@ fn run_on(
     let corr = CorrelationSettings {
         window: 64,
         pairs: 20,
-        max_shift: Some(16),
+        max_shift: c.max_shift,
         normalisation,
         pixel_noise: c.pixel_noise,
         symmetric: c.symmetric,
@@ -274,6 +276,21 @@ fn motion_beyond_the_support_is_warned_about() {
     let r = run(&grains(2, 0.0), 4);
     assert!(r.edge.iter().all(|e| !e), "{:?}", r.edge);
     assert!(!r.warnings.iter().any(|w| matches!(w, Warning::EdgePileUp { .. })), "{:?}", r.warnings);
+}
+
+/// Motion beyond what half a window's shift range holds (20 px a frame on 64 px windows:
+/// at S = 32 px the support is held to 16 px), with the shift range left to the data: the
+/// first pair's peaks ask for more than window/2, the shift range grows past it and every
+/// window reads the motion without piling up on the support's edge.
+#[test]
+fn fast_motion_grows_the_shift_range_past_half_a_window() {
+    let c = Correlation { max_shift: None, ..Correlation::default() };
+    let r = run_full(&grains(20, 0.0), Normalisation::Log, DeconvolveSettings::default(), c);
+    let m = means(&r);
+    assert!(r.shift.0 > 32 && r.shift.0 < 64, "shift range {:?}", r.shift);
+    assert!(m.iter().all(|m| m.is_some_and(|m| (m - 20.0).abs() < 0.15)), "{m:?}");
+    assert!(r.edge.iter().all(|e| !e), "{:?}", r.edge);
+    assert!(r.regrown.is_none(), "no window needed a larger shift range: {:?}", r.regrown);
 }
 
 #[test]

@@ -1,7 +1,8 @@
-//! Data no one here made: the public PIV recording OpenPIV's wheel ships
-//! (`openpiv/data/test1`, two 8-bit frames of 369 × 511 px, the flow ≈ 5 px per frame down
-//! the rows), analysed with xrheo's *defaults* and compared window by window with
-//! OpenPIV's own correlation peak on the same 32 px blocks.
+//! Data no one here made: public PIV recordings OpenPIV's wheel ships (`openpiv/data/test1`,
+//! two 8-bit frames of 369 × 511 px, the flow ≈ 5 px per frame down the rows; `test2`, the
+//! first pair of 1012 × 1008 px, ≈ 7 px along the columns; `test4`, 2304 × 1720 px, a
+//! flow of up to 11 px and more), analysed with xrheo's *defaults* and compared window by
+//! window with OpenPIV's own correlation peak on the same 32 px blocks.
 //!
 //! And a real radiograph of grains (DynamiX lab, shipped in PynamiX's repository; a crop of it
 //! and of its flat field in `tests/data/dynamix/`) moved as one body by known sub-pixel
@@ -22,17 +23,20 @@ use xrheo_core::io::tiff::{TiffFormat, TiffStack, write_stack};
 use xrheo_core::project::shot_noise;
 use xrheo_core::stack::FrameSource;
 
-/// The experiment of the pair: one view along +X, columns +Y, rows −Z, 1 px = 1 length
-/// unit and dt = 1 (velocities in px per frame); the grid's cells project onto OpenPIV's
-/// blocks (rows 32i.., columns 32j..), 11 × 15 of them.
-const EXPERIMENT: &str = r#"
+/// The experiment of a pair of `rows` × `cols` px: one view along +X, columns +Y, rows −Z,
+/// 1 px = 1 length unit and dt = 1 (velocities in px per frame); the grid's cells project
+/// onto OpenPIV's blocks of `window` px (rows `window`·i.., columns `window`·j..).
+fn experiment(rows: usize, cols: usize, window: usize) -> String {
+    let (nr, nc) = (rows / window, cols / window);
+    format!(
+        r#"
 [time]
 dt = 1.0
 
 [grid]
-lower = [-0.5, -0.5, 16.5]
-upper = [0.5, 479.5, 368.5]
-cells = [1, 15, 11]
+lower = [-0.5, -0.5, {}]
+upper = [0.5, {}, {}]
+cells = [1, {nc}, {nr}]
 
 [[views]]
 name = "x"
@@ -41,9 +45,33 @@ beam = "+X"
 columns = "+Y"
 rows = "-Z"
 pixel_size = 1.0
-origin = [0.0, 368.0]
-size = [369, 511]
-"#;
+origin = [0.0, {}]
+size = [{rows}, {cols}]
+"#,
+        rows as f64 - 0.5 - (window * nr) as f64,
+        (window * nc) as f64 - 0.5,
+        rows as f64 - 0.5,
+        rows - 1
+    )
+}
+
+/// Runs `scripts/openpiv_pair.py` on `recording` in `dir` (32 px blocks) and writes the
+/// experiment of its pair there; returns OpenPIV's peaks.
+fn openpiv(py: &str, dir: &Path, recording: &str) -> serde_json::Value {
+    let out = std::process::Command::new(py)
+        .arg(root().join("scripts/openpiv_pair.py"))
+        .arg(dir)
+        .arg("32")
+        .arg(recording)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "openpiv_pair.py {recording}: {}", String::from_utf8_lossy(&out.stderr));
+    let peer: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("peer.json")).unwrap()).unwrap();
+    let dim = |k: &str| peer[k].as_u64().unwrap() as usize;
+    std::fs::write(dir.join("experiment.toml"), experiment(dim("rows"), dim("cols"), dim("window"))).unwrap();
+    peer
+}
 
 #[test]
 fn a_public_piv_pair_with_the_defaults_agrees_with_openpiv() {
@@ -51,16 +79,7 @@ fn a_public_piv_pair_with_the_defaults_agrees_with_openpiv() {
         return;
     };
     let d = tempfile::tempdir().unwrap();
-    let out = std::process::Command::new(&py)
-        .arg(root().join("scripts/openpiv_pair.py"))
-        .arg(d.path())
-        .arg("32")
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "openpiv_pair.py: {}", String::from_utf8_lossy(&out.stderr));
-    std::fs::write(d.path().join("experiment.toml"), EXPERIMENT).unwrap();
-    let peer: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.path().join("peer.json")).unwrap()).unwrap();
+    let peer = openpiv(&py, d.path(), "test1");
     // The defaults, but for one pair (the stack has two frames) and 32 px windows; then
     // each PDF model forced, for the record.
     let mut defaults = None;
@@ -83,10 +102,10 @@ fn a_public_piv_pair_with_the_defaults_agrees_with_openpiv() {
             s.usable,
             s.mean_row,
             s.peer_row,
-            s.along[0],
-            s.along[1],
-            s.across[0],
-            s.across[1],
+            s.rows[0],
+            s.rows[1],
+            s.cols[0],
+            s.cols[1],
             view["sampling_error_px_rms"].as_f64().unwrap_or(f64::NAN),
             100.0 * view["pixel_noise_median"].as_f64().unwrap_or(f64::NAN),
             100.0 * view["pixel_noise_bound_median"].as_f64().unwrap_or(f64::NAN),
@@ -102,12 +121,72 @@ fn a_public_piv_pair_with_the_defaults_agrees_with_openpiv() {
     let s = defaults.unwrap();
     assert!(s.usable >= 150, "{} of 165 windows usable", s.usable);
     assert!(
-        s.along[0] < 0.3 && s.across[0] < 0.3,
+        s.rows[0] < 0.3 && s.cols[0] < 0.3,
         "median differences from the peer exceed 0.3 px: {:?} {:?}",
-        s.along,
-        s.across
+        s.rows,
+        s.cols
     );
     assert!((s.mean_row - s.peer_row).abs() < 0.3, "the field's mean differs from the peer's by more than 0.3 px");
+}
+
+/// Two more of OpenPIV's recordings, each its first pair with the defaults (one pair, 32 px
+/// windows): `test2` moves 7–10 px a frame, more than a shift range of half a window holds
+/// (the shift range grows to the window where the first pair's peaks ask for it), `test4`
+/// holds a flow from still to over 11 px. Their medians of |xrheo − OpenPIV| per axis stay
+/// within 0.3 px, as on `test1`.
+#[test]
+fn more_public_piv_pairs_with_the_defaults_agree_with_openpiv() {
+    let Some(py) = peer_python("OpenPIV") else {
+        return;
+    };
+    for recording in ["test2", "test4"] {
+        let d = tempfile::tempdir().unwrap();
+        let peer = openpiv(&py, d.path(), recording);
+        let args = ["deconvolve", "--experiment", "experiment.toml", "--out", "pdfs.h5", "--window", "32"];
+        let j = xrheo(d.path(), &[&args[..], &["--pairs", "1", "--json"]].concat()).json();
+        let view = &j["views"][0];
+        let s = compare(&d.path().join("pdfs.h5"), &peer);
+        let blocks = peer["windows"].as_array().unwrap().len();
+        eprintln!(
+            "OpenPIV {recording}: {}/{blocks} windows compared, shift range ±{} px, {} solved again at ±{}, {} with the \
+             motion beyond the support; |xrheo − OpenPIV| along the rows median {:.3} / 90 % {:.3} px, along the columns median {:.3} / \
+             90 % {:.3} px; mean (rows, columns) xrheo ({:.3}, {:.3}) px, OpenPIV ({:.3}, {:.3}) px; reported sampling \
+             error RMS {:.3} px; deconvolution {:.2} s",
+            s.usable,
+            view["max_shift"],
+            view["regrown_windows"],
+            view["regrown_shift"],
+            view["edge_warnings"],
+            s.rows[0],
+            s.rows[1],
+            s.cols[0],
+            s.cols[1],
+            s.mean_row,
+            s.mean_col,
+            s.peer_row,
+            s.peer_col,
+            view["sampling_error_px_rms"].as_f64().unwrap_or(f64::NAN),
+            view["seconds"]["deconvolve"].as_f64().unwrap()
+        );
+        assert_eq!(view["normalisation"]["used"], "log", "{recording}: a two-frame stack is not divided by its mean");
+        // test2's motion asks for more than half a window's shift range; test4's fastest
+        // windows lie above the percentile that sets it, and most of those that pile up
+        // on the support's edge are solved again at a larger one and no longer do.
+        let (regrown, piled) = (view["regrown_windows"].as_u64().unwrap(), view["edge_warnings"].as_u64().unwrap());
+        match recording {
+            "test2" => {
+                assert!(view["max_shift"].as_u64().unwrap() > 16, "{recording}: shift range {}", view["max_shift"])
+            }
+            _ => assert!(regrown >= 100 && piled < regrown, "{recording}: {regrown} regrown, {piled} still piled up"),
+        }
+        assert!(10 * s.usable >= 9 * blocks, "{recording}: {} of {blocks} windows usable", s.usable);
+        assert!(
+            s.rows[0] < 0.3 && s.cols[0] < 0.3,
+            "{recording}: median differences from the peer exceed 0.3 px: {:?} {:?}",
+            s.rows,
+            s.cols
+        );
+    }
 }
 
 /// xrheo's PDFs against the peer's peaks on the same blocks.
@@ -115,24 +194,30 @@ struct Agreement {
     usable: usize,
     mean_row: f64,
     peer_row: f64,
+    mean_col: f64,
+    peer_col: f64,
     /// Median and 90th percentile of |xrheo − OpenPIV| along the rows, pixels.
-    along: [f64; 2],
-    /// The same across (along the columns).
-    across: [f64; 2],
+    rows: [f64; 2],
+    /// The same along the columns.
+    cols: [f64; 2],
 }
 
 fn compare(pdfs: &Path, peer: &serde_json::Value) -> Agreement {
     let (_, views) = read_pdfs(pdfs).unwrap();
     let v = &views[0];
     let mut diffs = Vec::new();
+    let blocks = (peer["rows"].as_u64().unwrap() / peer["window"].as_u64().unwrap()) as usize;
     for w in peer["windows"].as_array().unwrap() {
         let (i, jj) = (w["row"].as_u64().unwrap() as usize, w["col"].as_u64().unwrap() as usize);
+        if !w["drow"].as_f64().is_some_and(f64::is_finite) || !w["dcol"].as_f64().is_some_and(f64::is_finite) {
+            continue;
+        }
         // Grid index [along columns (y), along rows (z)]; z grows up, rows down.
-        let k = v.windows.iter().position(|x| x.index == [jj, 10 - i]).expect("a window on every block");
+        let k = v.windows.iter().position(|x| x.index == [jj, blocks - 1 - i]).expect("a window on every block");
         let Some(pdf) = &v.pdfs[k] else { continue };
         let m = pdf.moments_px();
         let (dr, dc) = (w["drow"].as_f64().unwrap(), w["dcol"].as_f64().unwrap());
-        diffs.push(((m[0].0 - dr).abs(), (m[1].0 - dc).abs(), m[0].0, dr));
+        diffs.push(((m[0].0 - dr).abs(), (m[1].0 - dc).abs(), m[0].0, dr, m[1].0, dc));
     }
     let usable = diffs.len();
     let q = |mut v: Vec<f64>| {
@@ -143,8 +228,10 @@ fn compare(pdfs: &Path, peer: &serde_json::Value) -> Agreement {
         usable,
         mean_row: diffs.iter().map(|d| d.2).sum::<f64>() / usable as f64,
         peer_row: diffs.iter().map(|d| d.3).sum::<f64>() / usable as f64,
-        along: q(diffs.iter().map(|d| d.0).collect()),
-        across: q(diffs.iter().map(|d| d.1).collect()),
+        mean_col: diffs.iter().map(|d| d.4).sum::<f64>() / usable as f64,
+        peer_col: diffs.iter().map(|d| d.5).sum::<f64>() / usable as f64,
+        rows: q(diffs.iter().map(|d| d.0).collect()),
+        cols: q(diffs.iter().map(|d| d.1).collect()),
     }
 }
 

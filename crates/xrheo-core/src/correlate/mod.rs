@@ -47,7 +47,7 @@ pub struct CorrelationSettings {
     pub pairs: usize,
     /// Largest shift S computed (pixels); `None` = from the data ([`shift_from_data`]):
     /// window / 4, grown to twice the first pair's correlation peak offset plus a margin
-    /// where the motion needs it, up to window / 2.
+    /// where the motion needs it, up to the window itself.
     pub max_shift: Option<usize>,
     /// Windows whose averaged cross-correlation peak is below this are flagged as
     /// texture-poor and excluded.
@@ -286,14 +286,18 @@ pub const SHIFT_QUANTILE: f64 = 0.9;
 /// The shift range S for `settings.max_shift = None`: the first pair `(t, t + lag)`
 /// correlated at S = window / 2; over the windows whose cross-correlation peak reaches
 /// `min_quality`, the [`SHIFT_QUANTILE`] of `2 (|d|∞ + SHIFT_MARGIN)` with d the peak's
-/// offset; clamped to `[window / 4, window / 2]`. Returns that S and the quantile's
-/// offset `|d|∞` (`None` where no window was textured).
+/// offset, at least window / 4. Where that asks for more than window / 2, the first pair is
+/// correlated again at S = window − 1 ([`shift_cap`]) and the quantile taken there, up to it.
+/// Returns that S and the quantile's offset `|d|∞` (`None` where no window was textured).
 ///
 /// Why: the support M is chosen within S/2 (the valid model keeps a fitted region
 /// `|m| ≤ S − M` at least as wide as the support), so a fixed S = window/4 caps the motion
-/// a PDF can hold at window/8: 4 px on 32 px windows, where a real PIV pair moves 5 px.
-/// The first pair's peak says how far the motion reaches before any PDF is fitted. A
-/// given `max_shift` is kept as it is.
+/// a PDF can hold at window/8: 4 px on 32 px windows, where a real PIV pair moves 5 px;
+/// S = window/2 caps it at window/4 less the margin, and a second public PIV pair (OpenPIV's
+/// `test2`, 32 px windows) moves 7–10 px: at S = 16 px 620 of its 961 windows piled their
+/// probability on the support's edge. The first pair's peak says how far the motion
+/// reaches before any PDF is fitted; the second correlation is paid only where it reaches
+/// that far. A given `max_shift` is kept as it is.
 ///
 /// # Errors
 /// Frame errors; a stack too short for one pair.
@@ -306,10 +310,39 @@ pub fn shift_from_data(
     if let Some(s) = settings.max_shift {
         return Ok((s.max(1), None));
     }
-    let (low, high) = (settings.shift(), (settings.window / 2).max(settings.shift()));
+    let low = settings.shift();
     let starts = pair_starts(norm.len(), lag, 1)?;
     let (l1, l2) = (norm.frame(starts[0])?, norm.frame(starts[0] + lag)?);
-    let corrs = correlate_pair(l1.view(), l2.view(), windows, high, settings.symmetric);
+    let mut high = (settings.window / 2).max(low);
+    loop {
+        let Some(d) = peak_reach(l1.view(), l2.view(), windows, settings, high) else { return Ok((low, None)) };
+        let wanted = 2 * (d + SHIFT_MARGIN);
+        let cap = shift_cap(settings.window).max(high);
+        if wanted <= high || high == cap {
+            return Ok((wanted.clamp(low, high), Some(d)));
+        }
+        high = cap;
+    }
+}
+
+/// The largest shift range [`shift_from_data`] grows to: S = window − 1 (the largest
+/// [`CorrelationSettings::validate`] takes), a search region three windows wide, which holds
+/// motion up to about half a window (PIV's one-quarter rule keeps it below a quarter).
+pub fn shift_cap(window: usize) -> usize {
+    window.saturating_sub(1).max(1)
+}
+
+/// The [`SHIFT_QUANTILE`] over the textured windows of the offset `|d|∞` of the
+/// correlation peak of the pair `l1`, `l2` computed at the shift range `s`; `None` where
+/// no window is textured.
+fn peak_reach(
+    l1: ArrayView2<f32>,
+    l2: ArrayView2<f32>,
+    windows: &[Window],
+    settings: &CorrelationSettings,
+    s: usize,
+) -> Option<usize> {
+    let corrs = correlate_pair(l1, l2, windows, s, settings.symmetric);
     let mut reach: Vec<usize> = windows
         .iter()
         .zip(&corrs)
@@ -318,17 +351,16 @@ pub fn shift_from_data(
             let peak = c
                 .cross
                 .indexed_iter()
-                .fold(((high, high), f64::NEG_INFINITY), |b, (ij, &v)| if v > b.1 { (ij, v) } else { b })
+                .fold(((s, s), f64::NEG_INFINITY), |b, (ij, &v)| if v > b.1 { (ij, v) } else { b })
                 .0;
-            peak.0.abs_diff(high).max(peak.1.abs_diff(high))
+            peak.0.abs_diff(s).max(peak.1.abs_diff(s))
         })
         .collect();
     if reach.is_empty() {
-        return Ok((low, None));
+        return None;
     }
     reach.sort_unstable();
-    let d = reach[((SHIFT_QUANTILE * reach.len() as f64).ceil() as usize).clamp(1, reach.len()) - 1];
-    Ok(((2 * (d + SHIFT_MARGIN)).clamp(low, high), Some(d)))
+    Some(reach[((SHIFT_QUANTILE * reach.len() as f64).ceil() as usize).clamp(1, reach.len()) - 1])
 }
 
 #[cfg(test)]

@@ -337,7 +337,7 @@ fn deconvolve_with(
         return Ok(Deconvolution { edge_mass: 0.0, edge_peak: 0.0, ..none });
     }
     if set.model == Model::Rigid {
-        return Ok(rigid_only(&p, c, t0));
+        return Ok(rigid_only(&p, t0));
     }
     // One FFT operator (plans, Â and the preconditioner) serves the solve and the report.
     let mut op = Conv::new(&p);
@@ -358,19 +358,9 @@ fn deconvolve_with(
 /// The one-point model alone ([`Model::Rigid`]), without the QP: started from C's highest
 /// point within the support (C = A * δ(d) peaks at d, A at zero shift) and fitted by
 /// [`rigid::fit`]. A point on the support's edge then shows as a pile-up.
-fn rigid_only(p: &problem::Problem, c: ArrayView2<f64>, t0: std::time::Instant) -> Deconvolution {
-    let (s, m) = ([c.nrows() / 2, c.ncols() / 2], p.m);
-    let (mut best, mut start) = (f64::NEG_INFINITY, [0.0; 2]);
-    for i in s[0] - m[0]..=s[0] + m[0] {
-        for j in s[1] - m[1]..=s[1] + m[1] {
-            if c[[i, j]] > best {
-                best = c[[i, j]];
-                start = [i as f64 - s[0] as f64, j as f64 - s[1] as f64];
-            }
-        }
-    }
-    let (d, rr) = rigid::fit(p, start);
-    let f = rigid::point_pdf(m, d);
+fn rigid_only(p: &problem::Problem, t0: std::time::Instant) -> Deconvolution {
+    let (d, rr) = rigid::fit(p, rigid::start(p));
+    let f = rigid::point_pdf(p.m, d);
     // Eq. 3.12 at the point, its residual by the direct sum over the point's four shifts.
     let objective = rr + p.alpha * problem::Problem::smooth(&f).0;
     let residual = (rr / p.c.iter().map(|v| v * v).sum::<f64>().max(1e-300)).sqrt();

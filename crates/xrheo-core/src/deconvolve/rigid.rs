@@ -7,9 +7,59 @@
 //! and onto the largest ones, where the residual's noise sits, which pulls the mean
 //! towards zero (a public PIV pair: 4.46 px where the peer's correlation peak reads
 //! 5.29 px). Two parameters instead of (2M+1)²: no regulariser, no edge, no pull.
+//!
+//! The fit weighs only the shifts around C's highest point, within the half-maximum
+//! extent of A's peak and [`REACH`] px more ([`peak_region`]). Why: at a shift far from the
+//! window's displacement, C correlates the window with texture around it, which moves
+//! otherwise wherever the flow has a gradient, so the shifts of the whole search region
+//! pull the point towards its surroundings' motion, more the wider the region. Measured
+//! with the defaults on one pair and 32 px windows against OpenPIV's Gaussian peak on the
+//! same blocks, median |difference| along the rows / the columns, whole region → peak
+//! region: OpenPIV's `test1` (5 px down the rows) 0.258 / 0.082 → 0.101 / 0.073 px at
+//! S = 18 px, where the whole region read 0.234, 0.276 and 0.317 px along the rows at
+//! S = 16, 20 and 24 px and the peak region 0.101 px at 16; `test2` (7 px along the
+//! columns) 0.112 / 0.088 → 0.082 / 0.089 px; `test4` 0.047 / 0.044 → 0.045 / 0.044 px. A
+//! real radiograph moved rigidly by known steps (no gradient), the first pair's worst
+//! error over 9 windows at three steps: 0.126 / 0.066 / 0.095 → 0.108 / 0.067 / 0.081 px.
+//! [`REACH`] = 1 px measured alike on the PIV pairs, and on the radiograph its worst over
+//! the three steps was 0.110 px against 0.108 px.
 
-use super::problem::Problem;
+use super::problem::{Problem, half_width};
 use ndarray::Array2;
+use std::ops::RangeInclusive;
+
+/// Pixels beyond the half-maximum extent of A's peak, per axis, that the fit weighs around
+/// C's highest point ([`peak_region`]); see the module's text for 1 px against 2 px.
+pub(super) const REACH: usize = 2;
+
+/// C's highest point within the support, pixels from the support's centre: where the fit
+/// starts and [`peak_region`] is centred (C = A * δ(d) peaks at d, A at zero shift).
+pub(super) fn start(p: &Problem) -> [f64; 2] {
+    let (h, w) = p.c.dim();
+    let (s, m) = ([h / 2, w / 2], p.m);
+    let (mut best, mut at) = (f64::NEG_INFINITY, [0.0; 2]);
+    for i in s[0] - m[0]..=s[0] + m[0] {
+        for j in s[1] - m[1]..=s[1] + m[1] {
+            if p.c[[i, j]] > best {
+                best = p.c[[i, j]];
+                at = [i as f64 - s[0] as f64, j as f64 - s[1] as f64];
+            }
+        }
+    }
+    at
+}
+
+/// The indices of `p.c` per axis that the one-point fit weighs: within the half-maximum
+/// extent of A's peak plus [`REACH`] of `centre` (whole pixels from the centre shift).
+pub(super) fn peak_region(p: &Problem, centre: [f64; 2]) -> [RangeInclusive<usize>; 2] {
+    let extent = half_width(p.a.view(), (p.a.nrows() / 2, p.a.ncols() / 2));
+    let dim = [p.c.nrows(), p.c.ncols()];
+    std::array::from_fn(|k| {
+        let at = (dim[k] / 2) as isize + centre[k].round() as isize;
+        let r = (extent[k] + REACH) as isize;
+        (at - r).max(0) as usize..=((at + r).max(0) as usize).min(dim[k] - 1)
+    })
+}
 
 /// Golden-section steps per axis and round (the ±1.5 px bracket shrinks to 3 × 0.618²⁰ ≈
 /// 2e-4 px), and rounds over the two axes.
@@ -37,10 +87,18 @@ pub(super) fn bilinear(m: [usize; 2], d: [f64; 2]) -> Vec<(usize, usize, f64)> {
     out
 }
 
-/// `‖K f − c‖²` for a sparse `f` (direct: four shifted copies of A).
-fn sparse_residual(p: &Problem, pts: &[(usize, usize, f64)]) -> f64 {
+/// `‖K f − c‖²` for a sparse `f` (direct: four shifted copies of A) over the shifts of
+/// `region` (all of them where `None`).
+pub(super) fn sparse_residual(
+    p: &Problem,
+    pts: &[(usize, usize, f64)],
+    region: Option<&[RangeInclusive<usize>; 2]>,
+) -> f64 {
     let mut rr = 0.0;
     for ((u, v), &cv) in p.c.indexed_iter() {
+        if region.is_some_and(|[r, c]| !r.contains(&u) || !c.contains(&v)) {
+            continue;
+        }
         let mut acc = 0.0;
         for &(i, j, w) in pts {
             if let (Some(a), Some(b)) = (p.tap(0, u, i), p.tap(1, v, j)) {
@@ -52,11 +110,13 @@ fn sparse_residual(p: &Problem, pts: &[(usize, usize, f64)]) -> f64 {
     rr
 }
 
-/// The rigid fit started from `start` (pixels from the support's centre, e.g. C's highest
-/// point): `(d, ‖C − A * δ(d)‖²)`, by golden sections along each axis in turn within
-/// ±1.5 px of the start.
+/// The rigid fit started from `start` (pixels from the support's centre, C's highest
+/// point): `d` minimising `‖C − A * δ(d)‖²` over the [`peak_region`] around the start, by
+/// golden sections along each axis in turn within ±1.5 px of it; and that residual over
+/// all the fitted shifts.
 pub(super) fn fit(p: &Problem, start: [f64; 2]) -> ([f64; 2], f64) {
-    let cost = |d: [f64; 2]| sparse_residual(p, &bilinear(p.m, d));
+    let region = peak_region(p, start);
+    let cost = |d: [f64; 2]| sparse_residual(p, &bilinear(p.m, d), Some(&region));
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let mut d = start;
     for _ in 0..ROUNDS {
@@ -90,7 +150,7 @@ pub(super) fn fit(p: &Problem, start: [f64; 2]) -> ([f64; 2], f64) {
             d[k] = if f1 <= f2 { x1 } else { x2 };
         }
     }
-    (d, cost(d))
+    (d, sparse_residual(p, &bilinear(p.m, d), None))
 }
 
 /// `δ(d)` on the support as an array.

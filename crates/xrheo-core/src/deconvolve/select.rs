@@ -76,7 +76,7 @@ pub fn simplest(
     let mut op = Conv::new(&p);
     let Some(noise) = block_noise(a, c, blocks, &full.f, set, full.support)? else { return Ok((full.clone(), None)) };
     let rr_full = squared_residual(&p, &mut op, &full.f);
-    let point = rigid_only(&p, c, t0);
+    let point = rigid_only(&p, t0);
     let rr_rigid = squared_residual(&p, &mut op, &point.f);
     let test = ModelTest { noise, full: rr_full, rigid: rr_rigid };
     if point.status.usable() && rr_rigid - rr_full <= noise {

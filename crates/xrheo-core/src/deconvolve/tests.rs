@@ -467,24 +467,31 @@ fn solve_model(a: &Array2<f64>, c: &Array2<f64>, model: Model) -> Deconvolution 
     deconvolve(a.view(), c.view(), &set).unwrap()
 }
 
+/// The one-point model on a rigid window, without a QP: exact without noise; under white
+/// noise on C within 0.05 px RMS over twelve draws, and within 0.01 px of the full PDF. At
+/// 3 %: the point 0.042 px (0.040 on all the shifts, not the peak's), the full PDF 0.065.
 #[test]
 fn a_rigid_window_gets_its_sub_pixel_shift_from_the_point_without_a_qp() {
     for (d, noise) in [([2.3, -1.6], 0.0), ([-3.7, 0.45], 0.01), ([0.2, 4.05], 0.03)] {
-        let (a, c) = rigid_window(&rigid::point_pdf([6, 6], d), noise);
-        let (rigid, full) = (solve_model(&a, &c, Model::Rigid), solve_model(&a, &c, Model::Full));
-        assert_eq!(rigid.model, Model::Rigid);
-        assert!(rigid.status.usable() && rigid.iterations == 0, "no QP is solved: {:?}", rigid.status);
-        let err = |f: &Array2<f64>| {
-            let m = pdf_mean(f);
-            (m[0] - d[0]).hypot(m[1] - d[1])
-        };
-        let (er, ef) = (err(&rigid.f), err(&full.f));
-        assert!(er < 0.05, "{d:?} at noise {noise}: the point's mean is {er:.4} px off");
+        let draws = if noise > 0.0 { 12 } else { 1 };
+        let (mut point, mut qp) = (0.0, 0.0);
+        for seed in 0..draws {
+            let (a, c) = synth(&rigid::point_pdf([6, 6], d), 12, 12, 1.6);
+            let c = noisy(&c, noise, 12345 + seed);
+            let (rigid, full) = (solve_model(&a, &c, Model::Rigid), solve_model(&a, &c, Model::Full));
+            assert_eq!(rigid.model, Model::Rigid);
+            assert!(rigid.status.usable() && rigid.iterations == 0, "no QP is solved: {:?}", rigid.status);
+            let err = |m: [f64; 2]| (m[0] - d[0]).hypot(m[1] - d[1]);
+            // The point's mean is its fitted displacement.
+            assert!((err(pdf_mean(&rigid.f)) - err(rigid.rigid.unwrap().displacement)).abs() < 1e-9);
+            point += err(pdf_mean(&rigid.f)).powi(2) / draws as f64;
+            qp += err(pdf_mean(&full.f)).powi(2) / draws as f64;
+        }
+        let (er, ef) = (point.sqrt(), qp.sqrt());
+        assert!(er < 0.05, "{d:?} at noise {noise}: the point's mean is {er:.4} px off (RMS)");
         // As good as the full PDF here, to a hundredth of a pixel (the point wins where
         // the full PDF spreads mass onto the edge: one pair of a real image).
         assert!(er <= ef + 0.01, "{d:?} at noise {noise}: point {er:.4} px, full PDF {ef:.4} px");
-        let fit = rigid.rigid.unwrap();
-        assert!((fit.displacement[0] - d[0]).hypot(fit.displacement[1] - d[1]) < 0.05, "{fit:?}");
     }
 }
 

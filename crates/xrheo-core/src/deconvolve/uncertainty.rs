@@ -384,20 +384,27 @@ fn full_gains(p: &Problem, op: &mut Conv, f: &Array2<f64>, free: &Array2<bool>, 
 /// One array per image axis (`None` on an axis of radius 0).
 type Gains = [Option<Array2<f64>>; 2];
 
-/// `g` per axis for the one-point model at `d`: the Gauss–Newton `J (JᵀJ)⁻¹ e_k`; and `J`.
+/// `g` per axis for the one-point model at `d`: the Gauss–Newton `J (JᵀJ)⁻¹ e_k` with `J`
+/// held to the fit's peak region ([`rigid::peak_region`]); and `J`.
 fn rigid_gains(p: &Problem, op: &mut Conv, d: [f64; 2]) -> Option<(Gains, Gains)> {
     let mut model = |d: [f64; 2]| {
         let mut out = Array2::zeros(p.c.dim());
         op.apply(&rigid::point_pdf(p.m, d), &mut out);
         out
     };
+    // The fit weighs the shifts of its peak region only, and so do its gains.
+    let [rows, cols] = rigid::peak_region(p, rigid::start(p));
     let jac: [Option<Array2<f64>>; 2] = std::array::from_fn(|k| {
         (p.m[k] > 0).then(|| {
             let (mut lo, mut hi) = (d, d);
             // A one-sided difference on the support's edge, where the point is clamped.
             lo[k] = (d[k] - STEP).max(-(p.m[k] as f64));
             hi[k] = (d[k] + STEP).min(p.m[k] as f64);
-            (model(hi) - model(lo)) / (hi[k] - lo[k])
+            let mut j = (model(hi) - model(lo)) / (hi[k] - lo[k]);
+            j.indexed_iter_mut()
+                .filter(|((u, v), _)| !rows.contains(u) || !cols.contains(v))
+                .for_each(|(_, x)| *x = 0.0);
+            j
         })
     });
     let dot = |a: &Array2<f64>, b: &Array2<f64>| (a * b).sum();

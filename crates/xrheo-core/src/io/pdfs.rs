@@ -18,7 +18,10 @@
 //!     which windows are usable, solver statuses, pixel size, dt and lag;
 //!   - attribute `choices` (JSON): what the settings left to the data came to:
 //!     `normalisation` (asked, used, and under `auto` the share of a frame's high-passed
-//!     power the temporal mean keeps), `max_shift` with the peak offset it holds, and
+//!     power the temporal mean keeps), `max_shift` with the peak offset it holds,
+//!     `regrown`: null, or the larger shift range and per window whether it was
+//!     correlated and solved again there
+//!     ([`crate::pipeline::velocimetry::ViewDeconvolution::regrown`]), and
 //!     `models`: per window the PDF model kept (`"rigid"`, `"band"` or `"full"`, null if unsolved),
 //!     `blocking`: [`crate::pipeline::velocimetry::ViewDeconvolution::blocking`];
 //!   - `support`: `[windows, 2]` each PDF's support half-widths (rows, columns), −1 where
@@ -165,7 +168,7 @@ pub fn write_pdfs(path: &Path, exp: &Experiment, settings: &RunSettings, views: 
                 shard: t.shard,
             };
             put_str(&gv, "meta", &to_json(&meta, path)?, path)?;
-            let how = serde_json::json!({ "normalisation": t.normalisation, "max_shift": t.shift.0, "shift_reach": t.shift.1, "models": t.models, "blocking": t.blocking });
+            let how = serde_json::json!({ "normalisation": t.normalisation, "max_shift": t.shift.0, "shift_reach": t.shift.1, "models": t.models, "blocking": t.blocking, "regrown": t.regrown });
             put_str(&gv, "choices", &how.to_string(), path)?;
         }
         Ok(())
@@ -365,6 +368,7 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
         })?,
     };
     let blocking = serde_json::from_value(choices["blocking"].clone()).unwrap_or(None);
+    let regrown = serde_json::from_value(choices["regrown"].clone()).unwrap_or(None);
     let shift =
         (choices["max_shift"].as_u64().unwrap_or(0) as usize, choices["shift_reach"].as_u64().map(|r| r as usize));
     Ok(ViewTable {
@@ -380,6 +384,7 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
         errors,
         normalisation: choices["normalisation"].clone(),
         shift,
+        regrown,
         blocking,
         shard: meta.shard,
     })

@@ -3,6 +3,7 @@
 //! Each submodule wires the numerics of one stage to its inputs (scenes, stacks,
 //! experiments) without any file format or terminal concern.
 
+pub mod errors;
 pub mod project;
 pub mod table;
 pub mod velocimetry;

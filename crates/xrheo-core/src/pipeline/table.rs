@@ -1,7 +1,8 @@
 //! One view's per-window results as plain data: what the PDFs file stores, what the
 //! `<view>.vti` image shows, and what the shards of one run are joined by.
 
-use super::velocimetry::{ViewDeconvolution, blocking, sampling_errors, width_errors};
+use super::errors::{blocking, sampling_errors, width_errors};
+use super::velocimetry::ViewDeconvolution;
 use crate::deconvolve::{MeanError, Model};
 use crate::error::{Error, Result};
 use crate::rheography::ViewPdfs;
@@ -36,6 +37,8 @@ pub struct ViewTable {
     /// The shift range and the first pair's peak offset it holds
     /// ([`ViewDeconvolution::shift`]).
     pub shift: (usize, Option<usize>),
+    /// [`ViewDeconvolution::regrown`].
+    pub regrown: Option<(usize, Vec<bool>)>,
     /// [`ViewDeconvolution::blocking`].
     pub blocking: Option<(Vec<f64>, f64)>,
     /// The windows `start..end` it holds when it is one shard of a run; `None` for all.
@@ -60,6 +63,7 @@ impl From<&ViewDeconvolution> for ViewTable {
             errors: vd.mean_errors.clone(),
             normalisation: serde_json::to_value(vd.normalisation).unwrap_or_default(),
             shift: vd.shift,
+            regrown: vd.regrown.clone(),
             blocking: vd.blocking.clone(),
             shard: vd.shard,
         }
@@ -137,6 +141,9 @@ impl ViewTable {
         let support: Vec<Option<[usize; 2]>> = (0..n).map(|i| pick(i).support[i]).collect();
         let blocking = blocking(&errors, &support);
         let sampling = sampling_errors(&errors, blocking.as_ref().map_or(1.0, |b| b.1));
+        let again: Vec<bool> =
+            (0..n).map(|i| pick(i).regrown.as_ref().is_some_and(|r| r.1.get(i).copied().unwrap_or(false))).collect();
+        let regrown = parts.iter().find_map(|(_, t)| t.regrown.as_ref().map(|r| r.0)).map(|s| (s, again));
         Ok(ViewTable {
             pdfs: ViewPdfs {
                 view: first.pdfs.view.clone(),
@@ -156,6 +163,7 @@ impl ViewTable {
             errors,
             normalisation: first.normalisation.clone(),
             shift: first.shift,
+            regrown,
             blocking,
             shard: None,
         })

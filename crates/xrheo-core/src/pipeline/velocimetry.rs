@@ -1,10 +1,10 @@
 //! Stages 2–4 for one view: stack → normalised frames → window correlations → PDFs,
 //! with the quality flags and warnings of the failure regimes in docs/design.md.
 
+use super::errors::{blocking, sampling_errors, width_errors};
 use crate::correlate::{CorrelationSettings, correlate_stack, grid_windows, shift_from_data};
 use crate::deconvolve::{
-    Deconvolution, DeconvolveSettings, MeanError, Model, MomentError, PILE_UP, Prior, Status, band, deconvolve,
-    mean_error,
+    Deconvolution, DeconvolveSettings, MeanError, Model, PILE_UP, Status, band, deconvolve, mean_error,
 };
 use crate::error::Result;
 use crate::geom::{Grid, View};
@@ -47,6 +47,13 @@ fn solve_window(
         e.widen(&f);
     }
     (Some(kept), e)
+}
+
+/// Whether `d` piles its probability up on the support's edge: more than `edge_mass` on
+/// the outer ring, at densities near the PDF's peak ([`PILE_UP`]), motion beyond the
+/// support rather than a tail.
+fn piles_up(d: &Deconvolution, dec: &DeconvolveSettings) -> bool {
+    d.edge_mass > dec.edge_mass && d.status != Status::NoData && d.edge_peak >= PILE_UP
 }
 
 /// Growth of the blocks' sampling error with the block length
@@ -111,7 +118,7 @@ pub struct ViewDeconvolution {
     pub static_fraction: Vec<Option<f64>>,
     /// Per-window sampling error of the PDF's mean, pixels per lag along (rows, columns):
     /// the larger of the two estimates of [`MeanError`] — the residual's, and the blocks'
-    /// moderated by the view's other windows ([`Prior`]) times the view's
+    /// moderated by the view's other windows ([`crate::deconvolve::Prior`]) times the view's
     /// [`ViewDeconvolution::blocking`] growth — each a lower bound under its own blind
     /// spot ([`sampling_errors`]). `None` where a PDF is not usable, the estimate was off
     /// ([`crate::correlate::CorrelationSettings::sampling_error`]) or singular.
@@ -137,6 +144,15 @@ pub struct ViewDeconvolution {
     /// The shift range S the correlations were computed on, and where it came from the
     /// data the first pair's peak offset it holds ([`crate::correlate::shift_from_data`]).
     pub shift: (usize, Option<usize>),
+    /// Where the shift range came from the data and some windows' PDFs piled up on the
+    /// support's edge that S/2 held them to: the larger shift range
+    /// ([`crate::correlate::shift_cap`]) they were correlated and solved again at, and per
+    /// window whether it was. Why: the first pair's peaks set S for most of the windows
+    /// (their 90th percentile), and a flow that is faster in a few of them piles those
+    /// PDFs up on the edge (OpenPIV's `test4`, one pair, 32 px windows: 140 of 3816 at
+    /// S = 10 px).
+    #[serde(default)]
+    pub regrown: Option<(usize, Vec<bool>)>,
     /// Seconds spent normalising (the temporal-mean pass), correlating, deconvolving.
     pub seconds: [f64; 3],
     /// The windows `start..end` this run solved when it is a shard of a larger one
@@ -305,25 +321,60 @@ pub fn deconvolve_shard(
         model: if corr.pairs == 1 && dec.model == Model::Auto { Model::Rigid } else { dec.model },
         ..*dec
     };
+    let auto_shift = corr.max_shift.is_none();
     let corr = &CorrelationSettings { max_shift: Some(shift), ..*corr };
-    let corrs = correlate_stack(&mut norm, &active, corr, lag, &|d, t| progress(Stage::Correlate, d, t))?;
+    let mut corrs = correlate_stack(&mut norm, &active, corr, lag, &|d, t| progress(Stage::Correlate, d, t))?;
     let t2 = std::time::Instant::now();
     let n = windows.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let estimate = corr.sampling_error;
-    let solved: Vec<(Option<Deconvolution>, Option<MeanError>)> = active
+    let solve = |w: &crate::correlate::Window, c: &crate::correlate::WindowCorrelation| {
+        if w.excluded.is_some() || c.pairs == 0 {
+            (None, None)
+        } else {
+            solve_window(c, dec, estimate && c.quality >= corr.min_quality)
+        }
+    };
+    let mut solved: Vec<(Option<Deconvolution>, Option<MeanError>)> = active
         .par_iter()
         .zip(corrs.par_iter())
         .map(|(w, c)| {
-            let (r, error) = if w.excluded.is_some() || c.pairs == 0 {
-                (None, None)
-            } else {
-                solve_window(c, dec, estimate && c.quality >= corr.min_quality)
-            };
+            let r = solve(w, c);
             progress(Stage::Deconvolve, done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, part.len());
-            (r, error)
+            r
         })
         .collect();
+    // Windows whose PDF piles up on the support's edge where the shift range holds the
+    // support to S/2: correlated again at the largest shift range and solved there.
+    let wider = crate::correlate::shift_cap(corr.window).max(shift);
+    let capped = |r: &Option<Deconvolution>| {
+        r.as_ref().is_some_and(|d| piles_up(d, dec) && d.support.iter().any(|&m| 2 * m >= shift))
+    };
+    let mut regrown = vec![false; n];
+    if auto_shift && wider > shift && solved.iter().any(|s| capped(&s.0)) {
+        let again: Vec<crate::correlate::Window> = active
+            .iter()
+            .zip(&solved)
+            .map(|(w, s)| {
+                let mut w = w.clone();
+                if !capped(&s.0) {
+                    w.excluded.get_or_insert_with(|| "not piled up".into());
+                }
+                w
+            })
+            .collect();
+        let at = CorrelationSettings { max_shift: Some(wider), ..*corr };
+        let more = correlate_stack(&mut norm, &again, &at, lag, &|_, _| {})?;
+        for (i, (w, c)) in again.iter().zip(more).enumerate() {
+            if w.excluded.is_some() {
+                continue;
+            }
+            let r = solve(w, &c);
+            if r.0.as_ref().is_some_and(|d| d.status.usable()) {
+                (solved[i], corrs[i], regrown[i]) = (r, c, true);
+            }
+        }
+    }
     let (results, mean_errors): (Vec<_>, Vec<_>) = solved.into_iter().unzip();
     let supports: Vec<Option<[usize; 2]>> = results.iter().map(|r| r.as_ref().map(|r| r.support)).collect();
     let blocking = blocking(&mean_errors, &supports);
@@ -349,7 +400,7 @@ pub fn deconvolve_shard(
             None
         };
         let heavy = r.as_ref().filter(|d| d.edge_mass > dec.edge_mass && d.status != Status::NoData);
-        edge.push(heavy.is_some_and(|d| d.edge_peak >= PILE_UP));
+        edge.push(r.as_ref().is_some_and(|d| piles_up(d, dec)));
         edge_tail.push(heavy.is_some_and(|d| d.edge_peak < PILE_UP));
         pdfs.push(match (&flag, r) {
             (None, Some(d)) => Some(Pdf {
@@ -379,14 +430,13 @@ pub fn deconvolve_shard(
     if !w.is_empty() {
         warnings.push(Warning::OutsideImage { view: vname(), windows: w, total: n });
     }
-    let s = corr.shift();
     let w = list(&|i| {
-        let win = &windows[i];
+        let (win, s) = (&windows[i], if regrown[i] { wider } else { corr.shift() });
         flags[i].is_none()
             && (win.rows.0 < s || win.cols.0 < s || win.rows.1 + s > shape[0] || win.cols.1 + s > shape[1])
     });
     if !w.is_empty() {
-        warnings.push(Warning::SearchOutside { view: vname(), windows: w, shift: s });
+        warnings.push(Warning::SearchOutside { view: vname(), windows: w, shift: corr.shift() });
     }
     let w = list(&|i| flags[i] == Some(Flag::NotConverged));
     if !w.is_empty() {
@@ -433,6 +483,7 @@ pub fn deconvolve_shard(
         warnings,
         normalisation,
         shift: (shift, reach),
+        regrown: regrown.iter().any(|&g| g).then_some((wider, regrown)),
         seconds: [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64()],
         shard: (part.len() < n).then_some([part.start, part.end]),
     };
@@ -461,114 +512,4 @@ pub fn deconvolve_shard(
         });
     }
     Ok(vd)
-}
-
-/// [`ViewDeconvolution::blocking`] from the windows' estimates and their supports (half
-/// widths along rows, columns): per block length, the RMS over the windows and their axes
-/// with a support wider than one pixel.
-pub fn blocking(errors: &[Option<MeanError>], supports: &[Option<[usize; 2]>]) -> Option<(Vec<f64>, f64)> {
-    let levels = errors.iter().flatten().map(|e| e.blocks.len()).max().filter(|&l| l > 0)?;
-    let rms: Vec<f64> = (0..levels)
-        .map(|l| {
-            let (mut sum, mut n) = (0.0, 0usize);
-            for (e, m) in errors.iter().zip(supports) {
-                if let (Some(e), Some(m)) = (e, m)
-                    && let Some(b) = e.blocks.get(l)
-                {
-                    for (v, _) in b.iter().zip(m).filter(|&(_, &m)| m > 0) {
-                        sum += v * v;
-                        n += 1;
-                    }
-                }
-            }
-            (sum / n.max(1) as f64).sqrt()
-        })
-        .collect();
-    let growth = if rms[0] > 0.0 { rms.iter().fold(1.0f64, |g, &v| g.max(v / rms[0])) } else { 1.0 };
-    Some((rms, growth))
-}
-
-/// [`ViewDeconvolution::sampling_error`] from the windows' estimates and the view's
-/// blocking `growth`: per axis the larger of the residual's error and the shortest blocks'
-/// error, moderated by the view's other windows ([`Prior`]), times the growth. Each is a
-/// lower bound under its own blind spot.
-pub fn sampling_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<[f64; 2]>> {
-    combined(&errors.iter().map(|e| e.as_ref().map(MeanError::moment)).collect::<Vec<_>>(), growth)
-}
-
-/// The sampling error of each window's width (standard deviation, px per lag along rows,
-/// columns) from its estimates ([`MeanError::width`]) and the view's blocking `growth` of
-/// the mean, combined as [`sampling_errors`]; `None` where there is none (the one-point
-/// model's width is not fitted).
-pub fn width_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<[f64; 2]>> {
-    combined(&errors.iter().map(|e| e.as_ref().and_then(|e| e.width.clone())).collect::<Vec<_>>(), growth)
-}
-
-/// Per window and axis `max(residual, growth · s̃)`, `s̃` the shortest blocks' error
-/// moderated by a prior fitted, axis by axis, to the windows with the most block levels.
-fn combined(moments: &[Option<MomentError>], growth: f64) -> Vec<Option<[f64; 2]>> {
-    let levels = moments.iter().flatten().map(|m| m.blocks.len()).max().unwrap_or(0);
-    let priors: [Option<Prior>; 2] = std::array::from_fn(|k| {
-        let fitted = moments.iter().flatten().filter(|m| m.blocks.len() == levels);
-        let s2: Vec<f64> = fitted.clone().map(|m| m.shortest()[k].powi(2)).collect();
-        Prior::fit(&s2, fitted.map(MomentError::dof).next().unwrap_or(0.0))
-    });
-    moments
-        .iter()
-        .map(|m| {
-            m.as_ref().map(|m| {
-                std::array::from_fn(|k| {
-                    let own = m.shortest()[k];
-                    let blocks = match priors[k] {
-                        Some(p) if own > 0.0 => p.moderate(own * own, m.dof()).sqrt(),
-                        _ => own,
-                    };
-                    m.residual[k].max(growth * blocks)
-                })
-            })
-        })
-        .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn estimate(residual: f64, shortest: f64) -> Option<MeanError> {
-        let blocks = vec![[shortest, shortest], [shortest * 1.2; 2], [shortest * 1.3; 2]];
-        Some(MeanError { residual: [residual; 2], blocks, width: None })
-    }
-
-    /// Windows of one view whose blocks' errors scatter about one level take errors close
-    /// to it (the low ones raised, the high ones lowered); windows at levels a hundred
-    /// times apart keep nearly their own; the residual's error and the growth still set a
-    /// floor and a scale, and an axis of one support point (no blocks' error) stays 0.
-    #[test]
-    fn the_blocks_errors_are_moderated_by_the_views_windows() {
-        let alike: Vec<_> = [0.07, 0.1, 0.13, 0.09, 0.11, 0.1, 0.12, 0.08].iter().map(|&b| estimate(0.0, b)).collect();
-        let e = sampling_errors(&alike, 1.0);
-        let spread = |v: &[Option<[f64; 2]>]| {
-            let x: Vec<f64> = v.iter().flatten().map(|e| e[1]).collect();
-            x.iter().cloned().fold(0.0, f64::max) / x.iter().cloned().fold(f64::INFINITY, f64::min)
-        };
-        assert!(spread(&e) < 13.0 / 7.0 * 0.9, "{e:?}");
-        let unlike: Vec<_> = [0.001, 0.1, 0.0012, 0.09, 0.0009, 0.11].iter().map(|&b| estimate(0.0, b)).collect();
-        let u = sampling_errors(&unlike, 1.0);
-        for (w, e) in unlike.iter().zip(&u) {
-            let own = w.as_ref().unwrap().blocks[0][1];
-            let got = e.unwrap()[1];
-            assert!(got / own > 0.5 && got / own < 3.0, "{own} → {got}");
-        }
-        let floor = sampling_errors(&[estimate(0.5, 0.1), estimate(0.0, 0.1), estimate(0.0, 0.1)], 2.0);
-        // Three equal estimates scatter less than seven degrees of freedom would: each
-        // takes the prior's level, their own corrected for the mean log of a χ² variance
-        // being low (`exp(−(ψ(7/2) − ln(7/2))/2)` = 1.078 times it), times the growth.
-        assert!((floor[0].unwrap()[0] - 0.5).abs() < 1e-12, "{floor:?}");
-        assert!((floor[1].unwrap()[0] / (2.0 * 0.1) - 1.0776).abs() < 1e-3, "{floor:?}");
-        let mut one_row = estimate(0.0, 0.1);
-        one_row.as_mut().unwrap().blocks.iter_mut().for_each(|b| b[0] = 0.0);
-        let rows = sampling_errors(&[one_row, estimate(0.0, 0.1), estimate(0.0, 0.2)], 1.0);
-        assert_eq!(rows[0].unwrap()[0], 0.0);
-        assert_eq!(sampling_errors(&[None, estimate(0.0, 0.1)], 1.0)[0], None);
-    }
 }

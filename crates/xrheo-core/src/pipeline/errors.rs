@@ -1,0 +1,118 @@
+//! A view's per-window sampling errors: the blocks' growth over the view
+//! ([`blocking`]), and each window's residual and blocks' estimates combined, the blocks'
+//! moderated by the view's other windows ([`sampling_errors`], [`width_errors`]).
+//!
+//! Why a module of its own: one run and the join of a run's shards
+//! ([`super::table::ViewTable::join`]) compute them alike, over all of a view's windows.
+
+use crate::deconvolve::{MeanError, MomentError, Prior};
+
+/// [`super::velocimetry::ViewDeconvolution::blocking`] from the windows' estimates and their supports (half
+/// widths along rows, columns): per block length, the RMS over the windows and their axes
+/// with a support wider than one pixel.
+pub fn blocking(errors: &[Option<MeanError>], supports: &[Option<[usize; 2]>]) -> Option<(Vec<f64>, f64)> {
+    let levels = errors.iter().flatten().map(|e| e.blocks.len()).max().filter(|&l| l > 0)?;
+    let rms: Vec<f64> = (0..levels)
+        .map(|l| {
+            let (mut sum, mut n) = (0.0, 0usize);
+            for (e, m) in errors.iter().zip(supports) {
+                if let (Some(e), Some(m)) = (e, m)
+                    && let Some(b) = e.blocks.get(l)
+                {
+                    for (v, _) in b.iter().zip(m).filter(|&(_, &m)| m > 0) {
+                        sum += v * v;
+                        n += 1;
+                    }
+                }
+            }
+            (sum / n.max(1) as f64).sqrt()
+        })
+        .collect();
+    let growth = if rms[0] > 0.0 { rms.iter().fold(1.0f64, |g, &v| g.max(v / rms[0])) } else { 1.0 };
+    Some((rms, growth))
+}
+
+/// [`super::velocimetry::ViewDeconvolution::sampling_error`] from the windows' estimates and the view's
+/// blocking `growth`: per axis the larger of the residual's error and the shortest blocks'
+/// error, moderated by the view's other windows ([`Prior`]), times the growth. Each is a
+/// lower bound under its own blind spot.
+pub fn sampling_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<[f64; 2]>> {
+    combined(&errors.iter().map(|e| e.as_ref().map(MeanError::moment)).collect::<Vec<_>>(), growth)
+}
+
+/// The sampling error of each window's width (standard deviation, px per lag along rows,
+/// columns) from its estimates ([`MeanError::width`]) and the view's blocking `growth` of
+/// the mean, combined as [`sampling_errors`]; `None` where there is none (the one-point
+/// model's width is not fitted).
+pub fn width_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<[f64; 2]>> {
+    combined(&errors.iter().map(|e| e.as_ref().and_then(|e| e.width.clone())).collect::<Vec<_>>(), growth)
+}
+
+/// Per window and axis `max(residual, growth · s̃)`, `s̃` the shortest blocks' error
+/// moderated by a prior fitted, axis by axis, to the windows with the most block levels.
+fn combined(moments: &[Option<MomentError>], growth: f64) -> Vec<Option<[f64; 2]>> {
+    let levels = moments.iter().flatten().map(|m| m.blocks.len()).max().unwrap_or(0);
+    let priors: [Option<Prior>; 2] = std::array::from_fn(|k| {
+        let fitted = moments.iter().flatten().filter(|m| m.blocks.len() == levels);
+        let s2: Vec<f64> = fitted.clone().map(|m| m.shortest()[k].powi(2)).collect();
+        Prior::fit(&s2, fitted.map(MomentError::dof).next().unwrap_or(0.0))
+    });
+    moments
+        .iter()
+        .map(|m| {
+            m.as_ref().map(|m| {
+                std::array::from_fn(|k| {
+                    let own = m.shortest()[k];
+                    let blocks = match priors[k] {
+                        Some(p) if own > 0.0 => p.moderate(own * own, m.dof()).sqrt(),
+                        _ => own,
+                    };
+                    m.residual[k].max(growth * blocks)
+                })
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn estimate(residual: f64, shortest: f64) -> Option<MeanError> {
+        let blocks = vec![[shortest, shortest], [shortest * 1.2; 2], [shortest * 1.3; 2]];
+        Some(MeanError { residual: [residual; 2], blocks, width: None })
+    }
+
+    /// Windows of one view whose blocks' errors scatter about one level take errors close
+    /// to it (the low ones raised, the high ones lowered); windows at levels a hundred
+    /// times apart keep nearly their own; the residual's error and the growth still set a
+    /// floor and a scale, and an axis of one support point (no blocks' error) stays 0.
+    #[test]
+    fn the_blocks_errors_are_moderated_by_the_views_windows() {
+        let alike: Vec<_> = [0.07, 0.1, 0.13, 0.09, 0.11, 0.1, 0.12, 0.08].iter().map(|&b| estimate(0.0, b)).collect();
+        let e = sampling_errors(&alike, 1.0);
+        let spread = |v: &[Option<[f64; 2]>]| {
+            let x: Vec<f64> = v.iter().flatten().map(|e| e[1]).collect();
+            x.iter().cloned().fold(0.0, f64::max) / x.iter().cloned().fold(f64::INFINITY, f64::min)
+        };
+        assert!(spread(&e) < 13.0 / 7.0 * 0.9, "{e:?}");
+        let unlike: Vec<_> = [0.001, 0.1, 0.0012, 0.09, 0.0009, 0.11].iter().map(|&b| estimate(0.0, b)).collect();
+        let u = sampling_errors(&unlike, 1.0);
+        for (w, e) in unlike.iter().zip(&u) {
+            let own = w.as_ref().unwrap().blocks[0][1];
+            let got = e.unwrap()[1];
+            assert!(got / own > 0.5 && got / own < 3.0, "{own} → {got}");
+        }
+        let floor = sampling_errors(&[estimate(0.5, 0.1), estimate(0.0, 0.1), estimate(0.0, 0.1)], 2.0);
+        // Three equal estimates scatter less than seven degrees of freedom would: each
+        // takes the prior's level, their own corrected for the mean log of a χ² variance
+        // being low (`exp(−(ψ(7/2) − ln(7/2))/2)` = 1.078 times it), times the growth.
+        assert!((floor[0].unwrap()[0] - 0.5).abs() < 1e-12, "{floor:?}");
+        assert!((floor[1].unwrap()[0] / (2.0 * 0.1) - 1.0776).abs() < 1e-3, "{floor:?}");
+        let mut one_row = estimate(0.0, 0.1);
+        one_row.as_mut().unwrap().blocks.iter_mut().for_each(|b| b[0] = 0.0);
+        let rows = sampling_errors(&[one_row, estimate(0.0, 0.1), estimate(0.0, 0.2)], 1.0);
+        assert_eq!(rows[0].unwrap()[0], 0.0);
+        assert_eq!(sampling_errors(&[None, estimate(0.0, 0.1)], 1.0)[0], None);
+    }
+}
