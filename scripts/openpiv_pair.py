@@ -10,7 +10,8 @@ float32 pages; 1 is added to every grey level because xrheo takes logarithms and
 camera records zeros) and OUT_DIR/peer.json:
 for each WINDOW-px block (rows 32k.., columns 32j.., no overlap) the displacement OpenPIV's
 `extended_search_area_piv` finds (window WINDOW, search area 2 WINDOW, sub-pixel Gaussian
-peak), in pixels along increasing rows and columns, with its signal-to-noise ratio (null where OpenPIV gives none).
+peak), in pixels along increasing rows and columns, with its signal-to-noise ratio (null
+where OpenPIV gives none).
 """
 import json
 import os
@@ -19,6 +20,12 @@ import sys
 import numpy as np
 import tifffile
 from openpiv import pyprocess, tools
+
+
+def finite(x):
+    """x as a float, or None (JSON null) where OpenPIV found no peak."""
+    return float(x) if np.isfinite(x) else None
+
 
 out = sys.argv[1]
 window = int(sys.argv[2]) if len(sys.argv) > 2 else 32
@@ -45,13 +52,6 @@ u, v, s2n = pyprocess.extended_search_area_piv(
     search_area_size=search, sig2noise_method="peak2peak", subpixel_method="gaussian")
 rows, cols = a.shape
 out_windows = []
-
-
-def finite(x):
-    """x as a float, or None (JSON null) where OpenPIV found no peak."""
-    return float(x) if np.isfinite(x) else None
-
-
 nr, nc = rows // window, cols // window
 for i in range(min(nr, u.shape[0])):
     for j in range(min(nc, u.shape[1])):

@@ -267,10 +267,10 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
         if let (s, Some(d)) = vd.shift {
             p.say(&format!("view {name}: shift range ±{s} px (auto: the first pair's correlation peaks reach {d} px)"));
         }
-        if let Some((s, which)) = &vd.regrown {
-            let k = which.iter().filter(|&&g| g).count();
+        if let Some((s, _)) = &vd.regrown {
             p.say(&format!(
-                "view {name}: {k} windows piled up on the support's edge at ±{} px, correlated and solved again at ±{s} px",
+                "view {name}: {} windows piled up on the support's edge at ±{} px, correlated and solved again at ±{s} px",
+                vd.regrown_windows(),
                 vd.shift.0
             ));
         }
@@ -298,7 +298,7 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "normalisation": vd.normalisation,
             "max_shift": vd.shift.0,
             "shift_reach": vd.shift.1,
-            "regrown_windows": vd.regrown.as_ref().map_or(0, |r| r.1.iter().filter(|&&g| g).count()),
+            "regrown_windows": vd.regrown_windows(),
             "regrown_shift": vd.regrown.as_ref().map(|r| r.0),
             "warnings": crate::advice::json(&vd.warnings),
             "shard": vd.shard,

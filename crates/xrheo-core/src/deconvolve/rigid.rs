@@ -88,26 +88,31 @@ pub(super) fn bilinear(m: [usize; 2], d: [f64; 2]) -> Vec<(usize, usize, f64)> {
 }
 
 /// `‖K f − c‖²` for a sparse `f` (direct: four shifted copies of A) over the shifts of
-/// `region` (all of them where `None`).
+/// `region` (indices of `p.c` per axis: [`peak_region`], or [`all_shifts`]).
 pub(super) fn sparse_residual(
     p: &Problem,
     pts: &[(usize, usize, f64)],
-    region: Option<&[RangeInclusive<usize>; 2]>,
+    [rows, cols]: &[RangeInclusive<usize>; 2],
 ) -> f64 {
     let mut rr = 0.0;
-    for ((u, v), &cv) in p.c.indexed_iter() {
-        if region.is_some_and(|[r, c]| !r.contains(&u) || !c.contains(&v)) {
-            continue;
-        }
-        let mut acc = 0.0;
-        for &(i, j, w) in pts {
-            if let (Some(a), Some(b)) = (p.tap(0, u, i), p.tap(1, v, j)) {
-                acc += w * p.a[[a, b]];
+    for u in rows.clone() {
+        for v in cols.clone() {
+            let cv = p.c[[u, v]];
+            let mut acc = 0.0;
+            for &(i, j, w) in pts {
+                if let (Some(a), Some(b)) = (p.tap(0, u, i), p.tap(1, v, j)) {
+                    acc += w * p.a[[a, b]];
+                }
             }
+            rr += (acc - cv) * (acc - cv);
         }
-        rr += (acc - cv) * (acc - cv);
     }
     rr
+}
+
+/// Every fitted shift of `p.c`, as a region of [`sparse_residual`].
+fn all_shifts(p: &Problem) -> [RangeInclusive<usize>; 2] {
+    [0..=p.c.nrows() - 1, 0..=p.c.ncols() - 1]
 }
 
 /// The rigid fit started from `start` (pixels from the support's centre, C's highest
@@ -116,7 +121,7 @@ pub(super) fn sparse_residual(
 /// all the fitted shifts.
 pub(super) fn fit(p: &Problem, start: [f64; 2]) -> ([f64; 2], f64) {
     let region = peak_region(p, start);
-    let cost = |d: [f64; 2]| sparse_residual(p, &bilinear(p.m, d), Some(&region));
+    let cost = |d: [f64; 2]| sparse_residual(p, &bilinear(p.m, d), &region);
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let mut d = start;
     for _ in 0..ROUNDS {
@@ -150,7 +155,7 @@ pub(super) fn fit(p: &Problem, start: [f64; 2]) -> ([f64; 2], f64) {
             d[k] = if f1 <= f2 { x1 } else { x2 };
         }
     }
-    (d, sparse_residual(p, &bilinear(p.m, d), None))
+    (d, sparse_residual(p, &bilinear(p.m, d), &all_shifts(p)))
 }
 
 /// `δ(d)` on the support as an array.

@@ -186,6 +186,11 @@ impl ViewDeconvolution {
         }
         (n > 0).then(|| ((sum / n as f64).sqrt(), windows))
     }
+    /// How many windows were correlated and solved again at a larger shift range
+    /// ([`ViewDeconvolution::regrown`]).
+    pub fn regrown_windows(&self) -> usize {
+        self.regrown.as_ref().map_or(0, |r| r.1.iter().filter(|&&g| g).count())
+    }
     /// Per-window sampling error of the PDF's width ([`width_errors`]).
     pub fn width_error(&self) -> Vec<Option<[f64; 2]>> {
         width_errors(&self.mean_errors, self.blocking.as_ref().map_or(1.0, |b| b.1))
