@@ -220,6 +220,7 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             p.bar(src.len() as u64, &format!("{name}: mean")),
             p.bar(corr.pairs as u64, &format!("{name}: pairs")),
             p.bar(1, &format!("{name}: windows")),
+            p.bar(corr.pairs as u64, &format!("{name}: pairs again, piled-up windows")),
         ];
         let cb = |stage: Stage, d: usize, t: usize| {
             let b = &bars[stage as usize];

@@ -236,18 +236,46 @@ pub fn correlate_stack(
     lag: usize,
     progress: &dyn Fn(usize, usize),
 ) -> Result<Vec<WindowCorrelation>> {
+    let all: Vec<usize> = (0..windows.len()).collect();
+    correlate_windows(norm, windows, &all, settings, lag, progress)
+}
+
+/// [`correlate_stack`] for the windows `only` (indices into `windows`), in that order: the
+/// same correlations as the whole list gives them, since the plan (transform sizes) is
+/// still taken from every window of `windows`.
+///
+/// Why: the accumulators live over the whole stream, one per window, and a window's search
+/// region grows as `(w + 2S)²`; correlating a few windows again at a larger shift range, or
+/// one shard's windows, should hold memory for those alone. Excluded windows hold none.
+///
+/// # Errors
+/// As [`correlate_stack`]; [`Error::Invalid`] for an index past the list.
+pub fn correlate_windows(
+    norm: &mut Normalised,
+    windows: &[Window],
+    only: &[usize],
+    settings: &CorrelationSettings,
+    lag: usize,
+    progress: &dyn Fn(usize, usize),
+) -> Result<Vec<WindowCorrelation>> {
     settings.validate()?;
+    if let Some(&i) = only.iter().find(|&&i| i >= windows.len()) {
+        return Err(Error::invalid("windows", format!("window {i} asked for, only {} in the list", windows.len())));
+    }
     let starts = pair_starts(norm.len(), lag, settings.pairs)?;
     let plan = plan_for(windows, settings.shift());
-    let mut accs: Vec<Accumulator> =
-        windows.iter().map(|_| Accumulator::new(plan.spectrum_len(), starts.len() > 1)).collect();
+    let windows: Vec<&Window> = only.iter().map(|&i| &windows[i]).collect();
+    let active = |w: &Window| w.excluded.is_none();
+    let mut accs: Vec<Accumulator> = windows
+        .iter()
+        .map(|w| Accumulator::new(if active(w) { plan.spectrum_len() } else { 0 }, starts.len() > 1))
+        .collect();
     let gains = settings.highpass.map(|sigma| highpass_gains(&plan, sigma));
     let spike = settings.pixel_noise.then(|| spike_image(&plan, gains.as_deref(), &mut plan.scratch()));
     // Blocks of consecutive starts: block b begins at start ⌊b·P/K⌋.
     let k = if settings.sampling_error && starts.len() >= 2 { BLOCKS.min(starts.len()) } else { 1 };
     let boundary = |i: usize| i > 0 && (1..k).any(|b| b * starts.len() / k == i);
     let mut blocks: Vec<Vec<Sums>> = windows.iter().map(|_| Vec::new()).collect();
-    let active = |w: &Window| w.excluded.is_none();
     for (i, &t) in starts.iter().enumerate() {
         if boundary(i) {
             blocks

@@ -189,6 +189,31 @@ fn blocks_are_the_correlations_of_consecutive_pairs() {
 }
 
 #[test]
+fn a_subset_of_windows_correlates_as_in_the_whole_list() {
+    // The plan comes from the whole list, so each window of the subset, in the subset's
+    // order, must be bit for bit the whole run's; an excluded window in the subset gets
+    // zero correlations, and an index past the list is an error, not a panic.
+    use crate::stack::{MemoryStack, Normalisation};
+    let frames: Vec<Array2<f32>> = (0..8).map(|k| noise(40, 48, 30 + k).mapv(|v| (v + 2.0).exp())).collect();
+    let mut windows = regular_windows([40, 48], 24, 12);
+    windows[1].excluded = Some("test".into());
+    let set = CorrelationSettings { window: 24, pairs: 5, max_shift: Some(5), ..Default::default() };
+    let mut st = MemoryStack::new(frames, "t").unwrap();
+    let mut norm = Normalised::with(&mut st, Normalisation::Log, &|_, _| {}).unwrap();
+    let whole = correlate_stack(&mut norm, &windows, &set, 1, &|_, _| {}).unwrap();
+    let only = [windows.len() - 1, 1, 0];
+    let part = correlate_windows(&mut norm, &windows, &only, &set, 1, &|_, _| {}).unwrap();
+    assert_eq!(part.len(), only.len());
+    for (&i, c) in only.iter().zip(&part) {
+        assert_eq!(c, &whole[i], "window {i}");
+    }
+    assert!(part[1].pairs == 0 && part[1].auto.iter().all(|&v| v == 0.0));
+    assert!(whole[0].pairs == 5 && !whole[0].blocks.is_empty());
+    let err = correlate_windows(&mut norm, &windows, &[windows.len()], &set, 1, &|_, _| {}).unwrap_err();
+    assert!(err.to_string().contains("only"), "{err}");
+}
+
+#[test]
 fn pair_starts_are_spread_and_checked() {
     assert_eq!(pair_starts(100, 1, 3).unwrap(), vec![0, 49, 98]);
     assert_eq!(window_frames(&[0, 1, 5], 1, false), vec![0, 1, 5]);

@@ -2,7 +2,7 @@
 //! with the quality flags and warnings of the failure regimes in docs/design.md.
 
 use super::errors::{blocking, sampling_errors, width_errors};
-use crate::correlate::{CorrelationSettings, correlate_stack, grid_windows, shift_from_data};
+use crate::correlate::{CorrelationSettings, correlate_stack, correlate_windows, grid_windows, shift_from_data};
 use crate::deconvolve::{
     Deconvolution, DeconvolveSettings, MeanError, Model, PILE_UP, Status, band, deconvolve, mean_error,
 };
@@ -226,6 +226,10 @@ pub enum Stage {
     Correlate,
     /// Deconvolution over windows.
     Deconvolve,
+    /// Correlation over pairs again, at the largest shift range, of the windows whose PDF
+    /// piled up on the support's edge ([`ViewDeconvolution::regrown`]); not reached where
+    /// none did.
+    Regrow,
 }
 
 /// Normalises, correlates and deconvolves one view of an experiment.
@@ -356,25 +360,12 @@ pub fn deconvolve_shard(
         r.as_ref().is_some_and(|d| piles_up(d, dec) && d.support.iter().any(|&m| 2 * m >= shift))
     };
     let mut regrown = vec![false; n];
-    if auto_shift && wider > shift && solved.iter().any(|s| capped(&s.0)) {
-        let again: Vec<crate::correlate::Window> = active
-            .iter()
-            .zip(&solved)
-            .map(|(w, s)| {
-                let mut w = w.clone();
-                if !capped(&s.0) {
-                    w.excluded.get_or_insert_with(|| "not piled up".into());
-                }
-                w
-            })
-            .collect();
+    let again: Vec<usize> = (0..n).filter(|&i| capped(&solved[i].0)).collect();
+    if auto_shift && wider > shift && !again.is_empty() {
         let at = CorrelationSettings { max_shift: Some(wider), ..*corr };
-        let more = correlate_stack(&mut norm, &again, &at, lag, &|_, _| {})?;
-        for (i, (w, c)) in again.iter().zip(more).enumerate() {
-            if w.excluded.is_some() {
-                continue;
-            }
-            let r = solve(w, &c);
+        let more = correlate_windows(&mut norm, &active, &again, &at, lag, &|d, t| progress(Stage::Regrow, d, t))?;
+        for (&i, c) in again.iter().zip(more) {
+            let r = solve(&active[i], &c);
             if r.0.as_ref().is_some_and(|d| d.status.usable()) {
                 (solved[i], corrs[i], regrown[i]) = (r, c, true);
             }
