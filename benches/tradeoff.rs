@@ -1,9 +1,10 @@
 //! `cargo bench --bench tradeoff`: speed against accuracy for each stage's cost knob, on
 //! synthetic scenes with known truth, time and error measured in the same run. Writes
-//! `docs/tradeoff.csv` and one SVG chart per knob (`docs/tradeoff_<knob>.svg`).
+//! `docs/tradeoff.csv` and one SVG chart per knob (`docs/tradeoff_<knob>.svg`); names of
+//! charts after `--` run those alone and replace their rows of the CSV.
 //!
 //! Knobs: projection supersampling; correlation frame pairs and window size;
-//! deconvolution solver × α, support, and the one-point model against the full PDF; matching paths, best-k and the estimator (statistic, window means, their move to the cells' centres; on the ch. 3 flow and a rigid rotation); fabric patch size; and the matched error against a point source's distance (`docs/tradeoff_source.png`). Times are medians of repeats on this machine (2 cores); compare ratios within
+//! deconvolution solver × α, α fixed or cross-validated on noisy blocks, support, and the one-point model against the full PDF; matching paths, best-k and the estimator (statistic, window means, their move to the cells' centres; on the ch. 3 flow and a rigid rotation); fabric patch size; and the matched error against a point source's distance (`docs/tradeoff_source.png`). Times are medians of repeats on this machine (2 cores); compare ratios within
 //! one run.
 
 mod common;
@@ -13,7 +14,7 @@ mod scenes;
 use common::{qp_case, rigid_case};
 use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 use std::time::Instant;
-use xrheo_core::deconvolve::{DeconvolveSettings, Model, Solver, Support, deconvolve};
+use xrheo_core::deconvolve::{Block, DeconvolveSettings, Model, Solver, Support, cross_validated, deconvolve};
 use xrheo_core::geom::{Grid, View};
 use xrheo_core::io::picture::{Series, TradePoint, lines_png, tradeoff_svg};
 use xrheo_core::matching::MatchSettings;
@@ -95,6 +96,39 @@ fn deconvolution(rows: &mut Vec<String>) -> Vec<TradePoint> {
                 label: format!("{} α={alpha}", if solver == Solver::Fast { "fast" } else { "QP" }),
             });
         }
+    }
+    out
+}
+
+/// The same case with eight blocks of C, each with its own white noise (0.3, 1 and 3 % of
+/// A(0)), C their mean: the PDF at fixed α (the default solver) and at the α that two-fold
+/// cross-validation over the blocks picks ([`cross_validated`], then solved again), its
+/// time all of its solves'. L1 error of f.
+fn alpha(rows: &mut Vec<String>) -> Vec<TradePoint> {
+    let (a, c0, f) = qp_case();
+    let base = DeconvolveSettings { support: Support::Fixed(20), kernel: Some(8), ..Default::default() };
+    let mut out = Vec::new();
+    for noise in [0.003, 0.01, 0.03] {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let blocks: Vec<ndarray::Array2<f64>> =
+            (0..8).map(|_| c0.mapv(|v| v + noise * (rng.random::<f64>() - 0.5) * 12f64.sqrt())).collect();
+        let c = blocks.iter().fold(ndarray::Array2::zeros(c0.dim()), |s, b| s + b) / 8.0;
+        let l1 = |g: &ndarray::Array2<f64>| (g - &f).iter().map(|x| x.abs()).sum::<f64>();
+        let pct = noise * 100.0;
+        for alpha in [1e-3, 1e-2, 1e-1, 1.0] {
+            let set = DeconvolveSettings { alpha, ..base };
+            let (t, d) = median_time(3, || deconvolve(a.view(), c.view(), &set).unwrap());
+            rows.push(format!("deconvolution,alpha fixed noise {pct}%,{alpha},{t:.6},{:.4}", l1(&d.f)));
+            out.push(TradePoint { seconds: t, error: l1(&d.f), label: format!("α={alpha} {pct}%") });
+        }
+        let views: Vec<Block> = blocks.iter().map(|b| (a.view(), b.view(), 1)).collect();
+        let (t, (chosen, d)) = median_time(3, || {
+            let full = deconvolve(a.view(), c.view(), &base).unwrap();
+            let chosen = cross_validated(&views, &full, &base).unwrap().map_or(base.alpha, |ch| ch.alpha);
+            (chosen, deconvolve(a.view(), c.view(), &DeconvolveSettings { alpha: chosen, ..base }).unwrap())
+        });
+        rows.push(format!("deconvolution,alpha cross-validated noise {pct}%,{chosen},{t:.6},{:.4}", l1(&d.f)));
+        out.push(TradePoint { seconds: t, error: l1(&d.f), label: format!("CV (α={chosen}) {pct}%") });
     }
     out
 }
@@ -359,64 +393,97 @@ fn main() {
     if std::env::args().any(|a| a == "--test") {
         return;
     }
-    let mut rows = vec!["stage,knob,value,seconds,error".to_string()];
+    // Names after the flags run those charts only, and their CSV rows replace the file's
+    // rows of the same stage and knob (`cargo bench --bench tradeoff -- alpha model`).
+    let only: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
     let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs");
     std::fs::create_dir_all(&docs).unwrap();
-    let charts = [
-        ("projection", "Projection: supersampling k×k", "relative sphere-volume error", projection(&mut rows)),
-        ("deconvolution", "Deconvolution: solver and α (41² support)", "L1 error of f", deconvolution(&mut rows)),
-        ("matching", "Matching: random paths (ch. 3 flow at 45°, 15³)", "RMS(w) / U_max", matching(&mut rows)),
+    type Knob = fn(&mut Vec<String>) -> Vec<TradePoint>;
+    let charts: [(&str, &str, &str, Knob); 12] = [
+        ("projection", "Projection: supersampling k×k", "relative sphere-volume error", projection),
+        ("deconvolution", "Deconvolution: solver and α (41² support)", "L1 error of f", deconvolution),
+        (
+            "alpha",
+            "Deconvolution: α fixed or cross-validated per window (41² support, 8 blocks of noisy C)",
+            "L1 error of f",
+            alpha,
+        ),
+        ("matching", "Matching: random paths (ch. 3 flow at 45°, 15³)", "RMS(w) / U_max", matching),
         (
             "correlation",
             "Correlation: frame pairs averaged (layered shear, 9 windows)",
             "RMS mean-displacement error (px)",
-            correlation(&mut rows, "pairs"),
+            |rows| correlation(rows, "pairs"),
         ),
         (
             "window",
             "Correlation: window size in px (layered shear, 20 pairs)",
             "RMS mean-displacement error (px)",
-            correlation(&mut rows, "px"),
+            |rows| correlation(rows, "px"),
         ),
-        ("support", "Deconvolution: PDF support half-width (fast, α = 0.01)", "L1 error of f", support(&mut rows)),
+        ("support", "Deconvolution: PDF support half-width (fast, α = 0.01)", "L1 error of f", support),
         (
             "model",
             "Deconvolution: one-point model against the full PDF (rigid window, noise on C)",
             "RMS mean-displacement error (px)",
-            model(&mut rows),
+            model,
         ),
-        ("best", "Matching: best paths averaged (3000 paths, ch. 3 at 45°)", "RMS(w) / U_max", best_k(&mut rows)),
+        ("best", "Matching: best paths averaged (3000 paths, ch. 3 at 45°)", "RMS(w) / U_max", best_k),
         (
             "estimator",
             "Matching: a cell's statistic over the best paths, window means kept or not, at their cells (3000 paths, ch. 3 at 45°)",
             "RMS(w) / U_max",
-            estimator(&mut rows),
+            estimator,
         ),
         (
             "estimator_rotation",
             "Matching: the estimator on a rigid rotation (three views, exact PDFs, 15³)",
             "RMS(u, v) / v_max",
-            estimator_rotation(&mut rows),
+            estimator_rotation,
         ),
-        (
-            "fabric",
-            "Fabric: patch size (rice, director turning 2°/mm, 16 frames)",
-            "RMS angle error (°)",
-            fabric(&mut rows),
-        ),
+        ("fabric", "Fabric: patch size (rice, director turning 2°/mm, 16 frames)", "RMS angle error (°)", fabric),
     ];
-    lines_png(
-        &docs.join("tradeoff_source.png"),
-        "Matched error against the point source's R/s (exact PDFs, 11³)",
-        &[("R/s (70 mm sample: 5, 2, 1, 0.5 m from the source)", "|RMS(u, v, w)| / v_max", &point_source(&mut rows))],
-    )
-    .unwrap();
-    for (name, title, ylabel, pts) in &charts {
-        tradeoff_svg(&docs.join(format!("tradeoff_{name}.svg")), title, ylabel, pts).unwrap();
-        for p in pts {
+    if let Some(bad) = only.iter().find(|n| *n != "source" && !charts.iter().any(|c| c.0 == n.as_str())) {
+        eprintln!("no chart `{bad}`: expected source or one of {:?}", charts.map(|c| c.0));
+        std::process::exit(2);
+    }
+    let wanted = |name: &str| only.is_empty() || only.iter().any(|n| n == name);
+    let mut rows = Vec::new();
+    if wanted("source") {
+        lines_png(
+            &docs.join("tradeoff_source.png"),
+            "Matched error against the point source's R/s (exact PDFs, 11³)",
+            &[(
+                "R/s (70 mm sample: 5, 2, 1, 0.5 m from the source)",
+                "|RMS(u, v, w)| / v_max",
+                &point_source(&mut rows),
+            )],
+        )
+        .unwrap();
+    }
+    for (name, title, ylabel, knob) in charts.iter().filter(|c| wanted(c.0)) {
+        let pts = knob(&mut rows);
+        tradeoff_svg(&docs.join(format!("tradeoff_{name}.svg")), title, ylabel, &pts).unwrap();
+        for p in &pts {
             println!("{name:>13} {:>14}: {:>10.4} s  error {:.4e}", p.label, p.seconds, p.error);
         }
     }
-    std::fs::write(docs.join("tradeoff.csv"), rows.join("\n") + "\n").unwrap();
-    println!("wrote docs/tradeoff.csv and docs/tradeoff_*.svg");
+    let csv = docs.join("tradeoff.csv");
+    let header = "stage,knob,value,seconds,error".to_string();
+    let key = |r: &str| r.splitn(3, ',').take(2).collect::<Vec<_>>().join(",");
+    let kept: Vec<String> = if only.is_empty() {
+        Vec::new()
+    } else {
+        let new: Vec<String> = rows.iter().map(|r| key(r)).collect();
+        std::fs::read_to_string(&csv)
+            .unwrap_or_default()
+            .lines()
+            .skip(1)
+            .filter(|r| !new.contains(&key(r)))
+            .map(str::to_string)
+            .collect()
+    };
+    let all: Vec<String> = std::iter::once(header).chain(kept).chain(rows).collect();
+    std::fs::write(&csv, all.join("\n") + "\n").unwrap();
+    println!("wrote docs/tradeoff.csv and the charts' docs/tradeoff_*.svg");
 }

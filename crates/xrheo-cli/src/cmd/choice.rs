@@ -78,6 +78,25 @@ impl From<ModelArg> for xrheo_core::deconvolve::Model {
     }
 }
 
+/// `--alpha-rule`: how α is set per window.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum AlphaRuleArg {
+    /// `--alpha` (or the file's) for every window.
+    Fixed,
+    /// Per window by two-fold cross-validation over the blocks of its pairs.
+    CrossValidated,
+}
+
+impl From<AlphaRuleArg> for xrheo_core::deconvolve::AlphaRule {
+    fn from(m: AlphaRuleArg) -> Self {
+        use xrheo_core::deconvolve::AlphaRule;
+        match m {
+            AlphaRuleArg::Fixed => AlphaRule::Fixed,
+            AlphaRuleArg::CrossValidated => AlphaRule::CrossValidated,
+        }
+    }
+}
+
 /// `--pixel-noise`: what to do with the pixel-noise spike at zero shift of A.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PixelNoiseArg {

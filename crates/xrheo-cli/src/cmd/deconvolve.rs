@@ -1,6 +1,6 @@
 //! `xrheo deconvolve`: stacks → displacement PDFs per window (`pdfs.h5` + `<view>.vti`).
 
-use super::choice::{ModelArg, NormalisationArg, PixelNoiseArg, SolverArg, Switch};
+use super::choice::{AlphaRuleArg, ModelArg, NormalisationArg, PixelNoiseArg, SolverArg, Switch};
 use crate::progress::Progress;
 use std::path::{Path, PathBuf};
 use xrheo_core::correlate::CorrelationSettings;
@@ -34,6 +34,11 @@ pub struct Args {
     /// Regularisation α of eq. 3.12.
     #[arg(long)]
     pub alpha: Option<f64>,
+    /// How α is set per window: fixed (default: `--alpha` for all) or cross-validated (each
+    /// window's own, from 10⁻³ to 10, by two-fold cross-validation over blocks of its pairs;
+    /// about eleven solves a window).
+    #[arg(long, value_enum)]
+    pub alpha_rule: Option<AlphaRuleArg>,
     /// Solver: auto (default: Clarabel where its working set certifies, the fast solver
     /// where it does not), clarabel or fast.
     #[arg(long, value_enum)]
@@ -125,6 +130,9 @@ pub fn settings(
     if let Some(al) = a.alpha {
         d.alpha = al;
     }
+    if let Some(r) = a.alpha_rule {
+        d.alpha_rule = r.into();
+    }
     if let Some(s) = a.solver {
         d.solver = s.into();
     }
@@ -198,6 +206,20 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// How many of a view's solved windows were fitted with each α, smallest first, as
+/// `[[α, windows], …]`.
+fn alpha_counts(vd: &ViewDeconvolution) -> Vec<(f64, usize)> {
+    let mut counts: Vec<(f64, usize)> = Vec::new();
+    for d in vd.results.iter().flatten() {
+        match counts.iter_mut().find(|c| c.0 == d.alpha) {
+            Some(c) => c.1 += 1,
+            None => counts.push((d.alpha, 1)),
+        }
+    }
+    counts.sort_by(|x, y| x.0.total_cmp(&y.0));
+    counts
 }
 
 /// Deconvolves every view of the job, writes the PDFs file and the `<view>.vti` images,
@@ -275,6 +297,10 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
                 vd.shift.0
             ));
         }
+        if dec.alpha_rule == xrheo_core::deconvolve::AlphaRule::CrossValidated {
+            let counts: Vec<String> = alpha_counts(&vd).iter().map(|(a, n)| format!("{a} in {n}")).collect();
+            p.say(&format!("view {name}: α cross-validated per window: {}", counts.join(", ")));
+        }
         p.say(&format!(
             "view {name}: {usable}/{} windows usable{noise}{sampling} ({:.1} s mean, {:.1} s correlate, {:.1} s deconvolve)",
             vd.pdfs.windows.len(),
@@ -296,6 +322,8 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "seconds": { "mean": vd.seconds[0], "correlate": vd.seconds[1], "deconvolve": vd.seconds[2] },
             "rigid_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Rigid).count(),
             "band_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Band).count(),
+            "alpha_rule": dec.alpha_rule,
+            "alpha_windows": alpha_counts(&vd),
             "normalisation": vd.normalisation,
             "max_shift": vd.shift.0,
             "shift_reach": vd.shift.1,

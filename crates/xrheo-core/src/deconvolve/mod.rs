@@ -30,6 +30,7 @@
 //!   with a circulant preconditioner) every 50 iterations does what FISTA would take
 //!   thousands of iterations for.
 
+mod alpha;
 mod certificate;
 mod fista;
 mod interior;
@@ -41,6 +42,7 @@ mod select;
 mod simplex;
 mod uncertainty;
 
+pub use alpha::{ALPHAS, AlphaChoice, AlphaRule, cross_validated};
 pub use moderate::Prior;
 pub use problem::auto_support;
 pub use select::{ModelTest, band, simplest};
@@ -159,6 +161,8 @@ pub struct DeconvolveSettings {
     pub tol: f64,
     /// Which model a window gets ([`Model`]).
     pub model: Model,
+    /// How α is set per window ([`AlphaRule`]; `alpha` where it is fixed or undetermined).
+    pub alpha_rule: AlphaRule,
 }
 
 impl Default for DeconvolveSettings {
@@ -172,6 +176,7 @@ impl Default for DeconvolveSettings {
             max_iter: 20_000,
             tol: 1e-4,
             model: Model::Auto,
+            alpha_rule: AlphaRule::Fixed,
         }
     }
 }
@@ -253,6 +258,14 @@ pub struct Deconvolution {
     /// two neighbouring rows) and the first of its two lines (a support index).
     #[serde(default)]
     pub band: Option<[usize; 2]>,
+    /// The α of eq. 3.12 `f` was fitted with ([`DeconvolveSettings::alpha_rule`]).
+    #[serde(default = "default_alpha")]
+    pub alpha: f64,
+}
+
+/// α of files and records that predate [`Deconvolution::alpha`]: the default's.
+fn default_alpha() -> f64 {
+    DeconvolveSettings::default().alpha
 }
 
 impl Deconvolution {
@@ -273,6 +286,7 @@ impl Deconvolution {
             model,
             rigid: None,
             band: None,
+            alpha: p.alpha,
         }
     }
 }

@@ -47,7 +47,7 @@ pub struct ModelTest {
 }
 
 /// `‖C − A*f‖²` over `p`'s fitted shifts.
-fn squared_residual(p: &Problem, op: &mut Conv, f: &Array2<f64>) -> f64 {
+pub(super) fn squared_residual(p: &Problem, op: &mut Conv, f: &Array2<f64>) -> f64 {
     let mut r = Array2::zeros(p.c.dim());
     op.apply(f, &mut r);
     r -= &p.c;

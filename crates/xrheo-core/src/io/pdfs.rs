@@ -23,6 +23,7 @@
 //!     correlated and solved again there
 //!     ([`crate::pipeline::velocimetry::ViewDeconvolution::regrown`]), and
 //!     `models`: per window the PDF model kept (`"rigid"`, `"band"` or `"full"`, null if unsolved),
+//!     `alphas`: per window the α its PDF was fitted with (null if unsolved),
 //!     `blocking`: [`crate::pipeline::velocimetry::ViewDeconvolution::blocking`];
 //!   - `support`: `[windows, 2]` each PDF's support half-widths (rows, columns), −1 where
 //!     not solved; `error_residual`: `[windows, 2]` and `error_blocks`: `[windows, levels,
@@ -168,7 +169,7 @@ pub fn write_pdfs(path: &Path, exp: &Experiment, settings: &RunSettings, views: 
                 shard: t.shard,
             };
             put_str(&gv, "meta", &to_json(&meta, path)?, path)?;
-            let how = serde_json::json!({ "normalisation": t.normalisation, "max_shift": t.shift.0, "shift_reach": t.shift.1, "models": t.models, "blocking": t.blocking, "regrown": t.regrown });
+            let how = serde_json::json!({ "normalisation": t.normalisation, "max_shift": t.shift.0, "shift_reach": t.shift.1, "models": t.models, "alphas": t.alphas, "blocking": t.blocking, "regrown": t.regrown });
             put_str(&gv, "choices", &how.to_string(), path)?;
         }
         Ok(())
@@ -367,6 +368,13 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
             Error::file(path, format!("views/{name}: choices: `models` is not a list of {nw} models (one a window)"))
         })?,
     };
+    // Older files have no `alphas`: none recorded.
+    let alphas: Vec<Option<f64>> = match &choices["alphas"] {
+        serde_json::Value::Null => vec![None; nw],
+        a => serde_json::from_value(a.clone()).ok().filter(|a: &Vec<_>| a.len() == nw).ok_or_else(|| {
+            Error::file(path, format!("views/{name}: choices: `alphas` is not a list of {nw} values (one a window)"))
+        })?,
+    };
     let blocking = serde_json::from_value(choices["blocking"].clone()).unwrap_or(None);
     let regrown = serde_json::from_value(choices["regrown"].clone()).unwrap_or(None);
     let shift =
@@ -381,6 +389,7 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
         edge_peak: column("edge_peak", 0.0)?,
         support,
         models,
+        alphas,
         errors,
         normalisation: choices["normalisation"].clone(),
         shift,

@@ -30,6 +30,9 @@ pub struct ViewTable {
     pub support: Vec<Option<[usize; 2]>>,
     /// Per window the PDF model kept, `None` where not solved.
     pub models: Vec<Option<Model>>,
+    /// Per window the α its PDF was fitted with ([`crate::deconvolve::Deconvolution::alpha`]),
+    /// `None` where not solved or not recorded.
+    pub alphas: Vec<Option<f64>>,
     /// Per window the two estimates behind the sampling error ([`MeanError`]).
     pub errors: Vec<Option<MeanError>>,
     /// The normalisation the view's frames were given (as JSON, as it is stored).
@@ -60,6 +63,7 @@ impl From<&ViewDeconvolution> for ViewTable {
             edge_peak: solved(&|d| d.edge_peak),
             support: vd.results.iter().map(|r| r.as_ref().map(|d| d.support)).collect(),
             models: vd.results.iter().map(|r| r.as_ref().map(|d| d.model)).collect(),
+            alphas: vd.results.iter().map(|r| r.as_ref().map(|d| d.alpha)).collect(),
             errors: vd.mean_errors.clone(),
             normalisation: serde_json::to_value(vd.normalisation).unwrap_or_default(),
             shift: vd.shift,
@@ -160,6 +164,7 @@ impl ViewTable {
             edge_peak: (0..n).map(|i| pick(i).edge_peak[i]).collect(),
             support,
             models: (0..n).map(|i| pick(i).models[i]).collect(),
+            alphas: (0..n).map(|i| pick(i).alphas[i]).collect(),
             errors,
             normalisation: first.normalisation.clone(),
             shift: first.shift,
