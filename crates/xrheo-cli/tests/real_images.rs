@@ -111,11 +111,12 @@ fn a_public_piv_pair_with_the_defaults_agrees_with_openpiv() {
             100.0 * view["pixel_noise_bound_median"].as_f64().unwrap_or(f64::NAN),
             view["seconds"]["deconvolve"].as_f64().unwrap()
         );
-        // The particle images are sharper than the Gaussian through A's neighbours: the
-        // spike removed is more than the two frames leave incoherent.
+        // The particle images are sharper than the Gaussian through A's neighbours (it reads
+        // 28.8 % of A(0) here): the spike removed is held to what the two frames leave
+        // incoherent, in most windows at it.
         let (spike, bound) =
             (view["pixel_noise_median"].as_f64().unwrap(), view["pixel_noise_bound_median"].as_f64().unwrap());
-        assert!(bound < spike - 0.03, "pixel-noise spike {spike}, the frames' bound {bound}");
+        assert!(spike > 0.1 && (spike - bound).abs() < 0.005, "pixel-noise spike {spike}, the frames' bound {bound}");
         defaults.get_or_insert(s);
     }
     let s = defaults.unwrap();

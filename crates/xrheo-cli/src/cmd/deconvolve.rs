@@ -269,7 +269,9 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
         let noise =
             vd.median_pixel_noise().map_or(String::new(), |n| format!(", pixel noise {:.1} % of A(0)", 100.0 * n));
         let noise = match vd.median_pixel_noise_bound() {
-            Some(b) if !noise.is_empty() => format!("{noise} (the frames leave room for {:.1} %)", 100.0 * b),
+            Some(b) if !noise.is_empty() => {
+                format!("{noise} (held to what the frames leave room for, {:.1} %)", 100.0 * b)
+            }
             _ => noise,
         };
         let sampling = vd

@@ -241,17 +241,16 @@ pub(super) fn sums(
 }
 
 /// Normalised A and C of `sums` (`A[S, S] = 1`, C scaled alike), each shift first made an
-/// average over the pixels that have data there (`overlap`, [`overlap_factor`]), with the pixel-noise spike
-/// ([`pixel_noise_spike`]) removed when `spike` (the filtered unit spike of
-/// [`spike_image`]) is given; also C's peak over A(0) as measured (the quality), the share
-/// of A(0) removed as the spike, and when `with_bound` the share the frames leave
-/// incoherent ([`incoherent_bound`]) where a spike was found.
+/// average over the pixels that have data there (`overlap`, [`overlap_factor`]), with the
+/// pixel-noise spike ([`pixel_noise_spike`], at most [`incoherent_bound`]) removed when
+/// `spike` (the filtered unit spike of [`spike_image`]) is given; also C's peak over A(0)
+/// as measured (the quality), the share of A(0) removed as the spike, and the share the
+/// frames leave incoherent where a spike was found.
 pub(super) fn normalise(
     plan: &CorrelationPlan,
     mut sums: Sums,
     spike: Option<&Array2<f64>>,
     overlap: Option<&Array2<f64>>,
-    with_bound: bool,
 ) -> (Array2<f64>, Array2<f64>, f64, f64, Option<f64>) {
     if let Some(k) = overlap {
         sums.auto *= k;
@@ -267,12 +266,14 @@ pub(super) fn normalise(
     let a0 = auto[c0].max(1e-300);
     let quality = cross.iter().cloned().fold(f64::NEG_INFINITY, f64::max) / a0;
     let mut pixel_noise = 0.0;
-    // How much of the spike the frames leave room for, as a share of A(0).
+    // The frames' bound on the noise where a spike was found, in A's units: the Gaussian's
+    // spike is held to it, since what stands above both is texture sharper than the
+    // Gaussian, not noise (`pixel_noise_spike`, `incoherent_bound`).
     let bound = spike
-        .filter(|_| with_bound)
         .zip(noise)
         .filter(|(_, (height, raw0))| *height > 0.0 && *raw0 > 0.0)
-        .and_then(|(h, (_, raw0))| incoherent_bound(auto.view(), cross.view(), h.view()).map(|b| b / raw0));
+        .and_then(|(h, _)| incoherent_bound(auto.view(), cross.view(), h.view()));
+    let noise = noise.map(|(height, raw0)| (bound.map_or(height, |b| height.min(b)), raw0));
     if let (Some(h), Some((height, raw0))) = (spike, noise)
         && height > 0.0
         && auto[c0] - height * h[c0] > 0.0
@@ -284,6 +285,7 @@ pub(super) fn normalise(
     let k = 1.0 / auto[c0].max(1e-300);
     auto *= k;
     cross *= k;
+    let bound = noise.zip(bound).map(|((_, raw0), b)| b / raw0);
     (auto, cross, quality, pixel_noise, bound)
 }
 
@@ -334,14 +336,13 @@ pub(super) fn finish(
             .filter(|b| b.pairs > 0)
             .map(|b| {
                 let pairs = b.pairs;
-                let (auto, cross, ..) = normalise(plan, b, spike, acc.overlap.as_ref(), false);
+                let (auto, cross, ..) = normalise(plan, b, spike, acc.overlap.as_ref());
                 BlockCorrelation { auto, cross, pairs }
             })
             .collect();
         (all, blocks)
     };
-    let (auto, cross, quality, pixel_noise, pixel_noise_bound) =
-        normalise(plan, all, spike, acc.overlap.as_ref(), true);
+    let (auto, cross, quality, pixel_noise, pixel_noise_bound) = normalise(plan, all, spike, acc.overlap.as_ref());
     let static_fraction = (acc.pairs > 1 && total > 0.0).then(|| still / total);
     WindowCorrelation {
         auto,

@@ -152,12 +152,14 @@ pub struct WindowCorrelation {
     /// taken relative to A(0) *before* the pixel-noise spike is removed, so noise lowers it.
     pub quality: f64,
     /// Share of the unfiltered `A(0)` removed as the pixel-noise spike
-    /// ([`pixel_noise_spike`]; 0 when off or when none was found).
+    /// ([`pixel_noise_spike`], at most [`WindowCorrelation::pixel_noise_bound`]; 0 when off
+    /// or when none was found).
     #[serde(default)]
     pub pixel_noise: f64,
     /// Share of the unfiltered `A(0)` that the two frames leave incoherent at the highest
     /// frequencies ([`incoherent_bound`]): an upper bound on the pixel noise's share, about
-    /// equal to it where the window moves rigidly; `None` where no spike was removed.
+    /// equal to it where the window moves rigidly, and the most that is removed; `None`
+    /// where no spike was found.
     #[serde(default)]
     pub pixel_noise_bound: Option<f64>,
     /// Share of the window's texture that does not move over the stack, as the correlation

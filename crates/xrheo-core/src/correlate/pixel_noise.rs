@@ -1,6 +1,6 @@
 //! The high-pass filter and the pixel-noise spike of A at zero shift: its height from A's
-//! peak ([`pixel_noise_spike`]), and an upper bound on the noise from what A and C leave
-//! incoherent between the frames ([`incoherent_bound`]).
+//! peak ([`pixel_noise_spike`]), held to an upper bound on the noise from what A and C
+//! leave incoherent between the frames ([`incoherent_bound`]).
 
 use super::plan::{CorrelationPlan, Scratch};
 use crate::dft::Fft2;
@@ -44,9 +44,9 @@ pub(super) fn spike_image(plan: &CorrelationPlan, gains: Option<&[f32]>, sc: &mu
 /// correlated texture. It needs `0 < a₂ < a₁`; otherwise (no smooth peak: noise or texture
 /// finer than a pixel, or S < 2) nothing is removed. Noise correlated over neighbouring
 /// pixels raises `a₁` too, and the spike is then under-estimated rather than over. Texture
-/// that is sharp at the pixel scale also stands above that Gaussian and is removed with
-/// the noise (the unblurred edges of the demo's small rendered spheres read 1.7–3.3 % of
-/// `A(0)` with no noise at all); [`incoherent_bound`] bounds the noise from the frames.
+/// that is sharp at the pixel scale also stands above that Gaussian (the unblurred edges
+/// of the demo's small rendered spheres read 1.7–3.3 % of `A(0)` with no noise at all), so
+/// the correlation removes at most [`incoherent_bound`], what the frames leave room for.
 pub fn pixel_noise_spike(raw: ArrayView2<f64>) -> f64 {
     let (h, w) = raw.dim();
     if h < 5 || w < 5 {
@@ -87,13 +87,16 @@ const HIGH: f64 = 0.45;
 /// frequencies, little where A has decayed by the edge (rigid test windows: within 0.02 of
 /// the noise's share).
 ///
-/// Reported beside the spike removed, not used to lower it: capped by it, the spike of the
-/// public pair fell from 28.8 to 22.4 % of A(0) (the two frames' own spectra, with no
-/// shifts' truncation, bound it at 23.4 %), but the streamed scenes' coverage of their
-/// errors by their error bars fell from 90.0 to 88.9 % (rotation; RMS mean errors 0.110 →
-/// 0.109 px) and the public pair's full PDF read 4.39 px where it read 4.48 px (peer:
-/// 5.29 px), so the removal stays the Gaussian's and the bound tells how much of it may be
-/// texture.
+/// The spike removed is held to this bound (`correlate::accumulate::normalise`), so that
+/// texture standing above the Gaussian is not taken for noise: on the public PIV pair
+/// the spike removed fell from 28.8 to 22.3 % of A(0), the median difference from OpenPIV's
+/// peak along the rows went 0.101 → 0.108 px (along the columns 0.073 → 0.074) and the
+/// field's mean 5.320 → 5.315 px (OpenPIV 5.286); on OpenPIV's `test2` and `test4` the 90th
+/// percentiles fell 0.624 → 0.540 and 0.614 → 0.580 px along the rows; the streamed scenes'
+/// errors within twice their bars 92.2 → 92.8 % (shear) and 92.8 → 92.2 % (rotation), RMS
+/// mean errors 0.092 → 0.091 and 0.113 → 0.112 px. (Held to it before the shift range
+/// was chosen from the data and the error bars moderated, it had cost the rotation's
+/// coverage 90.0 → 88.9 %.)
 pub fn incoherent_bound(auto: ArrayView2<f64>, cross: ArrayView2<f64>, unit: ArrayView2<f64>) -> Option<f64> {
     let n = auto.dim();
     if n.0 < 5 || n.1 < 5 || cross.dim() != n || unit.dim() != n {

@@ -297,11 +297,12 @@ fn particle_frames(d: [f64; 2], noise: f64, frames: usize, seed: u64) -> (Vec<Ar
 }
 
 #[test]
-fn the_frames_incoherence_bounds_the_noise_where_sharp_texture_stands_above_the_gaussian() {
+fn sharp_texture_is_not_taken_for_noise_the_frames_leave_no_room_for() {
     // Particle images of mixed widths stand above the Gaussian through A's neighbours;
-    // what the two frames leave incoherent bounds the noise. Rigid motion, integer and
-    // sub-pixel, one pair and four: with no noise the bound is ~0 where the Gaussian (the
-    // spike removed) reads over 4 % of A(0); with noise the bound is the noise's share.
+    // what the two frames leave incoherent bounds the noise, and the spike removed is held
+    // to it. Rigid motion, integer and sub-pixel, one pair and four: with no noise the
+    // bound is ~0 where the Gaussian reads over 4 % of A(0); with noise the bound is the
+    // noise's share; the spike removed is the noise's share either way.
     use crate::stack::{MemoryStack, Normalisation};
     let windows = vec![win((24, 72), (24, 72))];
     for (d, noise, pairs) in
@@ -332,7 +333,8 @@ fn the_frames_incoherence_bounds_the_noise_where_sharp_texture_stands_above_the_
             w.pixel_noise
         );
         assert!(gaussian > truth + 0.04, "the texture is not sharp enough to test: {gaussian} against {truth}");
-        assert!(w.pixel_noise > bound + 0.02, "the spike removed {} against the bound {bound}", w.pixel_noise);
+        assert!(w.pixel_noise <= bound + 1e-12, "the spike removed {} above the bound {bound}", w.pixel_noise);
         assert!((bound - truth).abs() < 0.02, "d {d:?}, {pairs} pairs: bound {bound} where the noise is {truth}");
+        assert!((w.pixel_noise - truth).abs() < 0.02, "d {d:?}: removed {} where the noise is {truth}", w.pixel_noise);
     }
 }
