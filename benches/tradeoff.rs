@@ -14,7 +14,9 @@ mod scenes;
 use common::{qp_case, rigid_case};
 use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 use std::time::Instant;
-use xrheo_core::deconvolve::{Block, DeconvolveSettings, Model, Solver, Support, cross_validated, deconvolve};
+use xrheo_core::deconvolve::{
+    Block, DeconvolveSettings, Model, Solver, Support, deconvolve, with_cross_validated_alpha,
+};
 use xrheo_core::geom::{Grid, View};
 use xrheo_core::io::picture::{Series, TradePoint, lines_png, tradeoff_svg};
 use xrheo_core::matching::MatchSettings;
@@ -102,7 +104,7 @@ fn deconvolution(rows: &mut Vec<String>) -> Vec<TradePoint> {
 
 /// The same case with eight blocks of C, each with its own white noise (0.3, 1 and 3 % of
 /// A(0)), C their mean: the PDF at fixed α (the default solver) and at the α that two-fold
-/// cross-validation over the blocks picks ([`cross_validated`], then solved again), its
+/// cross-validation over the blocks picks ([`with_cross_validated_alpha`]), its
 /// time all of its solves'. L1 error of f.
 fn alpha(rows: &mut Vec<String>) -> Vec<TradePoint> {
     let (a, c0, f) = qp_case();
@@ -122,11 +124,11 @@ fn alpha(rows: &mut Vec<String>) -> Vec<TradePoint> {
             out.push(TradePoint { seconds: t, error: l1(&d.f), label: format!("α={alpha} {pct}%") });
         }
         let views: Vec<Block> = blocks.iter().map(|b| (a.view(), b.view(), 1)).collect();
-        let (t, (chosen, d)) = median_time(3, || {
+        let (t, d) = median_time(3, || {
             let full = deconvolve(a.view(), c.view(), &base).unwrap();
-            let chosen = cross_validated(&views, &full, &base).unwrap().map_or(base.alpha, |ch| ch.alpha);
-            (chosen, deconvolve(a.view(), c.view(), &DeconvolveSettings { alpha: chosen, ..base }).unwrap())
+            with_cross_validated_alpha(a.view(), c.view(), &views, &full, &base).unwrap()
         });
+        let chosen = d.alpha;
         rows.push(format!("deconvolution,alpha cross-validated noise {pct}%,{chosen},{t:.6},{:.4}", l1(&d.f)));
         out.push(TradePoint { seconds: t, error: l1(&d.f), label: format!("CV (α={chosen}) {pct}%") });
     }

@@ -4,16 +4,13 @@
 
 mod util;
 
-use std::path::Path;
 use xrheo_core::deconvolve::ALPHAS;
 use xrheo_core::io::pdfs::read_tables;
 
 #[test]
 fn a_cross_validated_alpha_is_each_windows_own_and_recorded() {
     let d = tempfile::tempdir().unwrap();
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/example_scene.toml");
-    util::xrheo(d.path(), &["project", "--scene", scene.to_str().unwrap(), "--out", "ex"]).ok();
-    let ex = d.path().join("ex");
+    let ex = util::render(d.path(), "example_scene.toml", "ex");
     let dec = [
         "deconvolve",
         "--experiment",

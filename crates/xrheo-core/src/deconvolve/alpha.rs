@@ -23,7 +23,7 @@ use super::select::squared_residual;
 use super::uncertainty::Block;
 use super::{Deconvolution, DeconvolveSettings, Model, deconvolve_near};
 use crate::error::Result;
-use ndarray::Array2;
+use ndarray::{Array2, ArrayView2};
 
 /// How the regularisation weight α of eq. 3.12 is set per window.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
@@ -79,6 +79,13 @@ pub fn cross_validated(
     }
     let k = blocks.len() / 2;
     let folds = [pooled(&blocks[..k]), pooled(&blocks[k..])];
+    // Each fold's residual on `full`'s support, whatever α fitted the other: built once.
+    let mut scorers = Vec::with_capacity(2);
+    for (a, c) in &folds {
+        let p = problem_on(a.view(), c.view(), set, Some(full.support))?;
+        let op = Conv::new(&p);
+        scorers.push((p, op));
+    }
     let mut scores = Vec::with_capacity(ALPHAS.len());
     for alpha in ALPHAS {
         let at = DeconvolveSettings { alpha, model: Model::Full, ..*set };
@@ -89,8 +96,8 @@ pub fn cross_validated(
                 score = f64::NAN;
                 break;
             }
-            let p = problem_on(folds[test].0.view(), folds[test].1.view(), &at, Some(full.support))?;
-            score += squared_residual(&p, &mut Conv::new(&p), &d.f);
+            let (p, op) = &mut scorers[test];
+            score += squared_residual(p, op, &d.f);
         }
         if score.is_finite() {
             scores.push((alpha, score));
@@ -98,6 +105,30 @@ pub fn cross_validated(
     }
     let best = scores.iter().copied().min_by(|x, y| x.1.total_cmp(&y.1));
     Ok(best.map(|(alpha, _)| AlphaChoice { alpha, scores }))
+}
+
+/// `full` (the full PDF of `a`, `c` under `set`) solved again on all the pairs with the α
+/// its `blocks` choose ([`cross_validated`]), its `seconds` those of every solve; `full`
+/// itself where no other α is chosen or the new solve is not usable.
+///
+/// # Errors
+/// As [`super::deconvolve`].
+pub fn with_cross_validated_alpha(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    blocks: &[Block],
+    full: &Deconvolution,
+    set: &DeconvolveSettings,
+) -> Result<Deconvolution> {
+    let t0 = std::time::Instant::now();
+    let Some(alpha) = cross_validated(blocks, full, set)?.map(|ch| ch.alpha).filter(|&al| al != full.alpha) else {
+        return Ok(full.clone());
+    };
+    let d = deconvolve_near(a, c, &DeconvolveSettings { alpha, model: Model::Full, ..*set }, full)?;
+    if !d.status.usable() {
+        return Ok(full.clone());
+    }
+    Ok(Deconvolution { seconds: full.seconds + t0.elapsed().as_secs_f64(), ..d })
 }
 
 #[cfg(test)]

@@ -42,7 +42,7 @@ mod select;
 mod simplex;
 mod uncertainty;
 
-pub use alpha::{ALPHAS, AlphaChoice, AlphaRule, cross_validated};
+pub use alpha::{ALPHAS, AlphaChoice, AlphaRule, cross_validated, with_cross_validated_alpha};
 pub use moderate::Prior;
 pub use problem::auto_support;
 pub use select::{ModelTest, band, simplest};

@@ -4,8 +4,8 @@
 use super::errors::{blocking, sampling_errors, width_errors};
 use crate::correlate::{CorrelationSettings, correlate_stack, correlate_windows, grid_windows, shift_from_data};
 use crate::deconvolve::{
-    AlphaRule, Deconvolution, DeconvolveSettings, MeanError, Model, PILE_UP, Status, band, cross_validated, deconvolve,
-    deconvolve_near, mean_error,
+    AlphaRule, Deconvolution, DeconvolveSettings, MeanError, Model, PILE_UP, Status, band, deconvolve, mean_error,
+    with_cross_validated_alpha,
 };
 use crate::error::Result;
 use crate::geom::{Grid, View};
@@ -25,7 +25,7 @@ pub const STATIC_WARNING: f64 = 0.25;
 /// taken at least as large as the full PDF's, axis by axis: on its own linearisation it
 /// covered 88.9 % of the streamed rotation's errors within twice it (with the full PDF's
 /// as a bound, 92.2 %). Under [`AlphaRule::CrossValidated`] the full PDF is solved again
-/// with the α its blocks choose ([`cross_validated`]), and the rest follows with that α.
+/// with the α its blocks choose ([`with_cross_validated_alpha`]), and the rest follows with that α.
 fn solve_window(
     c: &crate::correlate::WindowCorrelation,
     dec: &DeconvolveSettings,
@@ -36,19 +36,7 @@ fn solve_window(
     let Ok(full) = deconvolve(c.auto.view(), c.cross.view(), first) else { return (None, None) };
     let full = match dec.alpha_rule {
         AlphaRule::CrossValidated if full.model == Model::Full => {
-            let t0 = std::time::Instant::now();
-            match cross_validated(&blocks, &full, first) {
-                Ok(Some(choice)) if choice.alpha != full.alpha => {
-                    let at = DeconvolveSettings { alpha: choice.alpha, ..*first };
-                    match deconvolve_near(c.auto.view(), c.cross.view(), &at, &full) {
-                        Ok(d) if d.status.usable() => {
-                            Deconvolution { seconds: full.seconds + t0.elapsed().as_secs_f64(), ..d }
-                        }
-                        _ => full,
-                    }
-                }
-                _ => full,
-            }
+            with_cross_validated_alpha(c.auto.view(), c.cross.view(), &blocks, &full, first).unwrap_or(full)
         }
         _ => full,
     };
