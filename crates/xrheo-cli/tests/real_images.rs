@@ -149,12 +149,13 @@ fn more_public_piv_pairs_with_the_defaults_agree_with_openpiv() {
         let s = compare(&d.path().join("pdfs.h5"), &peer);
         let blocks = peer["windows"].as_array().unwrap().len();
         eprintln!(
-            "OpenPIV {recording}: {}/{blocks} windows compared, shift range ±{} px, {} solved again at ±{}, {} with the \
-             motion beyond the support; |xrheo − OpenPIV| along the rows median {:.3} / 90 % {:.3} px, along the columns median {:.3} / \
+            "OpenPIV {recording}: {}/{blocks} windows compared, shift range ±{} px, {} on a grown support, {} solved again \
+             at ±{}, {} with the motion beyond the support; |xrheo − OpenPIV| along the rows median {:.3} / 90 % {:.3} px, along the columns median {:.3} / \
              90 % {:.3} px; mean (rows, columns) xrheo ({:.3}, {:.3}) px, OpenPIV ({:.3}, {:.3}) px; reported sampling \
              error RMS {:.3} px; deconvolution {:.2} s",
             s.usable,
             view["max_shift"],
+            view["grown_windows"],
             view["regrown_windows"],
             view["regrown_shift"],
             view["edge_warnings"],
@@ -172,13 +173,15 @@ fn more_public_piv_pairs_with_the_defaults_agree_with_openpiv() {
         assert_eq!(view["normalisation"]["used"], "log", "{recording}: a two-frame stack is not divided by its mean");
         // test2's motion asks for more than half a window's shift range; test4's fastest
         // windows lie above the percentile that sets it, and most of those that pile up
-        // on the support's edge are solved again at a larger one and no longer do.
+        // on the support's edge get a larger support, or are correlated again at a larger
+        // shift range and solved there, and no longer do.
         let (regrown, piled) = (view["regrown_windows"].as_u64().unwrap(), view["edge_warnings"].as_u64().unwrap());
         match recording {
             "test2" => {
                 assert!(view["max_shift"].as_u64().unwrap() > 16, "{recording}: shift range {}", view["max_shift"])
             }
-            _ => assert!(regrown >= 100 && piled < regrown, "{recording}: {regrown} regrown, {piled} still piled up"),
+            // test4: 25 still pile up (52 before the automatic support grew where it did).
+            _ => assert!(regrown >= 100 && piled < 40, "{recording}: {regrown} regrown, {piled} still piled up"),
         }
         assert!(10 * s.usable >= 9 * blocks, "{recording}: {} of {blocks} windows usable", s.usable);
         assert!(

@@ -292,6 +292,12 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
         if let (s, Some(d)) = vd.shift {
             p.say(&format!("view {name}: shift range ±{s} px (auto: the first pair's correlation peaks reach {d} px)"));
         }
+        if vd.grown_windows() > 0 {
+            p.say(&format!(
+                "view {name}: {} windows piled up on the automatic support's edge, solved again on a larger support",
+                vd.grown_windows()
+            ));
+        }
         if let Some((s, _)) = &vd.regrown {
             p.say(&format!(
                 "view {name}: {} windows piled up on the support's edge at ±{} px, correlated and solved again at ±{s} px",
@@ -329,6 +335,7 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "normalisation": vd.normalisation,
             "max_shift": vd.shift.0,
             "shift_reach": vd.shift.1,
+            "grown_windows": vd.grown_windows(),
             "regrown_windows": vd.regrown_windows(),
             "regrown_shift": vd.regrown.as_ref().map(|r| r.0),
             "warnings": crate::advice::json(&vd.warnings),

@@ -33,6 +33,7 @@
 mod alpha;
 mod certificate;
 mod fista;
+mod growth;
 mod interior;
 mod moderate;
 mod operator;
@@ -43,8 +44,9 @@ mod simplex;
 mod uncertainty;
 
 pub use alpha::{ALPHAS, AlphaChoice, AlphaRule, cross_validated, with_cross_validated_alpha};
+pub use growth::GROWTH;
 pub use moderate::Prior;
-pub use problem::auto_support;
+pub use problem::{AUTO_MARGIN, auto_support};
 pub use select::{ModelTest, band, simplest};
 pub use uncertainty::{Block, MeanError, MomentError, mean_error};
 
@@ -81,7 +83,8 @@ pub enum Solver {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Support {
-    /// From where the cross-correlation falls to its noise level, plus a margin.
+    /// Per axis from how far C spreads beyond A, plus [`AUTO_MARGIN`] ([`auto_support`]),
+    /// grown where the PDF piles up on its edge ([`deconvolve`]).
     #[default]
     Auto,
     /// A fixed half-width M (pixels): the support is (2M+1)².
@@ -261,6 +264,10 @@ pub struct Deconvolution {
     /// The α of eq. 3.12 `f` was fitted with ([`DeconvolveSettings::alpha_rule`]).
     #[serde(default = "default_alpha")]
     pub alpha: f64,
+    /// Where [`Support::Auto`]'s support was grown because the PDF piled up on its edge:
+    /// the half-widths it was first fitted on ([`deconvolve`]).
+    #[serde(default)]
+    pub grown_from: Option<[usize; 2]>,
 }
 
 /// α of files and records that predate [`Deconvolution::alpha`]: the default's.
@@ -287,12 +294,15 @@ impl Deconvolution {
             rigid: None,
             band: None,
             alpha: p.alpha,
+            grown_from: None,
         }
     }
 }
 
 /// Deconvolves one window: `a` and `c` are the averaged correlations on `(2S+1)` shifts
-/// per axis (a 1-row array gives the 1-D problem of the thesis' chapter 3).
+/// per axis (a 1-row array gives the 1-D problem of the thesis' chapter 3). Under
+/// [`Support::Auto`] a PDF that piles up on its support's edge is solved again on a larger
+/// one ([`Deconvolution::grown_from`]).
 ///
 /// # Errors
 /// [`Error::Invalid`] for mismatched or non-finite inputs or bad settings (solver
@@ -315,7 +325,11 @@ impl Deconvolution {
 /// approx::assert_abs_diff_eq!(mean(1), -2.0, epsilon = 0.05);
 /// ```
 pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettings) -> Result<Deconvolution> {
-    deconvolve_with(a, c, set, None)
+    let first = deconvolve_with(a, c, set, None, None)?;
+    if set.support != Support::Auto {
+        return Ok(first);
+    }
+    growth::grown(a, c, set, first)
 }
 
 /// [`deconvolve`] near an earlier solution `near` of a similar problem: on its support
@@ -332,18 +346,21 @@ pub fn deconvolve_near(
     set: &DeconvolveSettings,
     near: &Deconvolution,
 ) -> Result<Deconvolution> {
-    deconvolve_with(a, c, set, Some((near.support, &near.f)))
+    deconvolve_with(a, c, set, Some(near.support), Some(&near.f))
 }
 
+/// [`deconvolve`] on the half-widths `support` when given (else `set.support`'s), the fast
+/// solver started from `start` when given.
 fn deconvolve_with(
     a: ArrayView2<f64>,
     c: ArrayView2<f64>,
     set: &DeconvolveSettings,
-    near: Option<([usize; 2], &Array2<f64>)>,
+    support: Option<[usize; 2]>,
+    start: Option<&Array2<f64>>,
 ) -> Result<Deconvolution> {
     set.validate()?;
     let t0 = std::time::Instant::now();
-    let p = problem_on(a, c, set, near.map(|n| n.0))?;
+    let p = problem_on(a, c, set, support)?;
     let n = p.n();
     if p.c.iter().all(|&v| v == 0.0) && p.a.iter().all(|&v| v == 0.0) {
         let f = Array2::from_elem((n[0], n[1]), 1.0 / (n[0] * n[1]) as f64);
@@ -358,7 +375,7 @@ fn deconvolve_with(
     let (f, status, iterations) = match set.solver {
         Solver::Clarabel => solve_clarabel(&p, &mut op, None),
         Solver::Auto => solve_clarabel(&p, &mut op, Some((set.max_iter, set.tol))),
-        Solver::Fast => solve_fast_near(&p, &mut op, set.max_iter, set.tol, true, near.map(|n| n.1)),
+        Solver::Fast => solve_fast_near(&p, &mut op, set.max_iter, set.tol, true, start),
     };
     let fit = p.objective_by(&mut op, &f);
     let full =

@@ -21,6 +21,17 @@ pub(super) struct Problem {
     pub(super) alpha: f64,
 }
 
+/// Pixels [`auto_support`] adds beyond the spread C shows.
+///
+/// Why 1 and not more: every support point beyond the PDF is room for noise, which the
+/// constraint `f ≥ 0` can only turn into spread and, on one side, into a pull of the mean.
+/// On the 44-frame streamed layered shear and rotation (20 pairs, 180 px windows, seeds
+/// 1–5, 45 windows each) a 3 px margin read the widths along the motion 0.104 / 0.111 px
+/// RMS off the grains' (worst 0.214 / 0.387 px) and 1 px 0.082 / 0.093 px (worst 0.162 /
+/// 0.277 px); none at all began to cut the PDFs' tails (widths 0.015–0.022 px short on
+/// average). A PDF that runs beyond the support piles up on its edge and is given more.
+pub const AUTO_MARGIN: usize = 1;
+
 /// Radius of a "half-maximum" blob around `at`: the largest offset, per axis, of the
 /// points above half of `x[at]`.
 pub(super) fn half_width(x: ArrayView2<f64>, at: (usize, usize)) -> [usize; 2] {
@@ -37,8 +48,9 @@ pub(super) fn half_width(x: ArrayView2<f64>, at: (usize, usize)) -> [usize; 2] {
 
 /// Chooses the support radius M per axis: the offset of C's peak plus twice the excess of
 /// C's half-maximum width over A's (C = A * f is wider than A by about the spread of f),
-/// plus a 3 px margin; at least 2 px, at most S/2 (so the valid model keeps a fitted region
-/// at least as wide as the support).
+/// plus [`AUTO_MARGIN`]; at least 2 px, at most S/2 (so the valid model keeps a fitted
+/// region at least as wide as the support). Where the PDF piles up on this support's edge,
+/// [`super::deconvolve`] grows it.
 pub fn auto_support(a: ArrayView2<f64>, c: ArrayView2<f64>) -> [usize; 2] {
     let (h, w) = c.dim();
     let (sr, sc) = (h / 2, w / 2);
@@ -48,7 +60,7 @@ pub fn auto_support(a: ArrayView2<f64>, c: ArrayView2<f64>) -> [usize; 2] {
         .0;
     let (hc, ha) = (half_width(c, peak), half_width(a, (sr, sc)));
     let pick = |off: usize, wc: usize, wa: usize, s: usize| {
-        (off + 2 * wc.saturating_sub(wa) + 3).clamp(2.min(s), (s / 2).max(1))
+        (off + 2 * wc.saturating_sub(wa) + AUTO_MARGIN).clamp(2.min(s), (s / 2).max(1))
     };
     [pick(peak.0.abs_diff(sr), hc[0], ha[0], sr), pick(peak.1.abs_diff(sc), hc[1], ha[1], sc)]
 }

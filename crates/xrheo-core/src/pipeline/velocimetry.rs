@@ -200,6 +200,11 @@ impl ViewDeconvolution {
     pub fn regrown_windows(&self) -> usize {
         self.regrown.as_ref().map_or(0, |r| r.1.iter().filter(|&&g| g).count())
     }
+    /// How many windows' automatic supports were grown on the correlation they had, their
+    /// PDFs piled up on the first one's edge ([`crate::deconvolve::Deconvolution::grown_from`]).
+    pub fn grown_windows(&self) -> usize {
+        self.results.iter().flatten().filter(|d| d.grown_from.is_some()).count()
+    }
     /// Per-window sampling error of the PDF's width ([`width_errors`]).
     pub fn width_error(&self) -> Vec<Option<[f64; 2]>> {
         width_errors(&self.mean_errors, self.blocking.as_ref().map_or(1.0, |b| b.1))

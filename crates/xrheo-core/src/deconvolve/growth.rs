@@ -1,0 +1,111 @@
+//! Growing the automatic support where a PDF piles up on its edge.
+
+use super::{Deconvolution, DeconvolveSettings, PILE_UP, Status, deconvolve_with};
+use crate::error::Result;
+use ndarray::ArrayView2;
+
+/// Pixels by which [`super::deconvolve`] grows an automatic support at a time, on each
+/// axis whose PDF piles up on its edge.
+pub const GROWTH: usize = 2;
+
+/// [`super::Support::Auto`]'s support grown where the PDF `d` piles up on its edge: each axis
+/// whose outer lines hold the pile-up ([`piled_axes`]) widened by [`GROWTH`] and the window
+/// solved again, until nothing piles up or the shifts give no room (half the correlation's
+/// range, where the pipeline may correlate the window again at a larger one). In steps,
+/// not by doubling: a support well beyond the PDF lets the noise back in (doubling read
+/// the 44-frame streamed shear's worst width along the motion 0.414 px off, steps of 2 px
+/// 0.263 px, seeds 1–10).
+///
+/// Why: the automatic support is sized tight, with a 1 px margin beyond the spread that
+/// C shows ([`super::auto_support`]), because every support point beyond the PDF is room for
+/// noise that the constraint `f ≥ 0` can only turn into spread; a PDF that runs beyond it
+/// says so by piling up on its edge, and then gets the room it needs.
+pub(super) fn grown(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    set: &DeconvolveSettings,
+    mut d: Deconvolution,
+) -> Result<Deconvolution> {
+    let from = d.support;
+    loop {
+        let axes = piled_axes(&d, set.edge_mass);
+        if !axes.contains(&true) {
+            break;
+        }
+        let want = std::array::from_fn(|k| d.support[k] + if axes[k] { GROWTH } else { 0 });
+        let next = deconvolve_with(a, c, set, Some(want), None)?;
+        if next.support == d.support {
+            break;
+        }
+        d = next;
+    }
+    Ok(Deconvolution { grown_from: (d.support != from).then_some(from), ..d })
+}
+
+/// Per axis (rows, columns), whether `d` piles its probability up on that axis' outer
+/// lines: more than `edge_mass` on the support's outer ring, and a density on those lines
+/// of at least [`PILE_UP`] of the PDF's peak ([`edge_peak`]).
+fn piled_axes(d: &Deconvolution, edge_mass: f64) -> [bool; 2] {
+    if d.edge_mass <= edge_mass || d.status == Status::NoData {
+        return [false; 2];
+    }
+    let (h, w) = d.f.dim();
+    let peak = d.f.iter().fold(0.0f64, |m, &v| m.max(v));
+    let outer = |k: usize| {
+        d.f.indexed_iter()
+            .filter(
+                |((i, j), _)| {
+                    if k == 0 { h > 1 && (*i == 0 || *i == h - 1) } else { w > 1 && (*j == 0 || *j == w - 1) }
+                },
+            )
+            .fold(0.0f64, |m, (_, &v)| m.max(v))
+    };
+    std::array::from_fn(|k| peak > 0.0 && outer(k) >= PILE_UP * peak)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::synth;
+    use super::super::{Support, deconvolve};
+    use super::*;
+    use ndarray::Array2;
+
+    fn moments(f: &Array2<f64>) -> (f64, f64) {
+        let m = (f.ncols() / 2) as f64;
+        let col: Vec<f64> = f.columns().into_iter().map(|c| c.sum()).collect();
+        let mean: f64 = col.iter().enumerate().map(|(j, p)| (j as f64 - m) * p).sum();
+        (mean, col.iter().enumerate().map(|(j, p)| (j as f64 - m - mean).powi(2) * p).sum::<f64>().sqrt())
+    }
+
+    /// A spread 0…8 px along the columns seen through a wide A (σ = 4 px): C is barely
+    /// wider than A, so the automatic support stops short of the spread, the PDF piles up
+    /// on its edge, and the columns alone are grown until it holds the spread (mean 4 px,
+    /// width √(80/12) = 2.582 px), as the first support does not (grown: 3.997, 2.577 px).
+    #[test]
+    fn a_spread_beyond_the_automatic_support_grows_it_along_its_axis_only() {
+        let mut f_true = Array2::zeros((21, 21));
+        for j in 10..=18 {
+            f_true[[10, j]] = 1.0 / 9.0;
+        }
+        let (a, c) = synth(&f_true, 20, 12, 4.0);
+        let set = DeconvolveSettings::default();
+        assert_eq!(set.support, Support::Auto);
+        let d = deconvolve(a.view(), c.view(), &set).unwrap();
+        let from = d.grown_from.expect("the support grown");
+        assert_eq!(d.support[0], from[0], "rows grown: {:?} from {from:?}", d.support);
+        assert!(d.support[1] >= 8 && d.support[1] > from[1], "columns {:?} from {from:?}", d.support);
+        let (mean, width) = moments(&d.f);
+        let truth = (80.0f64 / 12.0).sqrt();
+        assert!((mean - 4.0).abs() < 0.01 && (width - truth).abs() < 0.01, "grown: mean {mean}, width {width}");
+        let first = deconvolve_with(a.view(), c.view(), &set, Some(from), None).unwrap();
+        let (m0, w0) = moments(&first.f);
+        // On the first support (measured: ±2 × ±7 px) the spread is cut: mean 3.984, width 2.537 px.
+        assert!(m0 < 4.0 - 0.01 && truth - w0 > 0.03, "on the first support: mean {m0}, width {w0}");
+        assert!(piled_axes(&first, set.edge_mass) == [false, true], "{:?}", piled_axes(&first, set.edge_mass));
+        // Inside its support a PDF is left as it is.
+        let mut point = Array2::zeros((21, 21));
+        point[[10, 12]] = 1.0;
+        let (a, c) = synth(&point, 20, 12, 4.0);
+        assert_eq!(deconvolve(a.view(), c.view(), &set).unwrap().grown_from, None);
+    }
+}
