@@ -1,5 +1,6 @@
 //! Growing the automatic support where a PDF piles up on its edge.
 
+use super::problem::support_cap;
 use super::{Deconvolution, DeconvolveSettings, PILE_UP, Status, deconvolve_with};
 use crate::error::Result;
 use ndarray::ArrayView2;
@@ -26,25 +27,27 @@ pub(super) fn grown(
     set: &DeconvolveSettings,
     mut d: Deconvolution,
 ) -> Result<Deconvolution> {
-    let from = d.support;
-    loop {
+    let (from, cap, mut seconds) = (d.support, support_cap(a, set).map(|m| m.max(1)), 0.0);
+    // Each step widens at least one axis, by GROWTH or up to its cap: this many steps
+    // reach both caps.
+    for _ in 0..=cap[0] + cap[1] {
         let axes = piled_axes(&d, set.edge_mass);
-        if !axes.contains(&true) {
+        let want: [usize; 2] = std::array::from_fn(|k| {
+            if axes[k] { (d.support[k] + GROWTH).min(cap[k]).max(d.support[k]) } else { d.support[k] }
+        });
+        if want == d.support {
             break;
         }
-        let want = std::array::from_fn(|k| d.support[k] + if axes[k] { GROWTH } else { 0 });
-        let next = deconvolve_with(a, c, set, Some(want), None)?;
-        if next.support == d.support {
-            break;
-        }
-        d = next;
+        seconds += d.seconds;
+        d = deconvolve_with(a, c, set, Some(want), None)?;
     }
-    Ok(Deconvolution { grown_from: (d.support != from).then_some(from), ..d })
+    // The seconds of every support tried.
+    Ok(Deconvolution { grown_from: (d.support != from).then_some(from), seconds: seconds + d.seconds, ..d })
 }
 
 /// Per axis (rows, columns), whether `d` piles its probability up on that axis' outer
 /// lines: more than `edge_mass` on the support's outer ring, and a density on those lines
-/// of at least [`PILE_UP`] of the PDF's peak ([`edge_peak`]).
+/// of at least [`PILE_UP`] of the PDF's peak ([`super::edge_peak`]).
 fn piled_axes(d: &Deconvolution, edge_mass: f64) -> [bool; 2] {
     if d.edge_mass <= edge_mass || d.status == Status::NoData {
         return [false; 2];

@@ -65,6 +65,14 @@ pub fn auto_support(a: ArrayView2<f64>, c: ArrayView2<f64>) -> [usize; 2] {
     [pick(peak.0.abs_diff(sr), hc[0], ha[0], sr), pick(peak.1.abs_diff(sc), hc[1], ha[1], sc)]
 }
 
+/// The largest support half-widths the shifts of `a` leave room for under `set`: S/2 per
+/// axis for the exact valid model (a fitted region at least as wide as the support), S
+/// with a truncated kernel.
+pub(super) fn support_cap(a: ArrayView2<f64>, set: &DeconvolveSettings) -> [usize; 2] {
+    let s = [a.nrows() / 2, a.ncols() / 2];
+    if set.kernel.is_none() { [s[0] / 2, s[1] / 2] } else { s }
+}
+
 /// Builds the problem from A and C on a common `(2S+1)` grid per axis (S may differ by axis).
 pub(super) fn problem(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettings) -> Result<Problem> {
     problem_on(a, c, set, None)
@@ -92,16 +100,17 @@ pub(super) fn problem_on(
         Support::Auto => auto_support(a, c),
     });
     // 1-D problems (one axis of size 1) keep radius 0 on that axis.
+    let cap = support_cap(a, set);
     let axis = |mm: usize, ss: usize, cap: usize| if ss == 0 { 0 } else { mm.clamp(1, cap.max(1)) };
     match set.kernel {
         None => {
-            let m = [axis(m[0], s[0], s[0] / 2), axis(m[1], s[1], s[1] / 2)];
+            let m = [axis(m[0], s[0], cap[0]), axis(m[1], s[1], cap[1])];
             let r = [s[0] - m[0], s[1] - m[1]];
             let cc = c.slice(s![s[0] - r[0]..=s[0] + r[0], s[1] - r[1]..=s[1] + r[1]]).to_owned();
             Ok(Problem { m, k: s, a: a.to_owned(), c: cc, off: [2 * m[0], 2 * m[1]], alpha: set.alpha })
         }
         Some(k) => {
-            let m = [axis(m[0], s[0], s[0]), axis(m[1], s[1], s[1])];
+            let m = [axis(m[0], s[0], cap[0]), axis(m[1], s[1], cap[1])];
             let k = [k.min(s[0] - m[0]), k.min(s[1] - m[1])];
             let ak = a.slice(s![s[0] - k[0]..=s[0] + k[0], s[1] - k[1]..=s[1] + k[1]]).to_owned();
             let (er, ec) = (m[0] + k[0], m[1] + k[1]);
