@@ -128,7 +128,8 @@ pub fn with_cross_validated_alpha(
     if !d.status.usable() {
         return Ok(full.clone());
     }
-    Ok(Deconvolution { seconds: full.seconds + t0.elapsed().as_secs_f64(), ..d })
+    // On `full`'s support, so grown where `full`'s was.
+    Ok(Deconvolution { seconds: full.seconds + t0.elapsed().as_secs_f64(), grown_from: full.grown_from, ..d })
 }
 
 #[cfg(test)]

@@ -28,7 +28,7 @@ pub(super) struct Problem {
 /// On the 44-frame streamed layered shear and rotation (20 pairs, 180 px windows, seeds
 /// 1–5, 45 windows each) a 3 px margin read the widths along the motion 0.104 / 0.111 px
 /// RMS off the grains' (worst 0.214 / 0.387 px) and 1 px 0.082 / 0.093 px (worst 0.162 /
-/// 0.277 px); none at all began to cut the PDFs' tails (widths 0.015–0.022 px short on
+/// 0.277 px), both before supports were grown; none at all began to cut the PDFs' tails (widths 0.015–0.022 px short on
 /// average). A PDF that runs beyond the support piles up on its edge and is given more.
 pub const AUTO_MARGIN: usize = 1;
 

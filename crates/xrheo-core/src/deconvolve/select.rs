@@ -118,7 +118,11 @@ pub fn band(
     let Some((_, f, status, lines)) = best else { return Ok(full.clone()) };
     let fit = p.objective_by(&mut op, &f);
     let seconds = full.seconds + t0.elapsed().as_secs_f64();
-    Ok(Deconvolution { band: Some(lines), ..Deconvolution::of(&p, f, status, fit, seconds, Model::Band) })
+    Ok(Deconvolution {
+        band: Some(lines),
+        grown_from: full.grown_from,
+        ..Deconvolution::of(&p, f, status, fit, seconds, Model::Band)
+    })
 }
 
 /// The mean of `f` per axis, in support indices.
