@@ -6,7 +6,8 @@
 //!   pixel-noise bound of one window (S = 20);
 //! - deconvolution: one 41×41-support problem with a 17×17 kernel, Clarabel and fast; a
 //!   rigid window (17×17 support) by the one-point model and by both QP solvers; the band
-//!   model on the 41×41 case after its full PDF; the
+//!   model on the 41×41 case after its full PDF; the 41×41 case on the automatic support,
+//!   grown where it piles up; the
 //!   sampling error of the 41×41 window (residual and eight blocks) against two more solves;
 //! - matching: one 21×21 slice with 5000 paths (×63 slices for a 21³ field, 3 components);
 //! - fabric: one 1536×1920 radiograph of 2000 rice grains, 64 px patches every 32 px
@@ -139,8 +140,14 @@ fn bench_deconvolution(c: &mut Criterion) {
             b.iter(|| black_box(deconvolve(a.view(), cc.view(), &set).unwrap()))
         });
     }
-    // The band model: the full PDF (its centre) and then the two lines' QP.
+    // The same case on the automatic support: sized from C, then grown by 2 px a step on
+    // each axis where its PDF piles up on the edge, every step a solve.
     let (a, cc, _) = qp_case();
+    let set = DeconvolveSettings { kernel: Some(8), ..Default::default() };
+    g.bench_function("41x41 case, 17x17 kernel, automatic support grown where it piles up", |b| {
+        b.iter(|| black_box(deconvolve(a.view(), cc.view(), &set).unwrap()))
+    });
+    // The band model: the full PDF (its centre) and then the two lines' QP.
     let set = DeconvolveSettings { support: Support::Fixed(20), kernel: Some(8), ..Default::default() };
     let full = deconvolve(a.view(), cc.view(), &set).unwrap();
     g.bench_function("41x41 support, 17x17 kernel, the band from the full PDF", |b| {

@@ -24,7 +24,8 @@ fn corr() -> CorrelationSettings {
     }
 }
 
-/// The PDF support every case here uses: M = 12 (25² displacements).
+/// The PDF support of the cases here but the streamed scenes (which take the defaults):
+/// M = 12 (25² displacements).
 fn dec() -> DeconvolveSettings {
     DeconvolveSettings { support: Support::Fixed(12), ..Default::default() }
 }
@@ -330,8 +331,8 @@ struct Streamed {
     worst_across: f64,
     /// Windows that kept the band model (no spread across the rows).
     bands: usize,
-    /// The blocks' growth ([`ViewDeconvolution::blocking`]).
-    growth: Option<f64>,
+    /// The blocks' growth per axis ([`ViewDeconvolution::blocking`]).
+    growth: Option<[f64; 2]>,
     /// Warnings raised.
     warnings: usize,
 }
@@ -384,7 +385,7 @@ fn measure_streamed(
         worst_std,
         worst_across,
         bands,
-        growth: r.blocking.as_ref().map(|b| b.1),
+        growth: r.blocking.as_ref().map(|b| b.growth),
         warnings: r.warnings.len(),
     }
 }
@@ -395,27 +396,28 @@ fn measure_streamed(
 const SEEDS: u64 = 10;
 
 /// Streamed scenes, one packing advected as in a real stack (44 frames, 20 pairs, 180 px
-/// windows), [`SEEDS`] seeds each of the layered shear and of a rotation: the reported
-/// sampling error covers the error of the mean against the grains. Pooled over the seeds
-/// (180 windows × axes a flow), at least 90 % of the errors lie within twice the reported
-/// error, and the reported RMS is within 0.5–2× of the RMS error. The band model
-/// (`model = "band"`: their motion lies along the columns) keeps the width across the
-/// motion within ½ px of the grains' zero, where the full PDF's is over 1 px off. The
-/// widths' reported errors cover at least 90 % of the widths' errors within twice them
-/// along the motion (both models) and across it (the band); the full PDF's width across
-/// is too large in every window, a bias that its error bar does not see. `SEED0=k` runs
-/// seeds k…k+9 instead of 1…10.
+/// windows, the default deconvolution: automatic support, full PDF), [`SEEDS`] seeds each
+/// of the layered shear and of a rotation: the reported sampling error covers the error of
+/// the mean against the grains. Pooled over the seeds (180 windows × axes a flow), at
+/// least 90 % of the errors lie within twice the reported error, and the reported RMS is
+/// within 0.5–2× of the RMS error. The band model (`model = "band"`: their motion lies
+/// along the columns) keeps the width across the motion within ½ px of the grains' zero,
+/// where the full PDF's is over twice the 0.2 px bar off. The widths' reported errors
+/// cover at least 90 % of the widths' errors within twice them along the motion (both
+/// models) and across it (the band); the full PDF's width across is too large in every
+/// window, a bias that its error bar does not see. `SEED0=k` runs seeds k…k+9 instead of
+/// 1…10.
 #[test]
 fn streamed_scenes_get_error_bars_that_cover_the_error() {
     for (name, scene) in [("layered shear", layered_shear(8.0, 44)), ("rotation", rotation(44))] {
         let (mut all, mut worst_std, mut worst_across) = (Vec::new(), 0.0f64, 0.0f64);
         let (mut band_all, mut band_along, mut band_across) = (Vec::new(), 0.0f64, 0.0f64);
-        let band = DeconvolveSettings { model: Model::Band, ..dec() };
+        let band = DeconvolveSettings { model: Model::Band, ..Default::default() };
         let (mut widths, mut band_widths) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
         let first: u64 = std::env::var("SEED0").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
         for seed in first..first + SEEDS {
             let [default, banded]: [Streamed; 2] =
-                streamed_errors(scene.clone(), seed, &[dec(), band]).try_into().ok().unwrap();
+                streamed_errors(scene.clone(), seed, &[DeconvolveSettings::default(), band]).try_into().ok().unwrap();
             // The motion lies along the columns: every band lies across the rows.
             assert_eq!(banded.bands, 9, "{name}, seed {seed}: {} of 9 bands across the rows", banded.bands);
             band_along = band_along.max(banded.worst_std);
@@ -482,9 +484,10 @@ fn streamed_scenes_get_error_bars_that_cover_the_error() {
             assert!(rep > 0.5 * rms, "{name}: {what}: widths' error reported {rep} against an RMS error {rms}");
         }
         assert!(widths[1].iter().all(|w| w.0 > 0.0), "{name}: the full PDF's width across the motion is biased high");
-        // The full PDF spreads 1.2–1.4 px across the motion here; the band holds it within
-        // ½ px (a sub-pixel offset's own two lines), its error bars as well as the full's.
-        assert!(worst_across > 1.0, "{name}: the full PDF's worst |std error| across the motion {worst_across}");
+        // The full PDF spreads up to 0.6–0.8 px across the motion here, over twice the
+        // 0.2 px bar; the band holds it within ½ px (a sub-pixel offset's own two lines),
+        // covered by its error bars.
+        assert!(worst_across > 0.4, "{name}: the full PDF's worst |std error| across the motion {worst_across}");
         assert!(band_across < 0.5, "{name}: the band's worst |std error| across the motion {band_across}");
         assert!(band_within >= 0.9, "{name}: band: {:.1} % within twice the reported error", 100.0 * band_within);
         assert!(within >= 0.9, "{name}: {:.1} % within twice the reported error", 100.0 * within);

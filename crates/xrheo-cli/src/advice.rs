@@ -14,9 +14,9 @@ pub fn flags(w: &Warning) -> Option<String> {
         Warning::OrderWithinNoise { .. } => "--patch (larger) or more --frames".into(),
         Warning::SearchOutside { .. } => "--max-shift (smaller), or a grid inside the image".into(),
         Warning::SharedConfiguration { .. } => "--model band (motion along an image axis)".into(),
+        Warning::EdgeTail { .. } => "--support (a larger fixed one, where the PDF is cut short)".into(),
         Warning::Flat { .. }
         | Warning::OutsideImage { .. }
-        | Warning::EdgeTail { .. }
         | Warning::NonUnique { .. }
         | Warning::ParallelAnalysis { .. }
         | Warning::FlatPatches { .. } => return None,

@@ -28,7 +28,7 @@ fn quick_demo_reports_errors_within_the_goals() {
     // (measured 2026-12-14: 1.8e-4 relative at one ray per pixel).
     assert!(b["projected_volume_error"].as_f64().unwrap() < 1e-3, "{}", b["projected_volume_error"]);
     // The deconvolution's sampling error tracks the per-window mean error it
-    // cannot see (measured, quick: 0.079 px estimated, 0.092 px against the grains).
+    // cannot see (measured, quick: 0.070 px estimated, 0.091 px against the grains).
     let px = &b["pdf_grain_error_px"];
     let (est, meas) = (px["sampling_error_estimate_rms"].as_f64().unwrap(), px["mean_rms"].as_f64().unwrap());
     assert!(est > 0.5 * meas && est < 2.0 * meas, "sampling error {est} px against a measured {meas} px");

@@ -129,7 +129,8 @@ pub enum Warning {
     SharedConfiguration {
         /// The view.
         view: String,
-        /// The largest ratio of the blocks' RMS error at a longer block to the shortest's.
+        /// The largest ratio of the blocks' RMS error at a longer block to the shortest's, on
+        /// the image axis whose errors are the larger ([`crate::pipeline::errors::Blocking::dominant`]).
         growth: f64,
         /// Pairs in the shortest block (about).
         block: usize,
@@ -240,14 +241,14 @@ impl fmt::Display for Warning {
             ),
             Warning::EdgeTail { view, windows, edge_mass, pile_up } => write!(
                 f,
-                "view {view}: {} windows hold more than {:.0} % of their probability on the PDF support edge, but below {:.0} % of the PDF's peak: {windows}; a tail or noise fitted at the largest shifts, not motion beyond the support (that piles up to the peak's height) — read their tails with care; a larger support does not sharpen them",
+                "view {view}: {} windows hold more than {:.0} % of their probability on the PDF support edge, but below {:.0} % of the PDF's peak: {windows}; a tail or noise fitted at the largest shifts, not motion beyond the support (that piles up to the peak's height) — read their tails with care: noise there is not sharpened by a larger support, but a PDF broader than the support (its tail cut short and pushed onto the edge line, with less probability on the line inside it) is held by a larger fixed `deconvolution.support`",
                 windows.len(),
                 100.0 * edge_mass,
                 100.0 * pile_up
             ),
             Warning::SharedConfiguration { view, growth, block, pairs } => write!(
                 f,
-                "view {view}: the sampling error of the means grows {growth:.2}× from blocks of about {block} of the {pairs} pairs to longer blocks: pairs close in time share their grains' configuration, and the reported errors were raised by that factor; what the whole stack shares no block can show, so they may still be low — a longer stack, or pairs spread over it, renews the configuration; the shared cross terms also spread the PDFs: where the motion lies along an image axis, `deconvolution.model = \"band\"` removes their spread across it (a larger `deconvolution.alpha` narrows the PDFs along the motion but widens them across it; docs/results.md, the simplest model a window needs)"
+                "view {view}: the sampling error of the means grows {growth:.2}× from blocks of about {block} of the {pairs} pairs to longer blocks: pairs close in time share their grains' configuration, and each image axis' reported errors were raised by that axis' growth (this is the growth of the axis with the larger errors); what the whole stack shares no block can show, so they may still be low — a longer stack, or pairs spread over it, renews the configuration; the shared cross terms also spread the PDFs: where the motion lies along an image axis, `deconvolution.model = \"band\"` removes their spread across it (a larger `deconvolution.alpha` narrows the PDFs along the motion but widens them across it; docs/results.md, the simplest model a window needs)"
             ),
             Warning::SamplingError { view, rms, windows, pairs, level, needed } => write!(
                 f,

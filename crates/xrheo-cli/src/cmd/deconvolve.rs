@@ -282,7 +282,12 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             _ => sampling,
         };
         let sampling = match &vd.blocking {
-            Some((_, g)) if !sampling.is_empty() => format!("{sampling}, blocks' growth {g:.2}×"),
+            Some(b) if !sampling.is_empty() => {
+                format!(
+                    "{sampling}, blocks' growth {:.2}× along the rows, {:.2}× along the columns",
+                    b.growth[0], b.growth[1]
+                )
+            }
             _ => sampling,
         };
         if let (Some((k, of)), Some([a, b])) = (job.shard, vd.shard) {
@@ -325,8 +330,8 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "pixel_noise_bound_median": vd.median_pixel_noise_bound(),
             "sampling_error_px_rms": vd.sampling_error_rms().map(|e| e.0),
             "width_error_px_rms": vd.width_error_rms().map(|e| e.0),
-            "sampling_error_blocks_px_rms": vd.blocking.as_ref().map(|b| &b.0),
-            "sampling_error_blocks_growth": vd.blocking.as_ref().map(|b| b.1),
+            "sampling_error_blocks_px_rms": vd.blocking.as_ref().map(|b| &b.rms),
+            "sampling_error_blocks_growth": vd.blocking.as_ref().map(|b| b.growth),
             "seconds": { "mean": vd.seconds[0], "correlate": vd.seconds[1], "deconvolve": vd.seconds[2] },
             "rigid_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Rigid).count(),
             "band_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Band).count(),

@@ -27,12 +27,15 @@ pub fn run(a: &Args, p: &Progress) -> anyhow::Result<()> {
     let mut summary = Vec::new();
     for t in &views {
         let usable = t.pdfs.pdfs.iter().filter(|p| p.is_some()).count();
-        let growth = t.blocking.as_ref().map(|b| b.1);
+        let growth = t.blocking.as_ref().map(|b| b.growth);
         p.say(&format!(
             "view {}: {usable}/{} windows usable{}",
             t.pdfs.view.name,
             t.pdfs.windows.len(),
-            growth.map_or(String::new(), |g| format!(", blocks' growth over all windows {g:.2}×"))
+            growth.map_or(String::new(), |g| format!(
+                ", blocks' growth over all windows {:.2}× along the rows, {:.2}× along the columns",
+                g[0], g[1]
+            ))
         ));
         summary.push(serde_json::json!({
             "view": t.pdfs.view.name, "windows": t.pdfs.windows.len(), "usable": usable,

@@ -1,7 +1,7 @@
 //! Growing the automatic support where a PDF piles up on its edge.
 
 use super::problem::support_cap;
-use super::{Deconvolution, DeconvolveSettings, PILE_UP, Status, deconvolve_with};
+use super::{Deconvolution, DeconvolveSettings, PILE_UP, Status, fit_with, outer_peak};
 use crate::error::Result;
 use ndarray::ArrayView2;
 
@@ -39,7 +39,7 @@ pub(super) fn grown(
             break;
         }
         seconds += d.seconds;
-        d = deconvolve_with(a, c, set, Some(want), None)?;
+        d = fit_with(a, c, set, Some(want), None)?;
     }
     // The seconds of every support tried.
     Ok(Deconvolution { grown_from: (d.support != from).then_some(from), seconds: seconds + d.seconds, ..d })
@@ -52,24 +52,14 @@ fn piled_axes(d: &Deconvolution, edge_mass: f64) -> [bool; 2] {
     if d.edge_mass <= edge_mass || d.status == Status::NoData {
         return [false; 2];
     }
-    let (h, w) = d.f.dim();
     let peak = d.f.iter().fold(0.0f64, |m, &v| m.max(v));
-    let outer = |k: usize| {
-        d.f.indexed_iter()
-            .filter(
-                |((i, j), _)| {
-                    if k == 0 { h > 1 && (*i == 0 || *i == h - 1) } else { w > 1 && (*j == 0 || *j == w - 1) }
-                },
-            )
-            .fold(0.0f64, |m, (_, &v)| m.max(v))
-    };
-    std::array::from_fn(|k| peak > 0.0 && outer(k) >= PILE_UP * peak)
+    std::array::from_fn(|k| peak > 0.0 && outer_peak(&d.f, k) >= PILE_UP * peak)
 }
 
 #[cfg(test)]
 mod tests {
     use super::super::tests::synth;
-    use super::super::{Support, deconvolve};
+    use super::super::{Model, Support, deconvolve};
     use super::*;
     use ndarray::Array2;
 
@@ -100,15 +90,59 @@ mod tests {
         let (mean, width) = moments(&d.f);
         let truth = (80.0f64 / 12.0).sqrt();
         assert!((mean - 4.0).abs() < 0.01 && (width - truth).abs() < 0.01, "grown: mean {mean}, width {width}");
-        let first = deconvolve_with(a.view(), c.view(), &set, Some(from), None).unwrap();
+        let first = fit_with(a.view(), c.view(), &set, Some(from), None).unwrap();
         let (m0, w0) = moments(&first.f);
         // On the first support (measured: ±2 × ±7 px) the spread is cut: mean 3.984, width 2.537 px.
         assert!(m0 < 4.0 - 0.01 && truth - w0 > 0.03, "on the first support: mean {m0}, width {w0}");
         assert!(piled_axes(&first, set.edge_mass) == [false, true], "{:?}", piled_axes(&first, set.edge_mass));
+        // The band is fitted once, on the support the full PDF grew to.
+        let band = deconvolve(a.view(), c.view(), &DeconvolveSettings { model: Model::Band, ..set }).unwrap();
+        assert_eq!((band.model, band.support, band.grown_from), (Model::Band, d.support, d.grown_from));
         // Inside its support a PDF is left as it is.
         let mut point = Array2::zeros((21, 21));
         point[[10, 12]] = 1.0;
         let (a, c) = synth(&point, 20, 12, 4.0);
         assert_eq!(deconvolve(a.view(), c.view(), &set).unwrap().grown_from, None);
+    }
+
+    /// A failure regime, reported: a Gaussian PDF (σ = 2.5 px, centred 3 px along the
+    /// columns) seen through a σ = 3 px A. C's half-maximum width sizes the automatic
+    /// support short of its tails (±3 × ±6 px), growth on pile-ups stops at ±5 × ±8 px
+    /// with 18.6 % of the probability pushed onto the edge below the pile-up's height (L1
+    /// to the truth 0.354): the edge-tail warning's case (`edge_mass` above the setting,
+    /// `edge_peak` below [`PILE_UP`]). A fixed support that holds the tails recovers it
+    /// (±10 px: L1 0.023). Growing on such tails too was measured and not kept
+    /// (docs/results.md): noise fitted at the largest shifts looks the same.
+    #[test]
+    fn a_tail_cut_short_by_the_automatic_support_is_warned_and_a_larger_support_holds_it() {
+        let m = 15usize;
+        let f_true = Array2::from_shape_fn((2 * m + 1, 2 * m + 1), |(i, j)| {
+            let (r, c) = (i as f64 - m as f64, j as f64 - m as f64 - 3.0);
+            (-(r * r + c * c) / (2.0 * 2.5 * 2.5)).exp()
+        });
+        let f_true = &f_true / f_true.sum();
+        let (a, c) = synth(&f_true, 30, 12, 3.0);
+        let set = DeconvolveSettings::default();
+        let l1 = |d: &Deconvolution| {
+            let s = d.support;
+            f_true
+                .indexed_iter()
+                .map(|((i, j), &v)| {
+                    let (r, c) = (i as isize - m as isize + s[0] as isize, j as isize - m as isize + s[1] as isize);
+                    let inside = r >= 0 && c >= 0 && (r as usize) <= 2 * s[0] && (c as usize) <= 2 * s[1];
+                    (v - if inside { d.f[[r as usize, c as usize]] } else { 0.0 }).abs()
+                })
+                .sum::<f64>()
+        };
+        let auto = deconvolve(a.view(), c.view(), &set).unwrap();
+        assert!(auto.grown_from.is_some() && piled_axes(&auto, set.edge_mass) == [false; 2], "{:?}", auto.support);
+        assert!(
+            auto.edge_mass > 0.1 && auto.edge_peak < PILE_UP,
+            "{} on the edge, {} of the peak",
+            auto.edge_mass,
+            auto.edge_peak
+        );
+        let fixed = deconvolve(a.view(), c.view(), &DeconvolveSettings { support: Support::Fixed(10), ..set }).unwrap();
+        assert!(l1(&auto) > 0.3 && l1(&fixed) < 0.05, "L1 {} on {:?}, {} on ±10", l1(&auto), auto.support, l1(&fixed));
     }
 }

@@ -325,11 +325,10 @@ impl Deconvolution {
 /// approx::assert_abs_diff_eq!(mean(1), -2.0, epsilon = 0.05);
 /// ```
 pub fn deconvolve(a: ArrayView2<f64>, c: ArrayView2<f64>, set: &DeconvolveSettings) -> Result<Deconvolution> {
-    let first = deconvolve_with(a, c, set, None, None)?;
-    if set.support != Support::Auto {
-        return Ok(first);
-    }
-    growth::grown(a, c, set, first)
+    let first = fit_with(a, c, set, None, None)?;
+    // The support is grown on the full PDF, and the band fitted once on the support it ends on.
+    let d = if set.support == Support::Auto { growth::grown(a, c, set, first)? } else { first };
+    banded(a, c, d, set)
 }
 
 /// [`deconvolve`] near an earlier solution `near` of a similar problem: on its support
@@ -350,8 +349,26 @@ pub fn deconvolve_near(
 }
 
 /// [`deconvolve`] on the half-widths `support` when given (else `set.support`'s), the fast
-/// solver started from `start` when given.
+/// solver started from `start` when given, never grown.
 fn deconvolve_with(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    set: &DeconvolveSettings,
+    support: Option<[usize; 2]>,
+    start: Option<&Array2<f64>>,
+) -> Result<Deconvolution> {
+    let d = fit_with(a, c, set, support, start)?;
+    banded(a, c, d, set)
+}
+
+/// Under [`Model::Band`] the band fitted from the full PDF `d`; otherwise `d`.
+fn banded(a: ArrayView2<f64>, c: ArrayView2<f64>, d: Deconvolution, set: &DeconvolveSettings) -> Result<Deconvolution> {
+    if set.model == Model::Band { select::band(a, c, &d, set) } else { Ok(d) }
+}
+
+/// [`deconvolve_with`] before the band: the one-point model under [`Model::Rigid`], the
+/// full PDF otherwise.
+fn fit_with(
     a: ArrayView2<f64>,
     c: ArrayView2<f64>,
     set: &DeconvolveSettings,
@@ -378,12 +395,7 @@ fn deconvolve_with(
         Solver::Fast => solve_fast_near(&p, &mut op, set.max_iter, set.tol, true, start),
     };
     let fit = p.objective_by(&mut op, &f);
-    let full =
-        Deconvolution { iterations, ..Deconvolution::of(&p, f, status, fit, t0.elapsed().as_secs_f64(), Model::Full) };
-    if set.model == Model::Band {
-        return select::band(a, c, &full, set);
-    }
-    Ok(full)
+    Ok(Deconvolution { iterations, ..Deconvolution::of(&p, f, status, fit, t0.elapsed().as_secs_f64(), Model::Full) })
 }
 
 /// The one-point model alone ([`Model::Rigid`]), without the QP: started from C's highest
@@ -402,9 +414,21 @@ fn rigid_only(p: &problem::Problem, t0: std::time::Instant) -> Deconvolution {
     }
 }
 
+/// Whether `(i, j)` is on the two outer lines of `axis` (0: the first and last rows) of an
+/// `h × w` support, where that axis has more than one point.
+fn on_outer_lines(axis: usize, h: usize, w: usize, i: usize, j: usize) -> bool {
+    if axis == 0 { h > 1 && (i == 0 || i == h - 1) } else { w > 1 && (j == 0 || j == w - 1) }
+}
+
 /// Whether `(i, j)` is on the outermost ring of an `h × w` support (per non-trivial axis).
 fn on_edge(h: usize, w: usize, i: usize, j: usize) -> bool {
-    (h > 1 && (i == 0 || i == h - 1)) || (w > 1 && (j == 0 || j == w - 1))
+    on_outer_lines(0, h, w, i, j) || on_outer_lines(1, h, w, i, j)
+}
+
+/// The highest probability on the two outer lines of `axis` ([`on_outer_lines`]).
+fn outer_peak(f: &Array2<f64>, axis: usize) -> f64 {
+    let (h, w) = f.dim();
+    f.indexed_iter().filter(|((i, j), _)| on_outer_lines(axis, h, w, *i, *j)).fold(0.0f64, |m, (_, &v)| m.max(v))
 }
 
 /// Probability on the outermost ring of the support (per non-trivial axis).
@@ -428,11 +452,8 @@ pub const PILE_UP: f64 = 0.75;
 /// larger support made the PDFs worse, not better). Only the first is worth a larger
 /// support.
 pub fn edge_peak(f: &Array2<f64>) -> f64 {
-    let (h, w) = f.dim();
-    let (edge, all) = f
-        .indexed_iter()
-        .fold((0.0f64, 0.0f64), |(e, a), ((i, j), &v)| (if on_edge(h, w, i, j) { e.max(v) } else { e }, a.max(v)));
-    if all > 0.0 { edge / all } else { 0.0 }
+    let all = f.iter().fold(0.0f64, |m, &v| m.max(v));
+    if all > 0.0 { outer_peak(f, 0).max(outer_peak(f, 1)) / all } else { 0.0 }
 }
 
 /// The objective of eq. 3.12 and the relative residual `‖C − A*f‖/‖C‖` of a given `f`

@@ -34,7 +34,8 @@
 //! each; `tests/velocimetry.rs`): the residual alone read 0.46–0.95 of the RMS error, the
 //! larger of the two (with the blocks' growth) 1.05–1.28 of it, 90–93 % of the errors
 //! within twice it; with each window's blocks' error moderated by the view's
-//! ([`super::Prior`]), 93.1 % and 94.7 % over twenty seeds. Cost: a few
+//! ([`super::Prior`]), 93.1 % and 94.7 % over twenty seeds (fixed ±12 px support; on the
+//! default support, with each axis' own blocks' growth, 94.4 % and 93.3 %). Cost: a few
 //! conjugate-gradient solves and FFTs per window.
 
 use super::fista::face_cg;
@@ -124,6 +125,27 @@ impl MeanError {
             w.widen(o);
         }
     }
+    /// The width's estimates across `axis` raised, estimate by estimate, to
+    /// `√(e(1 − e))` of the mean's `e` there (e at most ½): for a PDF on two lines across
+    /// that axis (the band model, [`super::Model::Band`]).
+    ///
+    /// Why: the two lines' width is not a spread but the sub-pixel offset `t` of the mean
+    /// between them, `√(t(1 − t))`, which changes by up to `√(e(1 − e))` when the mean
+    /// moves by `e` (its largest change over an interval of length e, next to a line);
+    /// the linearised width error, taken at t, cannot see it. Without this bound the
+    /// band's width across the 44-frame streamed shear's motion (no spread, 0.20 px read)
+    /// lay within twice its error in 82 % of the windows on the default support.
+    pub fn bound_two_line_width(&mut self, axis: usize) {
+        let bound = |e: f64| {
+            let e = e.min(0.5);
+            (e * (1.0 - e)).sqrt()
+        };
+        let Some(w) = self.width.as_mut() else { return };
+        w.residual[axis] = w.residual[axis].max(bound(self.residual[axis]));
+        for (wb, mb) in w.blocks.iter_mut().zip(&self.blocks) {
+            wb[axis] = wb[axis].max(bound(mb[axis]));
+        }
+    }
     /// The mean's two estimates as a [`MomentError`].
     pub fn moment(&self) -> MomentError {
         MomentError { residual: self.residual, blocks: self.blocks.clone() }
@@ -180,7 +202,11 @@ pub fn mean_error(
     let parts = block_residuals(a, c, blocks, &d.f, set, d.support)?;
     let width = widths.map(|g| MomentError { residual: noise.error(&g), blocks: block_levels(&parts, &g) });
     let width = width.filter(|w| w.residual.iter().all(|v| v.is_finite()));
-    Ok(Some(MeanError { residual, blocks: block_levels(&parts, &gains), width }))
+    let mut e = MeanError { residual, blocks: block_levels(&parts, &gains), width };
+    if let Some([axis, _]) = d.band {
+        e.bound_two_line_width(axis);
+    }
+    Ok(Some(e))
 }
 
 /// The batch-means errors of the moment with the gains `gains` over the blocks' residuals
@@ -509,5 +535,23 @@ mod tests {
         let sp = Spectrum::new((h, w));
         let spectral = sp.power(&g).iter().zip(&sp.power(&r)).map(|(a, b)| a * b).sum::<f64>() / sp.len();
         assert!((spectral - direct).abs() < 1e-9 * direct.abs().max(1.0), "{spectral} against {direct}");
+    }
+
+    /// Two lines' width `√(t(1 − t))` moves by `√(e(1 − e))` from t = 0 to t = e: the bound
+    /// each of the width's estimates across the lines is raised to, the other axis and a
+    /// larger own estimate left alone, a mean error above ½ held at ½.
+    #[test]
+    fn two_lines_width_error_is_at_least_what_the_mean_error_moves_it_by() {
+        let width = MomentError { residual: [0.01, 0.02], blocks: vec![[0.01, 0.02], [0.9, 0.02]] };
+        let mut e = MeanError { residual: [0.04, 0.1], blocks: vec![[0.09, 0.1], [0.7, 0.1]], width: Some(width) };
+        e.bound_two_line_width(0);
+        let w = e.width.unwrap();
+        let two_lines = |t: f64| (t * (1.0 - t)).sqrt();
+        assert!((w.residual[0] - (two_lines(0.04) - two_lines(0.0))).abs() < 1e-12, "{w:?}");
+        assert!((w.blocks[0][0] - two_lines(0.09)).abs() < 1e-12 && w.blocks[1][0] == 0.9, "{w:?}");
+        assert_eq!((w.residual[1], w.blocks[0][1], w.blocks[1][1]), (0.02, 0.02, 0.02));
+        let mut far = MeanError { residual: [0.8, 0.0], blocks: vec![], width: Some(w) };
+        far.bound_two_line_width(0);
+        assert_eq!(far.width.unwrap().residual[0], 0.5);
     }
 }

@@ -6,37 +6,75 @@
 //! ([`super::table::ViewTable::join`]) compute them alike, over all of a view's windows.
 
 use crate::deconvolve::{MeanError, MomentError, Prior};
+use serde::{Deserialize, Serialize};
 
-/// [`super::velocimetry::ViewDeconvolution::blocking`] from the windows' estimates and their supports (half
-/// widths along rows, columns): per block length, the RMS over the windows and their axes
-/// with a support wider than one pixel.
-pub fn blocking(errors: &[Option<MeanError>], supports: &[Option<[usize; 2]>]) -> Option<(Vec<f64>, f64)> {
+/// How a view's blocks' error of the means grows with the block length, per image axis
+/// (rows, columns): Flyvbjerg–Petersen blocking, observable by observable.
+///
+/// Why per axis: what pairs close in time share moves the two components of a mean
+/// unequally. On the 44-frame streamed shear and rotation (seeds 1–10, default support)
+/// the growth across the motion exceeded the pooled one in 13 of 20 views (up to 1.91
+/// against 1.16), and one growth for both axes left the errors across the motion 85.6–91.1 %
+/// within twice their bars, per axis 91.1–92.2 % (docs/results.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Blocking {
+    /// Per block length, shortest first ([`MeanError::blocks`]), the RMS of the blocks'
+    /// error along (rows, columns) over the windows with a support wider than one pixel on
+    /// that axis.
+    pub rms: Vec<[f64; 2]>,
+    /// Per axis the largest ratio of `rms` to its first entry, at least 1 (1 on an axis
+    /// without error).
+    pub growth: [f64; 2],
+}
+
+impl Blocking {
+    /// The growth of the axis whose shortest blocks' error is the larger: where the view's
+    /// error lies. Why not the larger growth: an axis whose errors are negligible (no motion
+    /// along it, no noise) grows by a ratio of near-zero figures (1.94 across a clean rigid
+    /// film moving 2 px a frame, whose means are exact to 0.15 px).
+    pub fn dominant(&self) -> f64 {
+        let first = self.rms.first().copied().unwrap_or([0.0; 2]);
+        if first[1] > first[0] { self.growth[1] } else { self.growth[0] }
+    }
+}
+
+/// The growth per axis of an optional [`Blocking`], 1 without one.
+pub fn growth_of(b: Option<&Blocking>) -> [f64; 2] {
+    b.map_or([1.0; 2], |b| b.growth)
+}
+
+/// [`super::velocimetry::ViewDeconvolution::blocking`] from the windows' estimates and their
+/// supports (half widths along rows, columns).
+pub fn blocking(errors: &[Option<MeanError>], supports: &[Option<[usize; 2]>]) -> Option<Blocking> {
     let levels = errors.iter().flatten().map(|e| e.blocks.len()).max().filter(|&l| l > 0)?;
-    let rms: Vec<f64> = (0..levels)
+    let rms: Vec<[f64; 2]> = (0..levels)
         .map(|l| {
-            let (mut sum, mut n) = (0.0, 0usize);
-            for (e, m) in errors.iter().zip(supports) {
-                if let (Some(e), Some(m)) = (e, m)
-                    && let Some(b) = e.blocks.get(l)
-                {
-                    for (v, _) in b.iter().zip(m).filter(|&(_, &m)| m > 0) {
-                        sum += v * v;
+            std::array::from_fn(|k| {
+                let (mut sum, mut n) = (0.0, 0usize);
+                for (e, m) in errors.iter().zip(supports) {
+                    if let (Some(e), Some(m)) = (e, m)
+                        && let Some(b) = e.blocks.get(l)
+                        && m[k] > 0
+                    {
+                        sum += b[k] * b[k];
                         n += 1;
                     }
                 }
-            }
-            (sum / n.max(1) as f64).sqrt()
+                (sum / n.max(1) as f64).sqrt()
+            })
         })
         .collect();
-    let growth = if rms[0] > 0.0 { rms.iter().fold(1.0f64, |g, &v| g.max(v / rms[0])) } else { 1.0 };
-    Some((rms, growth))
+    let growth = std::array::from_fn(|k| {
+        if rms[0][k] > 0.0 { rms.iter().fold(1.0f64, |g, v| g.max(v[k] / rms[0][k])) } else { 1.0 }
+    });
+    Some(Blocking { rms, growth })
 }
 
 /// [`super::velocimetry::ViewDeconvolution::sampling_error`] from the windows' estimates and the view's
-/// blocking `growth`: per axis the larger of the residual's error and the shortest blocks'
-/// error, moderated by the view's other windows ([`Prior`]), times the growth. Each is a
-/// lower bound under its own blind spot.
-pub fn sampling_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<[f64; 2]>> {
+/// blocking `growth` per axis: per axis the larger of the residual's error and the shortest
+/// blocks' error, moderated by the view's other windows ([`Prior`]), times that axis'
+/// growth. Each is a lower bound under its own blind spot.
+pub fn sampling_errors(errors: &[Option<MeanError>], growth: [f64; 2]) -> Vec<Option<[f64; 2]>> {
     combined(&errors.iter().map(|e| e.as_ref().map(MeanError::moment)).collect::<Vec<_>>(), growth)
 }
 
@@ -44,13 +82,13 @@ pub fn sampling_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<
 /// columns) from its estimates ([`MeanError::width`]) and the view's blocking `growth` of
 /// the mean, combined as [`sampling_errors`]; `None` where there is none (the one-point
 /// model's width is not fitted).
-pub fn width_errors(errors: &[Option<MeanError>], growth: f64) -> Vec<Option<[f64; 2]>> {
+pub fn width_errors(errors: &[Option<MeanError>], growth: [f64; 2]) -> Vec<Option<[f64; 2]>> {
     combined(&errors.iter().map(|e| e.as_ref().and_then(|e| e.width.clone())).collect::<Vec<_>>(), growth)
 }
 
 /// Per window and axis `max(residual, growth · s̃)`, `s̃` the shortest blocks' error
 /// moderated by a prior fitted, axis by axis, to the windows with the most block levels.
-fn combined(moments: &[Option<MomentError>], growth: f64) -> Vec<Option<[f64; 2]>> {
+fn combined(moments: &[Option<MomentError>], growth: [f64; 2]) -> Vec<Option<[f64; 2]>> {
     let levels = moments.iter().flatten().map(|m| m.blocks.len()).max().unwrap_or(0);
     let priors: [Option<Prior>; 2] = std::array::from_fn(|k| {
         let fitted = moments.iter().flatten().filter(|m| m.blocks.len() == levels);
@@ -67,7 +105,7 @@ fn combined(moments: &[Option<MomentError>], growth: f64) -> Vec<Option<[f64; 2]
                         Some(p) if own > 0.0 => p.moderate(own * own, m.dof()).sqrt(),
                         _ => own,
                     };
-                    m.residual[k].max(growth * blocks)
+                    m.residual[k].max(growth[k] * blocks)
                 })
             })
         })
@@ -90,20 +128,20 @@ mod tests {
     #[test]
     fn the_blocks_errors_are_moderated_by_the_views_windows() {
         let alike: Vec<_> = [0.07, 0.1, 0.13, 0.09, 0.11, 0.1, 0.12, 0.08].iter().map(|&b| estimate(0.0, b)).collect();
-        let e = sampling_errors(&alike, 1.0);
+        let e = sampling_errors(&alike, [1.0; 2]);
         let spread = |v: &[Option<[f64; 2]>]| {
             let x: Vec<f64> = v.iter().flatten().map(|e| e[1]).collect();
             x.iter().cloned().fold(0.0, f64::max) / x.iter().cloned().fold(f64::INFINITY, f64::min)
         };
         assert!(spread(&e) < 13.0 / 7.0 * 0.9, "{e:?}");
         let unlike: Vec<_> = [0.001, 0.1, 0.0012, 0.09, 0.0009, 0.11].iter().map(|&b| estimate(0.0, b)).collect();
-        let u = sampling_errors(&unlike, 1.0);
+        let u = sampling_errors(&unlike, [1.0; 2]);
         for (w, e) in unlike.iter().zip(&u) {
             let own = w.as_ref().unwrap().blocks[0][1];
             let got = e.unwrap()[1];
             assert!(got / own > 0.5 && got / own < 3.0, "{own} → {got}");
         }
-        let floor = sampling_errors(&[estimate(0.5, 0.1), estimate(0.0, 0.1), estimate(0.0, 0.1)], 2.0);
+        let floor = sampling_errors(&[estimate(0.5, 0.1), estimate(0.0, 0.1), estimate(0.0, 0.1)], [2.0; 2]);
         // Three equal estimates scatter less than seven degrees of freedom would: each
         // takes the prior's level, their own corrected for the mean log of a χ² variance
         // being low (`exp(−(ψ(7/2) − ln(7/2))/2)` = 1.078 times it), times the growth.
@@ -111,8 +149,28 @@ mod tests {
         assert!((floor[1].unwrap()[0] / (2.0 * 0.1) - 1.0776).abs() < 1e-3, "{floor:?}");
         let mut one_row = estimate(0.0, 0.1);
         one_row.as_mut().unwrap().blocks.iter_mut().for_each(|b| b[0] = 0.0);
-        let rows = sampling_errors(&[one_row, estimate(0.0, 0.1), estimate(0.0, 0.2)], 1.0);
+        let rows = sampling_errors(&[one_row, estimate(0.0, 0.1), estimate(0.0, 0.2)], [1.0; 2]);
         assert_eq!(rows[0].unwrap()[0], 0.0);
-        assert_eq!(sampling_errors(&[None, estimate(0.0, 0.1)], 1.0)[0], None);
+        assert_eq!(sampling_errors(&[None, estimate(0.0, 0.1)], [1.0; 2])[0], None);
+    }
+
+    /// Each axis grows by its own blocks' errors: rows that double with the block length
+    /// and columns that stay put give growths 2 and 1; a window with one support point
+    /// along the rows leaves the rows' RMS alone, and the axis' growth scales that axis'
+    /// errors only; the view's warning takes the growth of the axis with the larger errors.
+    #[test]
+    fn each_axis_grows_by_its_own_blocks() {
+        let e = |b: [f64; 2]| Some(MeanError { residual: [0.0; 2], blocks: vec![b, [2.0 * b[0], b[1]]], width: None });
+        let errors = [e([0.1, 0.1]), e([0.1, 0.1]), e([5.0, 0.1])];
+        let b = blocking(&errors, &[Some([3, 3]), Some([3, 3]), Some([0, 3])]).unwrap();
+        assert_eq!(b.growth, [2.0, 1.0]);
+        assert!((b.rms[0][0] - 0.1).abs() < 1e-12 && (b.rms[1][0] - 0.2).abs() < 1e-12, "{b:?}");
+        // The warning's growth is the axis' with the larger errors.
+        let quiet_rows = Blocking { rms: vec![[0.001, 0.1], [0.002, 0.1]], growth: [2.0, 1.0] };
+        assert_eq!(quiet_rows.dominant(), 1.0);
+        assert_eq!(Blocking { rms: vec![[0.2, 0.1], [0.4, 0.1]], ..quiet_rows }.dominant(), 2.0);
+        let s = sampling_errors(&errors[..2], b.growth);
+        assert!((s[0].unwrap()[0] - 2.0 * s[0].unwrap()[1]).abs() < 1e-12, "{s:?}");
+        assert_eq!(growth_of(None), [1.0; 2]);
     }
 }

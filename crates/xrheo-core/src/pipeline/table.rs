@@ -1,7 +1,7 @@
 //! One view's per-window results as plain data: what the PDFs file stores, what the
 //! `<view>.vti` image shows, and what the shards of one run are joined by.
 
-use super::errors::{blocking, sampling_errors, width_errors};
+use super::errors::{Blocking, blocking, growth_of, sampling_errors, width_errors};
 use super::velocimetry::ViewDeconvolution;
 use crate::deconvolve::{MeanError, Model};
 use crate::error::{Error, Result};
@@ -43,7 +43,7 @@ pub struct ViewTable {
     /// [`ViewDeconvolution::regrown`].
     pub regrown: Option<(usize, Vec<bool>)>,
     /// [`ViewDeconvolution::blocking`].
-    pub blocking: Option<(Vec<f64>, f64)>,
+    pub blocking: Option<Blocking>,
     /// The windows `start..end` it holds when it is one shard of a run; `None` for all.
     pub shard: Option<[usize; 2]>,
 }
@@ -77,7 +77,7 @@ impl From<&ViewDeconvolution> for ViewTable {
 impl ViewTable {
     /// Per-window sampling error of the PDF's width ([`width_errors`]).
     pub fn width_errors(&self) -> Vec<Option<[f64; 2]>> {
-        width_errors(&self.errors, self.blocking.as_ref().map_or(1.0, |b| b.1))
+        width_errors(&self.errors, growth_of(self.blocking.as_ref()))
     }
 
     /// The windows `start..end` the table holds.
@@ -144,7 +144,7 @@ impl ViewTable {
         let errors: Vec<Option<MeanError>> = (0..n).map(|i| pick(i).errors[i].clone()).collect();
         let support: Vec<Option<[usize; 2]>> = (0..n).map(|i| pick(i).support[i]).collect();
         let blocking = blocking(&errors, &support);
-        let sampling = sampling_errors(&errors, blocking.as_ref().map_or(1.0, |b| b.1));
+        let sampling = sampling_errors(&errors, growth_of(blocking.as_ref()));
         let again: Vec<bool> =
             (0..n).map(|i| pick(i).regrown.as_ref().is_some_and(|r| r.1.get(i).copied().unwrap_or(false))).collect();
         let regrown = parts.iter().find_map(|(_, t)| t.regrown.as_ref().map(|r| r.0)).map(|s| (s, again));

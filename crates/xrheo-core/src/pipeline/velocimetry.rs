@@ -1,7 +1,7 @@
 //! Stages 2–4 for one view: stack → normalised frames → window correlations → PDFs,
 //! with the quality flags and warnings of the failure regimes in docs/design.md.
 
-use super::errors::{blocking, sampling_errors, width_errors};
+use super::errors::{Blocking, blocking, growth_of, sampling_errors, width_errors};
 use crate::correlate::{CorrelationSettings, correlate_stack, correlate_windows, grid_windows, shift_from_data};
 use crate::deconvolve::{
     AlphaRule, Deconvolution, DeconvolveSettings, MeanError, Model, PILE_UP, Status, band, deconvolve, mean_error,
@@ -54,6 +54,10 @@ fn solve_window(
         && let (Some(e), Some(f)) = (e.as_mut(), error(&full))
     {
         e.widen(&f);
+    }
+    // The band's two-line width bound again, from its mean's estimates as widened.
+    if let (Some(e), Some([axis, _])) = (e.as_mut(), kept.band) {
+        e.bound_two_line_width(axis);
     }
     (Some(kept), e)
 }
@@ -134,10 +138,10 @@ pub struct ViewDeconvolution {
     pub sampling_error: Vec<Option<[f64; 2]>>,
     /// Per-window estimates behind [`ViewDeconvolution::sampling_error`].
     pub mean_errors: Vec<Option<MeanError>>,
-    /// RMS over the windows (and axes) of the blocks' error at each block length, shortest
-    /// first ([`MeanError::blocks`]), and its largest ratio to the first, at least 1: how far
+    /// Per axis the RMS over the windows of the blocks' error at each block length,
+    /// shortest first ([`MeanError::blocks`]), and its largest ratio to the first: how far
     /// pairs close in time share their grains' configuration. `None` without blocks.
-    pub blocking: Option<(Vec<f64>, f64)>,
+    pub blocking: Option<Blocking>,
     /// Per-window flags (empty = usable).
     pub flags: Vec<Option<Flag>>,
     /// Per-window motion beyond the support: probability on the support edge above the
@@ -207,7 +211,7 @@ impl ViewDeconvolution {
     }
     /// Per-window sampling error of the PDF's width ([`width_errors`]).
     pub fn width_error(&self) -> Vec<Option<[f64; 2]>> {
-        width_errors(&self.mean_errors, self.blocking.as_ref().map_or(1.0, |b| b.1))
+        width_errors(&self.mean_errors, growth_of(self.blocking.as_ref()))
     }
     /// Median over the solved windows of the share of A(0) removed as pixel noise: a
     /// noise figure of the view for summaries. `None` when no window was solved.
@@ -388,7 +392,7 @@ pub fn deconvolve_shard(
     let (results, mean_errors): (Vec<_>, Vec<_>) = solved.into_iter().unzip();
     let supports: Vec<Option<[usize; 2]>> = results.iter().map(|r| r.as_ref().map(|r| r.support)).collect();
     let blocking = blocking(&mean_errors, &supports);
-    let sampling_error = sampling_errors(&mean_errors, blocking.as_ref().map_or(1.0, |b| b.1));
+    let sampling_error = sampling_errors(&mean_errors, growth_of(blocking.as_ref()));
     let t3 = std::time::Instant::now();
     let (cu, ru) = view.in_plane();
     let mut flags = Vec::with_capacity(n);
@@ -497,12 +501,12 @@ pub fn deconvolve_shard(
         seconds: [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64()],
         shard: (part.len() < n).then_some([part.start, part.end]),
     };
-    if let Some((_, growth)) = vd.blocking.as_ref()
-        && *growth > BLOCK_GROWTH
+    if let Some(growth) = vd.blocking.as_ref().map(Blocking::dominant)
+        && growth > BLOCK_GROWTH
     {
         vd.warnings.push(Warning::SharedConfiguration {
             view: view.name.clone(),
-            growth: *growth,
+            growth,
             block: (corr.pairs / crate::correlate::BLOCKS.min(corr.pairs)).max(1),
             pairs: corr.pairs,
         });
