@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 ///
 /// Why per axis: what pairs close in time share moves the two components of a mean
 /// unequally. On the 44-frame streamed shear and rotation (seeds 1–10, default support)
-/// the growth across the motion exceeded the pooled one in 13 of 20 views (up to 1.91
+/// the growth across the motion exceeded the pooled one in 14 of 20 views (up to 1.91
 /// against 1.16), and one growth for both axes left the errors across the motion 85.6–91.1 %
 /// within twice their bars, per axis 91.1–92.2 % (docs/results.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
