@@ -337,7 +337,7 @@ fn a_real_radiograph_moved_by_known_sub_pixel_steps_reads_them_with_the_defaults
         eprintln!(
             "DynamiX radiograph, step {step:?} px per frame, normalisation {}: 9 windows, worst |mean − step| {max:.3} px \
              (rows, columns per window: {:?}); reported sampling error RMS {}; models: {} rigid, {} band",
-            view["normalisation"]["used"],
+            view["normalisation"],
             errors
                 .iter()
                 .map(|e| [(e[0] * 1000.0).round() / 1000.0, (e[1] * 1000.0).round() / 1000.0])

@@ -192,11 +192,11 @@ fn running_mean(
     Ok(sum)
 }
 
-/// The temporal mean of every frame ([`temporal_mean`]) and the share of a frame's
-/// high-passed power it keeps ([`NormalisationChoice::mean_keeps`]), in one pass: the power
-/// of up to [`AUTO_SAMPLE`] frames spread evenly over the stack against the power of
-/// `ln ⟨I⟩_t`.
-fn temporal_mean_keeps(src: &mut dyn FrameSource, progress: &dyn Fn(usize, usize)) -> Result<(Array2<f64>, f64)> {
+/// The temporal mean of every frame ([`temporal_mean`]) and what it keeps of a frame's
+/// high-passed power ([`Kept`]), in one pass: the power of up to [`AUTO_SAMPLE`] frames
+/// spread evenly over the stack against the power of `ln ⟨I⟩_t` and the cross-power of the
+/// means of the stack's two halves.
+fn temporal_mean_keeps(src: &mut dyn FrameSource, progress: &dyn Fn(usize, usize)) -> Result<(Array2<f64>, Kept)> {
     let n = src.len();
     if n == 0 {
         return Err(Error::invalid("frames", format!("{}: no frames in the range", src.name())));
@@ -205,42 +205,105 @@ fn temporal_mean_keeps(src: &mut dyn FrameSource, progress: &dyn Fn(usize, usize
     let name = src.name();
     let samples = n.min(AUTO_SAMPLE);
     let sampled = |k: usize| (0..samples).any(|i| if samples == 1 { k == 0 } else { k == i * (n - 1) / (samples - 1) });
-    let mut sum = Array2::<f64>::zeros((shape[0], shape[1]));
+    let mut halves = [Array2::<f64>::zeros((shape[0], shape[1])), Array2::<f64>::zeros((shape[0], shape[1]))];
     let (mut power, mut counted) = (0.0, 0usize);
     for k in 0..n {
         let f = src.frame(k)?;
         check_shape(&name, k, &f.view(), shape)?;
         check_positive(&name, k, &f.view())?;
-        Zip::from(&mut sum).and(&f).for_each(|s, &v| *s += v as f64);
+        Zip::from(&mut halves[usize::from(2 * k >= n)]).and(&f).for_each(|s, &v| *s += v as f64);
         if sampled(k) {
             power += highpass_power(f.view(), |v| (v as f64).ln());
             counted += 1;
         }
         progress(k + 1, n);
     }
-    sum /= n as f64;
-    let ln_mean = sum.mapv(|v| v.ln() as f32);
-    let kept = highpass_power(ln_mean.view(), |v| v as f64);
+    let sum = &halves[0] + &halves[1];
+    let ln_of = |s: &Array2<f64>, frames: usize| s.mapv(|v| (v / frames as f64).ln() as f32);
+    let mean_power = highpass_power(ln_of(&sum, n).view(), |v| v as f64);
+    let still = if n >= 2 {
+        let (a, b) = (highpass(ln_of(&halves[0], n / 2).view()), highpass(ln_of(&halves[1], n - n / 2).view()));
+        a.iter().zip(b.iter()).map(|(x, y)| x * y).sum::<f64>().max(0.0)
+    } else {
+        0.0
+    };
     let frame = power / counted.max(1) as f64;
-    Ok((sum, if frame > 0.0 { kept / frame } else { 0.0 }))
+    Ok((sum / n as f64, Kept::of(frame, mean_power, still, n)))
+}
+
+/// What the temporal mean keeps of a stack's high-passed power (h: the pixel minus its 3×3
+/// mean), the figures [`Normalisation::Auto`] chooses by.
+///
+/// Why the moving share: the mean holds the still structure (walls, detector defects),
+/// which it is meant to remove, and about `1/N` of the texture of each of N decorrelated
+/// frames, which it removes from each frame too, so that the pair's own texture appears
+/// in `L` with a negative copy at every shift the stack holds: on the 44-frame streamed
+/// shear (the mean keeps 3.05 % of the moving texture) the RMS error of the window means
+/// rose from 0.081 px (flat-field `log`) to 0.134 px (seeds 1–5). The still part is what the means of
+/// the stack's two halves share, `P_s = Σ h(ln⟨I⟩₁) h(ln⟨I⟩₂)` (moving texture of
+/// different frames does not correlate at zero shift); the share of the moving power
+/// kept is `(P_m − P_s) / (P_f − P_s)`, with `P_m` the power of `ln⟨I⟩_t` and `P_f` a
+/// frame's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kept {
+    /// `P_m / P_f`: the share of a frame's high-passed power the mean keeps.
+    pub total: f64,
+    /// `P_s / P_f`: the share of a frame's high-passed power that is still over the stack.
+    pub still: f64,
+    /// `(P_m − P_s) / (P_f − P_s)`: the share of the moving texture's power the mean
+    /// keeps (1 for a one-frame stack, 0 where nothing moves).
+    pub moving: f64,
+}
+
+impl Kept {
+    /// Whether [`Normalisation::Auto`] divides by the mean (its rule).
+    pub fn mean_serves(&self) -> bool {
+        self.moving <= AUTO_MOVING_KEPT || (self.still > AUTO_STILL * self.taken() && self.total <= AUTO_MEAN_KEEPS)
+    }
+    /// The share of a frame's high-passed power the mean would take of its moving texture.
+    pub fn taken(&self) -> f64 {
+        self.moving * (1.0 - self.still)
+    }
+    fn of(frame: f64, mean: f64, still: f64, n: usize) -> Kept {
+        if frame <= 0.0 {
+            return Kept { total: 0.0, still: 0.0, moving: 0.0 };
+        }
+        let still = still.min(frame);
+        let moving = if n < 2 {
+            1.0
+        } else if frame - still > 1e-9 * frame {
+            ((mean - still) / (frame - still)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        Kept { total: mean / frame, still: still / frame, moving }
+    }
 }
 
 /// Which temporal mean a frame is divided by.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Normalisation {
-    /// Chosen per stack from the data ([`Normalised::with`]): [`Normalisation::MeanIntensity`]
-    /// where the temporal mean keeps at most [`AUTO_MEAN_KEEPS`] of a frame's high-passed
-    /// power, [`Normalisation::Log`] otherwise.
+    /// Chosen per stack from the data ([`Normalised::with`], [`Kept`]): the temporal mean
+    /// ([`Normalisation::MeanIntensity`]) where it keeps at most [`AUTO_MOVING_KEPT`] of the
+    /// moving texture's high-passed power; flat-field [`Normalisation::Log`] where more, if
+    /// what stays still is at most [`AUTO_STILL`] of what the mean would take of the moving
+    /// texture; else the mean where it keeps at most [`AUTO_MEAN_KEEPS`] of a frame's
+    /// power, `log` otherwise.
     ///
     /// Why: dividing by the temporal mean removes static structure (walls, the sample's
-    /// edge, detector defects), but it also removes whatever of the *moving* texture the
-    /// mean still holds: about 1/N of it over N decorrelated frames, all of what stays put
-    /// over the stack. On a two-frame pair the mean is half of each frame, `L₁ = (ln I₁ −
-    /// ln I₂)/2 = −L₂`, and every window's PDF collapses towards zero displacement (a
-    /// public PIV pair moving 5 px read ≈ 0 px with the mean). Where the mean keeps that
-    /// much, flat-field `log` loses nothing, and a static structure left in is reported
-    /// per window by the static-texture warning instead of being silently subtracted.
+    /// edge, detector defects, a flat field left in), but it also removes whatever of the
+    /// *moving* texture the mean still holds: about 1/N of it over N decorrelated frames,
+    /// all of what stays put over the stack. On a two-frame pair the mean is half of each
+    /// frame, `L₁ = (ln I₁ − ln I₂)/2 = −L₂`, and every window's PDF collapses towards zero
+    /// displacement (a public PIV pair moving 5 px read ≈ 0 px with the mean); on a
+    /// 44-frame stream with nothing still it biases the means ([`Kept`]), and there is
+    /// nothing for it to remove. Where static structure is in the frames, `log` leaves it
+    /// to correlate at zero shift (a real radiograph moved under its static flat field,
+    /// 21 frames, 1.0–1.4 % of the power still: worst mean errors 0.028–0.137 px under
+    /// `log`, 0.004–0.023 px under the mean), so the mean is kept there unless it takes
+    /// too much; a static structure left in under `log` is reported per window by the
+    /// static-texture warning instead of being silently subtracted.
     #[default]
     Auto,
     /// `L = ln(I / mean_t I)`: the thesis' eq. 3.7.
@@ -257,9 +320,25 @@ pub enum Normalisation {
     Log,
 }
 
-/// Highest share of a frame's high-passed power that the temporal mean may keep for
-/// [`Normalisation::Auto`] to divide by it (the level at which a window's texture is
-/// reported as not moving, `pipeline::velocimetry::STATIC_WARNING`).
+/// Share of the moving texture's high-passed power ([`Kept::moving`]) up to which
+/// [`Normalisation::Auto`] divides by the temporal mean whatever stays still: the mean of
+/// about a hundred decorrelated frames. On the streamed layered shear (seeds 1–5, RMS mean
+/// error) the mean is worse than `log` by 0.002 px at 150 frames (0.83 % kept), 0.006 px
+/// at 80 frames (1.67 %), 0.053 px at 44 frames (3.05 %).
+pub const AUTO_MOVING_KEPT: f64 = 0.01;
+
+/// How much of a frame's high-passed power may stay still ([`Kept::still`]), as a share of
+/// what the temporal mean would take of the moving texture (`moving × (1 − still)` of a
+/// frame's power), for [`Normalisation::Auto`] to count a stack as holding no static
+/// structure worth the mean's cost: synthetic streams under a uniform beam read 0.01–0.02
+/// (44 frames) and 0.04 (12 frames), a real radiograph moved under its static flat field
+/// 0.15–0.25 (21 frames), the example scene in its cylinder 0.31 (60 frames).
+pub const AUTO_STILL: f64 = 0.1;
+
+/// Highest share of a frame's high-passed power ([`Kept::total`]) that the temporal mean
+/// may keep for [`Normalisation::Auto`] to divide a stack with static structure by it (the
+/// level at which a window's texture is reported as not moving,
+/// `pipeline::velocimetry::STATIC_WARNING`).
 pub const AUTO_MEAN_KEEPS: f64 = 0.25;
 
 /// Frames, spread evenly over the stack, whose high-passed power [`Normalisation::Auto`]
@@ -274,38 +353,50 @@ pub struct NormalisationChoice {
     /// What was used (never `Auto`).
     pub used: Normalisation,
     /// Under `Auto`: `Σ h(ln ⟨I⟩_t)² / ⟨Σ h(ln I)²⟩_t`, the share of a frame's high-passed
-    /// power (h: the pixel minus its 3×3 mean) that the temporal mean keeps.
+    /// power (h: the pixel minus its 3×3 mean) that the temporal mean keeps ([`Kept::total`]).
     pub mean_keeps: Option<f64>,
+    /// Under `Auto`: the share of a frame's high-passed power still over the stack
+    /// ([`Kept::still`]); `None` in files written before it was recorded.
+    #[serde(default)]
+    pub still: Option<f64>,
+    /// Under `Auto`: the share of the moving texture's power the mean keeps
+    /// ([`Kept::moving`]), which the choice is made by.
+    #[serde(default)]
+    pub moving_kept: Option<f64>,
     /// Frames in the stack.
     pub frames: usize,
 }
 
 /// Power of the high-pass `h(x) = x − mean_3×3(x)` over the interior pixels of `g(img)`.
 fn highpass_power(img: ArrayView2<f32>, g: impl Fn(f32) -> f64 + Sync) -> f64 {
+    // Summed in row order: a parallel reduction's order, and so its last bits, would
+    // change from run to run, and the shards of one run must choose alike.
+    highpass_rows(img, g).iter().flatten().map(|d| d * d).sum()
+}
+
+/// The high-pass `h(x) = x − mean_3×3(x)` of `img`'s interior pixels, row by row.
+fn highpass(img: ArrayView2<f32>) -> Vec<f64> {
+    highpass_rows(img, |v| v as f64).into_iter().flatten().collect()
+}
+
+/// `h(g(img))` over the interior pixels, one vector a row (computed in parallel).
+fn highpass_rows(img: ArrayView2<f32>, g: impl Fn(f32) -> f64 + Sync) -> Vec<Vec<f64>> {
     let (h, w) = img.dim();
     if h < 3 || w < 3 {
-        return 0.0;
+        return Vec::new();
     }
     (1..h - 1)
         .into_par_iter()
         .map(|r| {
             let rows: [Vec<f64>; 3] = std::array::from_fn(|k| img.row(r + k - 1).iter().map(|&v| g(v)).collect());
-            let mut p = 0.0;
-            for c in 1..w - 1 {
-                let mut box9 = 0.0;
-                for row in &rows {
-                    box9 += row[c - 1] + row[c] + row[c + 1];
-                }
-                let d = rows[1][c] - box9 / 9.0;
-                p += d * d;
-            }
-            p
+            (1..w - 1)
+                .map(|c| {
+                    let box9: f64 = rows.iter().map(|row| row[c - 1] + row[c] + row[c + 1]).sum();
+                    rows[1][c] - box9 / 9.0
+                })
+                .collect()
         })
-        .collect::<Vec<f64>>()
-        .iter()
-        // Summed in row order: a parallel reduction's order, and so its last bits, would
-        // change from run to run, and the shards of one run must choose alike.
-        .sum()
+        .collect()
 }
 
 /// A frame source seen through `L = ln(I / mean_t I)` (eq. 3.7) or its geometric-mean
@@ -330,12 +421,20 @@ impl<'a> Normalised<'a> {
     /// As [`temporal_mean`].
     pub fn with(src: &'a mut dyn FrameSource, kind: Normalisation, progress: &dyn Fn(usize, usize)) -> Result<Self> {
         let n = src.len();
-        let mut choice = NormalisationChoice { asked: kind, used: kind, mean_keeps: None, frames: n };
+        let mut choice = NormalisationChoice {
+            asked: kind,
+            used: kind,
+            mean_keeps: None,
+            still: None,
+            moving_kept: None,
+            frames: n,
+        };
         let ln_mean = match kind {
             Normalisation::Auto => {
-                let (mean, keeps) = temporal_mean_keeps(src, progress)?;
-                choice.mean_keeps = Some(keeps);
-                if keeps <= AUTO_MEAN_KEEPS {
+                let (mean, kept) = temporal_mean_keeps(src, progress)?;
+                (choice.mean_keeps, choice.still, choice.moving_kept) =
+                    (Some(kept.total), Some(kept.still), Some(kept.moving));
+                if kept.mean_serves() {
                     choice.used = Normalisation::MeanIntensity;
                     mean.mapv(f64::ln)
                 } else {
@@ -375,6 +474,8 @@ impl<'a> Normalised<'a> {
             asked: Normalisation::MeanIntensity,
             used: Normalisation::MeanIntensity,
             mean_keeps: None,
+            still: None,
+            moving_kept: None,
             frames,
         };
         Ok(Normalised { src, ln_mean: mean.mapv(f64::ln), choice })
@@ -433,5 +534,45 @@ mod tests {
         let mut s = MemoryStack::new(frames, "stack.tif").unwrap();
         let e = temporal_mean(&mut s, 0..2, &|_, _| {}).unwrap_err().to_string();
         assert!(e.contains("stack.tif: frame 1") && e.contains("column 1"), "{e}");
+    }
+
+    /// A still pattern of a given share of the high-passed power plus, in every frame, a
+    /// texture of its own (decorrelated frames).
+    fn still_and_moving(frames: usize, still_share: f64) -> MemoryStack {
+        use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let mut field = |amp: f64| Array2::from_shape_fn((96, 96), |_| amp * (rng.random::<f64>() - 0.5));
+        let still = field(still_share.sqrt());
+        let frames = (0..frames)
+            .map(|_| (&still + &field((1.0 - still_share).sqrt())).mapv(|v| (-0.2 * v).exp() as f32))
+            .collect();
+        MemoryStack::new(frames, "m").unwrap()
+    }
+
+    fn auto(frames: usize, still_share: f64) -> NormalisationChoice {
+        let mut s = still_and_moving(frames, still_share);
+        Normalised::with(&mut s, Normalisation::Auto, &|_, _| {}).unwrap().choice()
+    }
+
+    #[test]
+    fn auto_counts_the_moving_texture_the_mean_keeps_not_what_stays_still() {
+        // Half the power still over 200 frames: the mean keeps half a frame's power, all
+        // of it the still pattern it is there to remove, and 1/200 of the moving texture.
+        let c = auto(200, 0.5);
+        let [total, still, moving] = [c.mean_keeps, c.still, c.moving_kept].map(Option::unwrap);
+        assert!((total - 0.5).abs() < 0.03 && (still - 0.5).abs() < 0.03, "{c:?}");
+        assert!((moving - 1.0 / 200.0).abs() < 0.003, "{c:?}");
+        assert_eq!(c.used, Normalisation::MeanIntensity, "{c:?}");
+        // Nothing still over 20 frames: the mean keeps 1/20 of each frame's texture and has
+        // nothing to remove, however little that is of the whole.
+        let c = auto(20, 0.0);
+        let [total, still, moving] = [c.mean_keeps, c.still, c.moving_kept].map(Option::unwrap);
+        assert!((moving - 0.05).abs() < 0.01 && still < 0.005 && total < 0.1, "{c:?}");
+        assert_eq!(c.used, Normalisation::Log, "{c:?}");
+        // A tenth still over the same 20 frames: the mean is there to remove it.
+        let c = auto(20, 0.1);
+        let [total, still, moving] = [c.mean_keeps, c.still, c.moving_kept].map(Option::unwrap);
+        assert!((moving - 0.05).abs() < 0.01 && (still - 0.1).abs() < 0.02 && total < AUTO_MEAN_KEEPS, "{c:?}");
+        assert_eq!(c.used, Normalisation::MeanIntensity, "{c:?}");
     }
 }
