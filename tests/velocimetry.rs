@@ -5,7 +5,7 @@ use common::*;
 use xrheo_core::Warning;
 use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::correlate::{pair_starts, window_frames};
-use xrheo_core::deconvolve::{DeconvolveSettings, Model, Support};
+use xrheo_core::deconvolve::{AlphaRule, DeconvolveSettings, Model, Support};
 use xrheo_core::pipeline::velocimetry::{ViewDeconvolution, deconvolve_view};
 use xrheo_core::stack::Normalisation;
 use xrheo_core::synthetic::{SceneSpec, exact_pdf, grain_pdfs};
@@ -209,8 +209,10 @@ fn rms_mean_error(r: &ViewDeconvolution, truth: &[ndarray::Array2<f64>]) -> f64 
 /// worst |mean error| 0.003 px, worst |std error| 0.059 px against the grains. What the
 /// layered shear adds is a spread of displacements through the depth; its shortfall comes
 /// with that spread, not with the rendering, correlation or solver. (At a whole-pixel 4.0 px
-/// the truth is one bin, std 0.14 px, and α = 0.01 spreads it to 0.54 px — the
-/// regulariser's own width; measured once with this scene, not asserted.)
+/// the truth is one bin, std 0.14 px, and α = 0.01 spreads it: the regulariser's own
+/// width, which
+/// [`a_rigid_stream_is_widened_by_the_fixed_alpha_and_held_by_the_cross_validated_one`]
+/// asserts on a 44-frame stream.)
 #[test]
 fn rigid_sub_pixel_translation_meets_the_mean_and_spread_bar() {
     let (scene, v, r) = run(translation(4.3, 201), &corr(), None);
@@ -496,5 +498,39 @@ fn streamed_scenes_get_error_bars_that_cover_the_error() {
         assert!(band_within >= 0.9, "{name}: band: {:.1} % within twice the reported error", 100.0 * band_within);
         assert!(within >= 0.9, "{name}: {:.1} % within twice the reported error", 100.0 * within);
         assert!(rep > 0.5 * rms && rep < 2.0 * rms, "{name}: reported {rep} against an RMS error {rms}");
+    }
+}
+
+/// A stream translated rigidly, 4 px a frame down the columns (44 frames, 20 pairs, two
+/// seeds; [`translation`]): the grains' PDF is one point (0.14 px wide along the motion
+/// from the ±1 % of velocity through the depth). The fixed α = 0.01 spreads every window's PDF
+/// onto its neighbours, its width too large by over 0.3 px along and across the motion (a
+/// failure regime of the default, docs/results.md; measured 0.35–0.43 and 0.45–0.55 px over
+/// seeds 1–3); α cross-validated per window over 10⁻⁵…10 holds every width within 0.2 px
+/// (−0.11…0.15 and 0.03…0.16 px over seeds 1–5). The means are within 0.02 px of the step
+/// under both (worst 0.014 px).
+#[test]
+fn a_rigid_stream_is_widened_by_the_fixed_alpha_and_held_by_the_cross_validated_one() {
+    let cv = DeconvolveSettings { alpha_rule: AlphaRule::CrossValidated, ..Default::default() };
+    for seed in [1, 2] {
+        let [fixed, chosen]: [Streamed; 2] =
+            streamed_errors(translation(4.0, 44), seed, &[DeconvolveSettings::default(), cv]).try_into().ok().unwrap();
+        for (what, s) in [("fixed α", &fixed), ("cross-validated α", &chosen)] {
+            let worst = s.errors.iter().fold(0.0f64, |w, (e, _)| w.max(e.abs()));
+            assert!(worst <= 0.02, "seed {seed}, {what}: worst |mean error| {worst:.3} px");
+        }
+        let spread = |w: &[(f64, f64)]| w.iter().map(|(e, _)| *e).fold(f64::INFINITY, f64::min);
+        let worst = |w: &[(f64, f64)]| w.iter().fold(0.0f64, |m, (e, _)| m.max(e.abs()));
+        for (k, axis) in ["along", "across"].iter().enumerate() {
+            let (least, held) = (spread(&fixed.widths[k]), worst(&chosen.widths[k]));
+            eprintln!(
+                "rigid stream, seed {seed}, width {axis} the motion: fixed α least error {least:+.3} px; cross-validated worst |error| {held:.3} px"
+            );
+            assert!(
+                least > 0.3,
+                "seed {seed}: the fixed α's widths {axis} the motion are no longer spread ({least:+.3} px)"
+            );
+            assert!(held <= 0.2, "seed {seed}: cross-validated widths {axis} the motion off by {held:.3} px");
+        }
     }
 }

@@ -35,8 +35,8 @@ pub struct Args {
     #[arg(long)]
     pub alpha: Option<f64>,
     /// How α is set per window: fixed (default: `--alpha` for all) or cross-validated (each
-    /// window's own, from 10⁻³ to 10, by two-fold cross-validation over blocks of its pairs;
-    /// about eleven solves a window).
+    /// window's own, from 10⁻⁵ to 10, by two-fold cross-validation over blocks of its pairs;
+    /// about fifteen solves a window).
     #[arg(long, value_enum)]
     pub alpha_rule: Option<AlphaRuleArg>,
     /// Solver: auto (default: Clarabel where its working set certifies, the fast solver

@@ -10,12 +10,13 @@
 //! that smooths real structure away does too: the prediction error of Stone (1974), with
 //! the halves as folds so that the folds' noise is independent where the blocks' is.
 //!
-//! Why it is not the default: on the streamed shear and rotation (44 frames, 20 pairs,
-//! seeds 1–5) it chose 10⁻³ in 61 of 90 windows and 0.01 in the rest, and the RMS mean
-//! errors and worst width errors stayed within 0.01 px of α = 0.01's: pairs of one short
-//! stream share their cross terms between grains, which both halves then predict alike.
-//! What it does give is α from the data where the pairs do renew, and a measure of how
-//! much the choice of α matters for a window (its scores, per α).
+//! Why it is not the default: it costs `2 × ALPHAS.len() + 1` solves a window, and on the
+//! streamed shear and rotation (44 frames, 20 pairs, seeds 1–5) the RMS mean errors
+//! stayed within 0.01 px of α = 0.01's: pairs of one short stream share their cross terms
+//! between grains, which both halves then predict alike. Where the PDF is sharp it holds
+//! the widths the fixed α spreads ([`ALPHAS`]: a rigidly translated stream). What it
+//! gives is α from the data where the pairs do renew, and a measure of how much the
+//! choice of α matters for a window (its scores, per α).
 
 use super::operator::Conv;
 use super::problem::problem_on;
@@ -38,9 +39,18 @@ pub enum AlphaRule {
     CrossValidated,
 }
 
-/// The α that [`AlphaRule::CrossValidated`] tries: 10⁻³ to 10 by decades, around the
-/// thesis' 0.01 (`docs/tradeoff_deconvolution.svg` spans the same range on exact C).
-pub const ALPHAS: [f64; 5] = [1e-3, 1e-2, 1e-1, 1.0, 10.0];
+/// The α that [`AlphaRule::CrossValidated`] tries: 10⁻⁵ to 10 by decades, around the
+/// thesis' 0.01.
+///
+/// Why down to 10⁻⁵: any α > 0 spreads a sharp PDF onto its neighbours by about `α/Q` of
+/// its mass (Q the data term's curvature for a one-pixel move), and smooth grain
+/// textures make Q small. A stream translated rigidly by 4 px a frame (44 frames, 20
+/// pairs) read widths 0.40 / 0.51 px along / across at α = 0.01 where the grains have
+/// none; with 10⁻³ the grid's floor, cross-validation chose it in every window and left
+/// 0.13 / 0.29 px on average; from 10⁻⁵ it chose 10⁻⁵ in 42 of 45 windows and 10⁻⁴ in 3,
+/// and left 0.07 / 0.08 px RMS. At 10⁻⁶ the 13² noisy case of the unit tests no longer
+/// solves in every fold.
+pub const ALPHAS: [f64; 7] = [1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0];
 
 /// A window's cross-validation: the α kept and each α's summed score over both folds.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -166,7 +176,7 @@ mod tests {
                     let full = deconvolve(a.view(), c.view(), &set).unwrap();
                     let blocks: Vec<Block> = cs.iter().map(|b| (a.view(), b.view(), 1)).collect();
                     let choice = cross_validated(&blocks, &full, &set).unwrap().unwrap();
-                    assert_eq!(choice.scores.len(), ALPHAS.len(), "seed {seed}");
+                    assert_eq!(choice.scores.len(), ALPHAS.len(), "seed {seed}, noise {noise}: {:?}", choice.scores);
                     assert!(choice.scores.iter().all(|s| s.1.is_finite() && s.1 >= 0.0));
                     let at =
                         deconvolve(a.view(), c.view(), &DeconvolveSettings { alpha: choice.alpha, ..set }).unwrap();
