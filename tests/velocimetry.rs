@@ -345,13 +345,11 @@ struct Streamed {
 fn streamed_errors(scene: Scene, seed: u64, decs: &[DeconvolveSettings]) -> Vec<Streamed> {
     let (scene, v, grid) = scene;
     let scene = SceneSpec { seed, ..scene };
-    let corr = CorrelationSettings { normalisation: Normalisation::Auto, ..corr() };
+    let corr = corr();
     let st = render_noisy(&scene, &v, None);
     decs.iter()
         .map(|dec| {
             let r = deconvolve_view(&mut st.clone(), &v, &grid, scene.dt, 1, &corr, dec, &|_, _, _| {}).unwrap();
-            // 44 frames: the temporal mean would keep 3 % of the moving texture.
-            assert_eq!(r.normalisation.used, Normalisation::Log, "seed {seed}: {:?}", r.normalisation);
             measure_streamed(&scene, &v, &r, &corr)
         })
         .collect()
@@ -401,8 +399,8 @@ fn measure_streamed(
 const SEEDS: u64 = 10;
 
 /// Streamed scenes, one packing advected as in a real stack (44 frames, 20 pairs, 180 px
-/// windows, the default normalisation, which takes flat-field `log` on so short a stack,
-/// and the default deconvolution: automatic support, full PDF), [`SEEDS`] seeds each
+/// windows, flat-field `log` (`auto` takes the temporal mean here, which biases the means:
+/// docs/results.md), the default deconvolution: automatic support, full PDF), [`SEEDS`] seeds each
 /// of the layered shear and of a rotation: the reported sampling error covers the error of
 /// the mean against the grains. Pooled over the seeds (180 windows × axes a flow), at
 /// least 90 % of the errors lie within twice the reported error, and the reported RMS is

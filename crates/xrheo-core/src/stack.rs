@@ -232,18 +232,23 @@ fn temporal_mean_keeps(src: &mut dyn FrameSource, progress: &dyn Fn(usize, usize
 }
 
 /// What the temporal mean keeps of a stack's high-passed power (h: the pixel minus its 3×3
-/// mean), the figures [`Normalisation::Auto`] chooses by.
+/// mean): the share [`Normalisation::Auto`] chooses by, and how it splits.
 ///
-/// Why the moving share: the mean holds the still structure (walls, detector defects),
-/// which it is meant to remove, and about `1/N` of the texture of each of N decorrelated
-/// frames, which it removes from each frame too, so that the pair's own texture appears
-/// in `L` with a negative copy at every shift the stack holds: on the 44-frame streamed
-/// shear (the mean keeps 3.05 % of the moving texture) the RMS error of the window means
-/// rose from 0.081 px (flat-field `log`) to 0.134 px (seeds 1–5). The still part is what the means of
-/// the stack's two halves share, `P_s = Σ h(ln⟨I⟩₁) h(ln⟨I⟩₂)` (moving texture of
-/// different frames does not correlate at zero shift); the share of the moving power
-/// kept is `(P_m − P_s) / (P_f − P_s)`, with `P_m` the power of `ln⟨I⟩_t` and `P_f` a
-/// frame's.
+/// Why the split is measured: the mean holds the still structure (walls, detector
+/// defects), which it is meant to remove, and about `1/N` of the texture of each of N
+/// decorrelated frames, which it removes from each frame too, so that the pair's own
+/// texture appears in `L` with a negative copy at every shift the stack holds: on the
+/// 44-frame streamed shear (the mean keeps 3.05 % of the moving texture, 0.04–0.06 % of a
+/// frame stays still) the RMS error of the window means is 0.134 px divided by the mean
+/// against 0.081 px under `log` (seeds 1–5). Why it does not decide: `log` leaves what
+/// stays still to correlate at zero shift, slow grains as well as walls, and the demo's
+/// rotation seen across its axis (31 frames; 4.3 % of the moving texture kept, 0.23 % of a
+/// frame still) read 0.125 px under `log` against 0.091 px under the mean, while the
+/// 44-frame streamed rotation, for which `log` is right, has more still for what the mean
+/// takes. The still part is what the means of the stack's two halves share,
+/// `P_s = Σ h(ln⟨I⟩₁) h(ln⟨I⟩₂)` (moving texture of different frames does not correlate
+/// at zero shift); the share of the moving power kept is `(P_m − P_s) / (P_f − P_s)`, with
+/// `P_m` the power of `ln⟨I⟩_t` and `P_f` a frame's.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Kept {
     /// `P_m / P_f`: the share of a frame's high-passed power the mean keeps.
@@ -258,11 +263,7 @@ pub struct Kept {
 impl Kept {
     /// Whether [`Normalisation::Auto`] divides by the mean (its rule).
     pub fn mean_serves(&self) -> bool {
-        self.moving <= AUTO_MOVING_KEPT || (self.still > AUTO_STILL * self.taken() && self.total <= AUTO_MEAN_KEEPS)
-    }
-    /// The share of a frame's high-passed power the mean would take of its moving texture.
-    pub fn taken(&self) -> f64 {
-        self.moving * (1.0 - self.still)
+        self.total <= AUTO_MEAN_KEEPS
     }
     fn of(frame: f64, mean: f64, still: f64, n: usize) -> Kept {
         if frame <= 0.0 {
@@ -284,26 +285,21 @@ impl Kept {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Normalisation {
-    /// Chosen per stack from the data ([`Normalised::with`], [`Kept`]): the temporal mean
-    /// ([`Normalisation::MeanIntensity`]) where it keeps at most [`AUTO_MOVING_KEPT`] of the
-    /// moving texture's high-passed power; flat-field [`Normalisation::Log`] where more, if
-    /// what stays still is at most [`AUTO_STILL`] of what the mean would take of the moving
-    /// texture; else the mean where it keeps at most [`AUTO_MEAN_KEEPS`] of a frame's
-    /// power, `log` otherwise.
+    /// Chosen per stack from the data ([`Normalised::with`]): [`Normalisation::MeanIntensity`]
+    /// where the temporal mean keeps at most [`AUTO_MEAN_KEEPS`] of a frame's high-passed
+    /// power ([`Kept::total`]), [`Normalisation::Log`] otherwise.
     ///
     /// Why: dividing by the temporal mean removes static structure (walls, the sample's
     /// edge, detector defects, a flat field left in), but it also removes whatever of the
     /// *moving* texture the mean still holds: about 1/N of it over N decorrelated frames,
     /// all of what stays put over the stack. On a two-frame pair the mean is half of each
     /// frame, `L₁ = (ln I₁ − ln I₂)/2 = −L₂`, and every window's PDF collapses towards zero
-    /// displacement (a public PIV pair moving 5 px read ≈ 0 px with the mean); on a
-    /// 44-frame stream with nothing still it biases the means ([`Kept`]), and there is
-    /// nothing for it to remove. Where static structure is in the frames, `log` leaves it
-    /// to correlate at zero shift (a real radiograph moved under its static flat field,
-    /// 21 frames, 1.0–1.4 % of the power still: worst mean errors 0.028–0.137 px under
-    /// `log`, 0.004–0.023 px under the mean), so the mean is kept there unless it takes
-    /// too much; a static structure left in under `log` is reported per window by the
-    /// static-texture warning instead of being silently subtracted.
+    /// displacement (a public PIV pair moving 5 px read ≈ 0 px with the mean). Where the
+    /// mean keeps that much, flat-field `log` loses nothing, and a static structure left in
+    /// is reported per window by the static-texture warning instead of being silently
+    /// subtracted. Below it the mean can still bias a short stream ([`Kept`]), but `log`
+    /// biases a stack whose slow grains stay put, and what the mean's pass measures does
+    /// not tell the two apart: the choice's figures are reported for the user to judge.
     #[default]
     Auto,
     /// `L = ln(I / mean_t I)`: the thesis' eq. 3.7.
@@ -320,25 +316,9 @@ pub enum Normalisation {
     Log,
 }
 
-/// Share of the moving texture's high-passed power ([`Kept::moving`]) up to which
-/// [`Normalisation::Auto`] divides by the temporal mean whatever stays still: the mean of
-/// about a hundred decorrelated frames. On the streamed layered shear (seeds 1–5, RMS mean
-/// error) the mean is worse than `log` by 0.002 px at 150 frames (0.83 % kept), 0.006 px
-/// at 80 frames (1.67 %), 0.053 px at 44 frames (3.05 %).
-pub const AUTO_MOVING_KEPT: f64 = 0.01;
-
-/// How much of a frame's high-passed power may stay still ([`Kept::still`]), as a share of
-/// what the temporal mean would take of the moving texture (`moving × (1 − still)` of a
-/// frame's power), for [`Normalisation::Auto`] to count a stack as holding no static
-/// structure worth the mean's cost: synthetic streams under a uniform beam read 0.01–0.02
-/// (44 frames) and 0.04 (12 frames), a real radiograph moved under its static flat field
-/// 0.15–0.25 (21 frames), the example scene in its cylinder 0.31 (60 frames).
-pub const AUTO_STILL: f64 = 0.1;
-
 /// Highest share of a frame's high-passed power ([`Kept::total`]) that the temporal mean
-/// may keep for [`Normalisation::Auto`] to divide a stack with static structure by it (the
-/// level at which a window's texture is reported as not moving,
-/// `pipeline::velocimetry::STATIC_WARNING`).
+/// may keep for [`Normalisation::Auto`] to divide by it (the level at which a window's
+/// texture is reported as not moving, `pipeline::velocimetry::STATIC_WARNING`).
 pub const AUTO_MEAN_KEEPS: f64 = 0.25;
 
 /// Frames, spread evenly over the stack, whose high-passed power [`Normalisation::Auto`]
@@ -555,21 +535,20 @@ mod tests {
     }
 
     #[test]
-    fn auto_counts_the_moving_texture_the_mean_keeps_not_what_stays_still() {
+    fn the_mean_pass_tells_the_moving_texture_it_keeps_from_what_stays_still() {
         // Half the power still over 200 frames: the mean keeps half a frame's power, all
-        // of it the still pattern it is there to remove, and 1/200 of the moving texture.
+        // of it the still pattern, and 1/200 of the moving texture.
         let c = auto(200, 0.5);
         let [total, still, moving] = [c.mean_keeps, c.still, c.moving_kept].map(Option::unwrap);
         assert!((total - 0.5).abs() < 0.03 && (still - 0.5).abs() < 0.03, "{c:?}");
         assert!((moving - 1.0 / 200.0).abs() < 0.003, "{c:?}");
-        assert_eq!(c.used, Normalisation::MeanIntensity, "{c:?}");
-        // Nothing still over 20 frames: the mean keeps 1/20 of each frame's texture and has
-        // nothing to remove, however little that is of the whole.
+        assert_eq!(c.used, Normalisation::Log, "more than a quarter kept: {c:?}");
+        // Nothing still over 20 frames: 1/20 of each frame's texture kept.
         let c = auto(20, 0.0);
         let [total, still, moving] = [c.mean_keeps, c.still, c.moving_kept].map(Option::unwrap);
-        assert!((moving - 0.05).abs() < 0.01 && still < 0.005 && total < 0.1, "{c:?}");
-        assert_eq!(c.used, Normalisation::Log, "{c:?}");
-        // A tenth still over the same 20 frames: the mean is there to remove it.
+        assert!((moving - 0.05).abs() < 0.01 && still < 0.005 && (total - moving).abs() < 0.005, "{c:?}");
+        assert_eq!(c.used, Normalisation::MeanIntensity, "{c:?}");
+        // A tenth still over the same 20 frames.
         let c = auto(20, 0.1);
         let [total, still, moving] = [c.mean_keeps, c.still, c.moving_kept].map(Option::unwrap);
         assert!((moving - 0.05).abs() < 0.01 && (still - 0.1).abs() < 0.02 && total < AUTO_MEAN_KEEPS, "{c:?}");

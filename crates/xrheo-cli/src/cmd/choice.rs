@@ -31,9 +31,8 @@ impl From<SolverArg> for Solver {
 /// `--normalisation`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum NormalisationArg {
-    /// Chosen per view from the data: the temporal mean where it keeps little of the moving
-    /// texture, or where static structure needs removing and it keeps not too much;
-    /// flat-field log otherwise (the default).
+    /// Chosen per view from the data: the temporal mean where it keeps little of a frame's
+    /// texture, flat-field log otherwise (the default).
     Auto,
     /// `L = ln(I / mean_t I)` (eq. 3.7).
     MeanIntensity,

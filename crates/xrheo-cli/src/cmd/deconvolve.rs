@@ -8,7 +8,7 @@ use xrheo_core::deconvolve::{DeconvolveSettings, Support};
 use xrheo_core::io::{self, StackLocation, config};
 use xrheo_core::pipeline::table::ViewTable;
 use xrheo_core::pipeline::velocimetry::{Stage, ViewDeconvolution, deconvolve_shard};
-use xrheo_core::stack::{AUTO_MEAN_KEEPS, AUTO_MOVING_KEPT, AUTO_STILL, Kept, Normalisation, NormalisationChoice};
+use xrheo_core::stack::{AUTO_MEAN_KEEPS, Normalisation, NormalisationChoice};
 
 /// Arguments of `xrheo deconvolve`.
 #[derive(clap::Args)]
@@ -151,31 +151,20 @@ pub fn settings(
 fn describe(n: &NormalisationChoice) -> String {
     let word =
         |n: Normalisation| serde_json::to_value(n).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
-    let (Some(total), Some(moving), Some(still)) = (n.mean_keeps, n.moving_kept, n.still) else {
-        return format!("normalisation {}", word(n.used));
-    };
-    let k = Kept { total, still, moving };
-    let pc = |x: f64| 100.0 * x;
-    let first = format!(
-        "over {} frames the temporal mean keeps {:.1} % of the moving texture's high-passed power",
+    let Some(total) = n.mean_keeps else { return format!("normalisation {}", word(n.used)) };
+    let mut why = format!(
+        "over {} frames the temporal mean keeps {:.1} % of a frame's high-passed power; it is used at most {:.0} %",
         n.frames,
-        pc(moving)
+        100.0 * total,
+        100.0 * AUTO_MEAN_KEEPS
     );
-    let why = if moving <= AUTO_MOVING_KEPT {
-        format!("{first} (at most {:.0} %)", pc(AUTO_MOVING_KEPT))
-    } else {
-        let still = format!(
-            "{:.2} % of a frame's power stays still, {:.0} % of what the mean takes (static structure from {:.0} %)",
-            pc(still),
-            pc(still / k.taken().max(1e-12)),
-            pc(AUTO_STILL)
+    if let (Some(moving), Some(still)) = (n.moving_kept, n.still) {
+        why += &format!(
+            "; of the moving texture it keeps {:.1} %, and {:.2} % of a frame stays still",
+            100.0 * moving,
+            100.0 * still
         );
-        if k.mean_serves() || total <= AUTO_MEAN_KEEPS {
-            format!("{first} (over {:.0} %); {still}", pc(AUTO_MOVING_KEPT))
-        } else {
-            format!("{first}; {still}; and {:.0} % of a frame's (more than {:.0} %)", pc(total), pc(AUTO_MEAN_KEEPS))
-        }
-    };
+    }
     format!("normalisation {} (auto: {why})", word(n.used))
 }
 
