@@ -222,7 +222,9 @@ fn temporal_mean_keeps(src: &mut dyn FrameSource, progress: &dyn Fn(usize, usize
     let ln_of = |s: &Array2<f64>, frames: usize| s.mapv(|v| (v / frames as f64).ln() as f32);
     let mean_power = highpass_power(ln_of(&sum, n).view(), |v| v as f64);
     let still = if n >= 2 {
-        let (a, b) = (highpass(ln_of(&halves[0], n / 2).view()), highpass(ln_of(&halves[1], n - n / 2).view()));
+        // Frames k with 2k < n, ⌈n/2⌉ of them, are the first half.
+        let first = n.div_ceil(2);
+        let (a, b) = (highpass(ln_of(&halves[0], first).view()), highpass(ln_of(&halves[1], n - first).view()));
         a.iter().zip(b.iter()).map(|(x, y)| x * y).sum::<f64>().max(0.0)
     } else {
         0.0
@@ -340,7 +342,7 @@ pub struct NormalisationChoice {
     #[serde(default)]
     pub still: Option<f64>,
     /// Under `Auto`: the share of the moving texture's power the mean keeps
-    /// ([`Kept::moving`]), which the choice is made by.
+    /// ([`Kept::moving`]); reported, not chosen by. `None` as for `still`.
     #[serde(default)]
     pub moving_kept: Option<f64>,
     /// Frames in the stack.
