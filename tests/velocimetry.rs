@@ -4,11 +4,11 @@ mod common;
 use common::*;
 use xrheo_core::Warning;
 use xrheo_core::correlate::CorrelationSettings;
-use xrheo_core::correlate::{pair_starts, window_frames};
+use xrheo_core::correlate::pair_starts;
 use xrheo_core::deconvolve::{AlphaRule, DeconvolveSettings, Model, Support};
-use xrheo_core::pipeline::velocimetry::{ViewDeconvolution, deconvolve_view};
+use xrheo_core::pipeline::velocimetry::{ViewDeconvolution, deconvolve_view, static_level};
 use xrheo_core::stack::Normalisation;
-use xrheo_core::synthetic::{SceneSpec, exact_pdf, grain_pdfs};
+use xrheo_core::synthetic::{SceneSpec, exact_pdf};
 
 type Scene = (SceneSpec, xrheo_core::geom::View, xrheo_core::geom::Grid);
 
@@ -51,19 +51,6 @@ fn run_with(
     let mut st = render_noisy(&scene, &v, photons);
     let r = deconvolve_view(&mut st, &v, &grid, scene.dt, 1, corr, dec, &|_, _, _| {}).unwrap();
     (scene, v, r)
-}
-
-/// The grains' PDFs of `r`'s windows, over the frames whose windows `corr` read.
-fn grain_truth(
-    scene: &SceneSpec,
-    v: &xrheo_core::geom::View,
-    r: &ViewDeconvolution,
-    corr: &CorrelationSettings,
-) -> Vec<ndarray::Array2<f64>> {
-    let starts = pair_starts(scene.frames, 1, corr.pairs).unwrap();
-    let frames = window_frames(&starts, 1, corr.symmetric);
-    let centers: Vec<_> = r.pdfs.windows.iter().map(|w| w.center).collect();
-    grain_pdfs(scene, v, &centers, 180.0, 12, scene.dt, &frames).unwrap()
 }
 
 /// The rendered layered-shear case (fast solver, σ = 2 px high-pass, flat-field normalisation,
@@ -189,18 +176,6 @@ fn too_few_pairs_raise_the_sampling_warning() {
         let d = (&a.f - &b.f).iter().fold(0.0f64, |m, v| m.max(v.abs()));
         assert!(d < 1e-4, "PDFs differ by {d} with the blocks on");
     }
-}
-
-/// RMS over the windows and both image axes of the error of the PDFs' means against the
-/// grain truth `truth`, px per lag: what [`ViewDeconvolution::sampling_error_rms`] estimates.
-fn rms_mean_error(r: &ViewDeconvolution, truth: &[ndarray::Array2<f64>]) -> f64 {
-    let mut sq = Vec::new();
-    for (pdf, t) in r.pdfs.pdfs.iter().zip(truth) {
-        let pdf = pdf.as_ref().unwrap();
-        let tm = xrheo_core::pdf::Pdf { f: t.clone(), ..pdf.clone() }.moments_px();
-        sq.extend(pdf.moments_px().iter().zip(tm).map(|(a, b)| (a.0 - b.0).powi(2)));
-    }
-    (sq.iter().sum::<f64>() / sq.len() as f64).sqrt()
 }
 
 /// The same grains, window and settings in a nearly rigid sub-pixel translation (4.3 px per
@@ -345,11 +320,16 @@ struct Streamed {
 fn streamed_errors(scene: Scene, seed: u64, decs: &[DeconvolveSettings]) -> Vec<Streamed> {
     let (scene, v, grid) = scene;
     let scene = SceneSpec { seed, ..scene };
-    let corr = corr();
+    let corr = CorrelationSettings { normalisation: Normalisation::Auto, ..corr() };
     let st = render_noisy(&scene, &v, None);
     decs.iter()
         .map(|dec| {
             let r = deconvolve_view(&mut st.clone(), &v, &grid, scene.dt, 1, &corr, dec, &|_, _, _| {}).unwrap();
+            // The defaults: `auto` tries `log` on a stream this short and keeps it, no
+            // window's texture staying still under it.
+            let n = r.normalisation;
+            assert_eq!(n.used, Normalisation::Log, "seed {seed}: {n:?}");
+            assert!(n.log_static.is_some_and(|s| s <= static_level(corr.pairs)), "seed {seed}: {n:?}");
             measure_streamed(&scene, &v, &r, &corr)
         })
         .collect()
@@ -399,8 +379,9 @@ fn measure_streamed(
 const SEEDS: u64 = 10;
 
 /// Streamed scenes, one packing advected as in a real stack (44 frames, 20 pairs, 180 px
-/// windows, flat-field `log` (`auto` takes the temporal mean here, which biases the means:
-/// docs/results.md), the default deconvolution: automatic support, full PDF), [`SEEDS`] seeds each
+/// windows, the defaults: `auto` normalisation, which tries flat-field `log` here and keeps
+/// it (the temporal mean biases a stream this short: docs/results.md), automatic support,
+/// full PDF), [`SEEDS`] seeds each
 /// of the layered shear and of a rotation: the reported sampling error covers the error of
 /// the mean against the grains. Pooled over the seeds (180 windows × axes a flow), at
 /// least 90 % of the errors lie within twice the reported error, and the reported RMS is

@@ -72,3 +72,28 @@ pub fn render_noisy(scene: &SceneSpec, v: &xrheo_core::geom::View, photons: Opti
     }
     MemoryStack::new(frames, "rendered").unwrap()
 }
+
+/// The grains' PDFs of `r`'s windows, over the frames whose windows `corr` read.
+pub fn grain_truth(
+    scene: &SceneSpec,
+    v: &xrheo_core::geom::View,
+    r: &xrheo_core::pipeline::velocimetry::ViewDeconvolution,
+    corr: &xrheo_core::correlate::CorrelationSettings,
+) -> Vec<ndarray::Array2<f64>> {
+    let starts = xrheo_core::correlate::pair_starts(scene.frames, 1, corr.pairs).unwrap();
+    let frames = xrheo_core::correlate::window_frames(&starts, 1, corr.symmetric);
+    let centers: Vec<_> = r.pdfs.windows.iter().map(|w| w.center).collect();
+    xrheo_core::synthetic::grain_pdfs(scene, v, &centers, 180.0, 12, scene.dt, &frames).unwrap()
+}
+
+/// RMS over the windows and both image axes of the error of the PDFs' means against the
+/// grain truth `truth`, px per lag: what `ViewDeconvolution::sampling_error_rms` estimates.
+pub fn rms_mean_error(r: &xrheo_core::pipeline::velocimetry::ViewDeconvolution, truth: &[ndarray::Array2<f64>]) -> f64 {
+    let mut sq = Vec::new();
+    for (pdf, t) in r.pdfs.pdfs.iter().zip(truth) {
+        let pdf = pdf.as_ref().unwrap();
+        let tm = xrheo_core::pdf::Pdf { f: t.clone(), ..pdf.clone() }.moments_px();
+        sq.extend(pdf.moments_px().iter().zip(tm).map(|(a, b)| (a.0 - b.0).powi(2)));
+    }
+    (sq.iter().sum::<f64>() / sq.len() as f64).sqrt()
+}

@@ -165,6 +165,12 @@ fn describe(n: &NormalisationChoice) -> String {
             100.0 * still
         );
     }
+    if let Some(worst) = n.log_static {
+        why += &format!(
+            "; tried under log, its most static window's static fraction was {worst:.2}, {} the static-texture warning's level",
+            if n.used == Normalisation::Log { "within" } else { "past" }
+        );
+    }
     format!("normalisation {} (auto: {why})", word(n.used))
 }
 

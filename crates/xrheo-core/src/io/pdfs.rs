@@ -18,7 +18,8 @@
 //!     which windows are usable, solver statuses, pixel size, dt and lag;
 //!   - attribute `choices` (JSON): what the settings left to the data came to:
 //!     `normalisation` (asked, used, and under `auto` the share of a frame's high-passed
-//!     power the temporal mean keeps), `max_shift` with the peak offset it holds,
+//!     power the temporal mean keeps, how it splits, and where `log` was tried the largest
+//!     static fraction a window showed under it), `max_shift` with the peak offset it holds,
 //!     `regrown`: null, or the larger shift range and per window whether it was
 //!     correlated and solved again there
 //!     ([`crate::pipeline::velocimetry::ViewDeconvolution::regrown`]), and

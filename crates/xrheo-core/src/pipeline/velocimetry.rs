@@ -250,6 +250,13 @@ pub enum Stage {
     Regrow,
 }
 
+/// The static fraction above which a window's texture is reported as not moving over
+/// `pairs` pairs: [`STATIC_WARNING`], or three times what texture that renews every pair
+/// shows (1/pairs) where that is more.
+pub fn static_level(pairs: usize) -> f64 {
+    STATIC_WARNING.max(3.0 / pairs.max(1) as f64)
+}
+
 /// Normalises, correlates and deconvolves one view of an experiment.
 /// `progress(stage, done, total)` is called as work advances.
 ///
@@ -340,7 +347,6 @@ pub fn deconvolve_shard(
     let t0 = std::time::Instant::now();
     let mut norm = Normalised::with(src, corr.normalisation, &|d, t| progress(Stage::Mean, d, t))?;
     let t1 = std::time::Instant::now();
-    let normalisation = norm.choice();
     let (shift, reach) = shift_from_data(&mut norm, &windows, corr, lag)?;
     // One pair cannot tell a PDF's spread from the sampled cross terms between grains
     // (there is nothing to average them over): the one-point model is all it supports.
@@ -350,7 +356,26 @@ pub fn deconvolve_shard(
     };
     let auto_shift = corr.max_shift.is_none();
     let corr = &CorrelationSettings { max_shift: Some(shift), ..*corr };
-    let mut corrs = correlate_stack(&mut norm, &active, corr, lag, &|d, t| progress(Stage::Correlate, d, t))?;
+    let correlate =
+        |norm: &mut Normalised| correlate_stack(norm, &active, corr, lag, &|d, t| progress(Stage::Correlate, d, t));
+    let mut corrs = if corr.pairs > 1 && norm.choice().tries_log() {
+        // Auto chose the mean on a stack short enough for it to bias the moving texture,
+        // with little still: `log` is kept where no window shows texture that stays still
+        // under it (one pair shows no static fraction, so it is not tried there).
+        norm.try_log(true, None);
+        let under_log = correlate(&mut norm)?;
+        let worst = under_log.iter().filter_map(|c| c.static_fraction).fold(0.0f64, f64::max);
+        if worst <= static_level(corr.pairs) {
+            norm.try_log(true, Some(worst));
+            under_log
+        } else {
+            norm.try_log(false, Some(worst));
+            correlate(&mut norm)?
+        }
+    } else {
+        correlate(&mut norm)?
+    };
+    let normalisation = norm.choice();
     let t2 = std::time::Instant::now();
     let n = windows.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
@@ -456,7 +481,7 @@ pub fn deconvolve_shard(
     if !w.is_empty() {
         warnings.push(Warning::NotConverged { view: vname(), windows: w });
     }
-    let still = STATIC_WARNING.max(3.0 / corr.pairs.max(1) as f64);
+    let still = static_level(corr.pairs);
     let w = list(&|i| flags[i].is_none() && corrs[i].static_fraction.is_some_and(|f| f > still));
     if !w.is_empty() {
         warnings.push(Warning::StaticTexture { view: vname(), windows: w, threshold: still });

@@ -1,145 +1,10 @@
-//! Frame sources, the streamed temporal mean and log-normalisation (thesis eq. 3.7).
-//!
-//! Stacks are gigabytes (1000 frames of 1920×1536 u16 per view), so nothing here holds a
-//! stack: a [`FrameSource`] hands out one frame at a time, [`temporal_mean`] keeps a running
-//! sum, and [`Normalised`] yields `L = ln(I / mean_t I)` frame by frame.
+//! The streamed temporal means, the choice between them and flat-field `log`, and the
+//! normalised frames `L = ln(I / mean_t I)` (thesis eq. 3.7).
 
+use super::{FrameSource, check_positive, check_shape};
 use crate::error::{Error, Result};
 use ndarray::{Array2, ArrayView2, Zip};
 use rayon::prelude::*;
-
-/// Anything that yields frames by index: files, an HDF5 dataset, a camera SDK, memory.
-///
-/// Frames are `[rows, columns]` f32 intensities. Implementors must return every frame at
-/// the same shape; callers check it.
-pub trait FrameSource: Send {
-    /// Number of frames.
-    fn len(&self) -> usize;
-    /// True when there are no frames.
-    fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-    /// `[rows, columns]` of every frame.
-    fn shape(&self) -> [usize; 2];
-    /// Frame `k` (0-based).
-    ///
-    /// # Errors
-    /// Whatever reading the frame can fail with, naming the source and frame.
-    fn frame(&mut self, k: usize) -> Result<Array2<f32>>;
-    /// A name for messages (a path, or `"memory"`).
-    fn name(&self) -> String;
-}
-
-/// Frames held in memory (tests, synthetic pipelines, small embedders).
-#[derive(Debug, Clone)]
-pub struct MemoryStack {
-    frames: Vec<Array2<f32>>,
-    name: String,
-}
-
-impl MemoryStack {
-    /// A stack of equal-shape frames.
-    ///
-    /// # Errors
-    /// [`Error::Frame`] when a frame's shape differs from the first's, [`Error::Invalid`] when empty.
-    pub fn new(frames: Vec<Array2<f32>>, name: impl Into<String>) -> Result<Self> {
-        let name = name.into();
-        let first = frames.first().ok_or_else(|| Error::invalid("stack", format!("{name}: no frames")))?.dim();
-        for (k, f) in frames.iter().enumerate() {
-            if f.dim() != first {
-                return Err(Error::Frame {
-                    source_name: name,
-                    frame: k,
-                    msg: format!("shape {:?}, expected {:?} like frame 0", f.dim(), first),
-                });
-            }
-        }
-        Ok(MemoryStack { frames, name })
-    }
-}
-
-impl FrameSource for MemoryStack {
-    fn len(&self) -> usize {
-        self.frames.len()
-    }
-    fn shape(&self) -> [usize; 2] {
-        let (r, c) = self.frames[0].dim();
-        [r, c]
-    }
-    fn frame(&mut self, k: usize) -> Result<Array2<f32>> {
-        self.frames.get(k).cloned().ok_or_else(|| Error::Frame {
-            source_name: self.name.clone(),
-            frame: k,
-            msg: format!("out of range: the stack has {} frames", self.frames.len()),
-        })
-    }
-    fn name(&self) -> String {
-        self.name.clone()
-    }
-}
-
-/// Frames produced on demand by a closure `k -> frame` (e.g. a renderer or a camera SDK).
-pub struct FnSource<F> {
-    len: usize,
-    shape: [usize; 2],
-    name: String,
-    f: F,
-}
-
-impl<F: FnMut(usize) -> Result<Array2<f32>> + Send> FnSource<F> {
-    /// `len` frames of `shape`, frame `k` computed by `f(k)`.
-    pub fn new(len: usize, shape: [usize; 2], name: impl Into<String>, f: F) -> Self {
-        FnSource { len, shape, name: name.into(), f }
-    }
-}
-
-impl<F: FnMut(usize) -> Result<Array2<f32>> + Send> FrameSource for FnSource<F> {
-    fn len(&self) -> usize {
-        self.len
-    }
-    fn shape(&self) -> [usize; 2] {
-        self.shape
-    }
-    fn frame(&mut self, k: usize) -> Result<Array2<f32>> {
-        let f = (self.f)(k)?;
-        check_shape(&self.name, k, &f.view(), self.shape)?;
-        Ok(f)
-    }
-    fn name(&self) -> String {
-        self.name.clone()
-    }
-}
-
-/// Checks a frame's shape.
-///
-/// # Errors
-/// [`Error::Frame`] naming source and frame.
-pub(crate) fn check_shape(name: &str, k: usize, f: &ArrayView2<f32>, shape: [usize; 2]) -> Result<()> {
-    let (r, c) = f.dim();
-    if [r, c] != shape {
-        return Err(Error::Frame {
-            source_name: name.into(),
-            frame: k,
-            msg: format!("{r}×{c} pixels, expected {}×{} like the first frame", shape[0], shape[1]),
-        });
-    }
-    Ok(())
-}
-
-/// Checks every pixel is finite and positive (the log of eq. 3.7 needs I > 0).
-///
-/// # Errors
-/// [`Error::Frame`] naming the first bad pixel.
-pub(crate) fn check_positive(name: &str, k: usize, f: &ArrayView2<f32>) -> Result<()> {
-    if let Some(((r, c), v)) = f.indexed_iter().find(|(_, v)| !(v.is_finite() && **v > 0.0)) {
-        return Err(Error::Frame {
-            source_name: name.into(),
-            frame: k,
-            msg: format!("pixel (row {r}, column {c}) is {v}: intensities must be finite and positive to take the log"),
-        });
-    }
-    Ok(())
-}
 
 /// Per-pixel temporal mean of frames `range` (running f64 sum; one frame in memory),
 /// checking shape, finiteness and positivity of every frame. `progress(done, total)` is
@@ -323,6 +188,36 @@ pub enum Normalisation {
 /// texture is reported as not moving, `pipeline::velocimetry::STATIC_WARNING`).
 pub const AUTO_MEAN_KEEPS: f64 = 0.25;
 
+/// Share of the moving texture's power ([`Kept::moving`]) that the temporal mean may keep
+/// before [`Normalisation::Auto`] tries `log` on the windows ([`NormalisationChoice::tries_log`]).
+///
+/// Why: the mean holds about 1/N of the moving texture of N frames, and subtracting it
+/// puts a negative copy of every pair's texture at every shift the stack holds; on the
+/// 44-frame streamed shear (the mean keeps 3.05 % of it) the window means' RMS error was
+/// 0.134 px under the mean against 0.081 px under `log` (seeds 1–5), at 80 frames (1.67 %)
+/// 0.063 against 0.057 px, at 150 (0.83 %) 0.045 against 0.043 px. Restoring what the
+/// mean took from A and C does not mend it: adding back `m ⋆ m` (here the whole mean is
+/// residue) brought A and C within 0.009 of `log`'s, and the RMS error to 0.115 px only.
+/// What `log` risks is texture that stays still (walls, the sample's edge, a flat field
+/// left in), which the windows' static fractions show once correlated under it: so `log`
+/// is tried there and kept where no window's static fraction passes the static-texture
+/// warning's level.
+pub const AUTO_TRY_LOG: f64 = 0.01;
+
+/// Largest share of what the temporal mean takes ([`Kept::total`]) that may be still
+/// ([`Kept::still`]) for [`Normalisation::Auto`] to try `log` ([`AUTO_TRY_LOG`]).
+///
+/// Why two tests, this before the windows' static fractions under `log`: each alone lets
+/// through a stack that `log` biases. The streamed shear and rotation (44 frames, for
+/// which `log` is right) hold 0.013–0.019 and 0.033–0.049 of what the mean takes still,
+/// and their windows' static fractions under `log` reach 0.11–0.21 (seeds 1–10); the
+/// demo's rotation seen across its axis (31 frames) holds 0.054 still, but its windows at
+/// the sample's edge read 0.46 under `log` (its means 0.091 → 0.125 px RMS there); a real
+/// radiograph moved rigidly under its static flat field (21 frames) holds 0.15–0.30
+/// still, while its windows read 0.25–0.32, one step 0.2495, under `log` (worst error
+/// 0.018–0.023 px under the mean, 0.137 px under `log` at that step).
+pub const AUTO_LOG_STILL: f64 = 0.1;
+
 /// Frames, spread evenly over the stack, whose high-passed power [`Normalisation::Auto`]
 /// averages (the temporal mean itself uses every frame).
 const AUTO_SAMPLE: usize = 32;
@@ -345,8 +240,26 @@ pub struct NormalisationChoice {
     /// ([`Kept::moving`]); reported, not chosen by. `None` as for `still`.
     #[serde(default)]
     pub moving_kept: Option<f64>,
+    /// Under `Auto` where the mean kept more than [`AUTO_TRY_LOG`] of the moving texture
+    /// and `log` was tried: the largest share of a window's texture that did not move under
+    /// `log` ([`crate::correlate::WindowCorrelation::static_fraction`]), which kept `log`
+    /// where it stayed within the static-texture warning's level. `None` where not tried.
+    #[serde(default)]
+    pub log_static: Option<f64>,
     /// Frames in the stack.
     pub frames: usize,
+}
+
+impl NormalisationChoice {
+    /// Whether [`Normalisation::Auto`] tries `log` on this stack before it keeps the mean:
+    /// the mean was chosen, keeps more than [`AUTO_TRY_LOG`] of the moving texture, and
+    /// what stays still is under [`AUTO_LOG_STILL`] of what it takes.
+    pub fn tries_log(&self) -> bool {
+        self.asked == Normalisation::Auto
+            && self.used == Normalisation::MeanIntensity
+            && self.moving_kept.is_some_and(|m| m > AUTO_TRY_LOG)
+            && self.still.zip(self.mean_keeps).is_some_and(|(s, t)| s < AUTO_LOG_STILL * t)
+    }
 }
 
 /// Power of the high-pass `h(x) = x − mean_3×3(x)` over the interior pixels of `g(img)`.
@@ -387,6 +300,8 @@ pub struct Normalised<'a> {
     src: &'a mut dyn FrameSource,
     ln_mean: Array2<f64>,
     choice: NormalisationChoice,
+    /// The mean's `ln` set aside while [`Normalised::try_log`] has `log` in its place.
+    set_aside: Option<Array2<f64>>,
 }
 
 impl<'a> Normalised<'a> {
@@ -409,6 +324,7 @@ impl<'a> Normalised<'a> {
             mean_keeps: None,
             still: None,
             moving_kept: None,
+            log_static: None,
             frames: n,
         };
         let ln_mean = match kind {
@@ -433,11 +349,27 @@ impl<'a> Normalised<'a> {
                 Array2::zeros((s[0], s[1]))
             }
         };
-        Ok(Normalised { src, ln_mean, choice })
+        Ok(Normalised { src, ln_mean, choice, set_aside: None })
     }
     /// The normalisation used, and under [`Normalisation::Auto`] why.
     pub fn choice(&self) -> NormalisationChoice {
         self.choice
+    }
+    /// Where [`NormalisationChoice::tries_log`]: frames are given under flat-field `log`
+    /// from here on (`true`), or again under the mean (`false`); `log_static` is recorded
+    /// in the choice. Nothing changes elsewhere.
+    pub fn try_log(&mut self, log: bool, log_static: Option<f64>) {
+        if log && self.set_aside.is_none() && self.choice.tries_log() {
+            let zeros = Array2::zeros(self.ln_mean.dim());
+            self.set_aside = Some(std::mem::replace(&mut self.ln_mean, zeros));
+            self.choice.used = Normalisation::Log;
+        } else if !log && let Some(m) = self.set_aside.take() {
+            self.ln_mean = m;
+            self.choice.used = Normalisation::MeanIntensity;
+        }
+        if self.choice.asked == Normalisation::Auto {
+            self.choice.log_static = log_static.or(self.choice.log_static);
+        }
     }
     /// With a precomputed mean (e.g. from a different frame range).
     ///
@@ -458,9 +390,10 @@ impl<'a> Normalised<'a> {
             mean_keeps: None,
             still: None,
             moving_kept: None,
+            log_static: None,
             frames,
         };
-        Ok(Normalised { src, ln_mean: mean.mapv(f64::ln), choice })
+        Ok(Normalised { src, ln_mean: mean.mapv(f64::ln), choice, set_aside: None })
     }
     /// Number of frames.
     pub fn len(&self) -> usize {
@@ -498,6 +431,7 @@ impl<'a> Normalised<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::stack::MemoryStack;
     use ndarray::array;
 
     #[test]
@@ -555,5 +489,38 @@ mod tests {
         let [total, still, moving] = [c.mean_keeps, c.still, c.moving_kept].map(Option::unwrap);
         assert!((moving - 0.05).abs() < 0.01 && (still - 0.1).abs() < 0.02 && total < AUTO_MEAN_KEEPS, "{c:?}");
         assert_eq!(c.used, Normalisation::MeanIntensity, "{c:?}");
+    }
+
+    #[test]
+    fn auto_tries_log_where_the_mean_keeps_moving_texture_and_little_is_still() {
+        // Nothing still over 20 frames: the mean keeps 5 % of the moving texture, so `log`
+        // is tried; its frames are `ln I`, and set back the mean's again.
+        let mut s = still_and_moving(20, 0.0);
+        let mut n = Normalised::with(&mut s, Normalisation::Auto, &|_, _| {}).unwrap();
+        assert!(n.choice().tries_log(), "{:?}", n.choice());
+        let under_mean = n.frame(3).unwrap();
+        n.try_log(true, None);
+        assert_eq!(n.choice().used, Normalisation::Log);
+        let raw = s_frame(3);
+        let under_log = n.frame(3).unwrap();
+        assert!(under_log.iter().zip(raw.iter()).all(|(l, i)| (l - i.ln()).abs() < 1e-6));
+        n.try_log(false, Some(0.4));
+        assert_eq!((n.choice().used, n.choice().log_static), (Normalisation::MeanIntensity, Some(0.4)));
+        assert_eq!(n.frame(3).unwrap(), under_mean);
+        // A tenth still, over a tenth of what the mean takes: not tried, and asking changes
+        // nothing; nor where the mean is asked for.
+        let mut s = still_and_moving(20, 0.1);
+        let mut n = Normalised::with(&mut s, Normalisation::Auto, &|_, _| {}).unwrap();
+        assert!(!n.choice().tries_log(), "{:?}", n.choice());
+        n.try_log(true, None);
+        assert_eq!(n.choice().used, Normalisation::MeanIntensity);
+        let mut s = still_and_moving(20, 0.0);
+        let n = Normalised::with(&mut s, Normalisation::MeanIntensity, &|_, _| {}).unwrap();
+        assert!(!n.choice().tries_log());
+    }
+
+    /// Frame `k` of [`still_and_moving`]`(20, 0.0)`.
+    fn s_frame(k: usize) -> Array2<f32> {
+        still_and_moving(20, 0.0).frame(k).unwrap()
     }
 }
