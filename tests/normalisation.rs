@@ -27,15 +27,15 @@ fn behind_a_wall(st: &mut MemoryStack) -> MemoryStack {
 }
 
 /// The 44-frame streamed layered shear (20 pairs, 180 px windows, the default
-/// deconvolution), seeds 1–2. Plain, `auto` tries `log` and keeps it (no window's static
-/// fraction passes the warning's level: 0.15–0.16 measured), and its RMS mean error against
-/// the grains is under 0.8 of the mean's (measured 0.079 / 0.093 against 0.152 / 0.136 px).
-/// Behind a still, blurred wall edge (what stays still is 0.06–0.08 % of a frame, too little
-/// for the mean's pass to refuse `log`), the wall's three windows read static fractions
-/// of 0.55–0.57 under `log`, which biases their means (RMS 0.322 / 0.361 px over the
-/// view); `auto` sees them and divides by the mean, which removes the wall exactly:
-/// under 0.6 of `log`'s error (measured 0.152 / 0.136 px, the plain stream's under the
-/// mean).
+/// deconvolution), seeds 1–2. Plain, `auto` tries `log` and keeps it in every window (their
+/// static fractions under it 0.08–0.16), and its RMS mean error against the grains is
+/// under 0.8 of the mean's (measured 0.079 / 0.093 against 0.152 / 0.136 px). Behind a
+/// still, blurred wall edge (0.06–0.08 % of a frame still, too little for the mean's pass
+/// to refuse `log`), the wall's column of windows reads static fractions of 0.55–0.57
+/// under `log`, which biases their means (RMS 0.322 / 0.361 px over the view under `log`);
+/// `auto` divides those three by the mean, which removes the wall exactly, and keeps `log`
+/// in the other six: RMS 0.084 / 0.074 px, under 0.6 of `log`'s and below the mean's
+/// (0.152 / 0.136 px) for the whole view.
 #[test]
 fn auto_normalisation_takes_log_on_a_short_stream_and_the_mean_where_a_wall_stays_still() {
     let run = |st: &MemoryStack, scene: &SceneSpec, norm: Normalisation| -> (ViewDeconvolution, f64) {
@@ -55,21 +55,25 @@ fn auto_normalisation_takes_log_on_a_short_stream_and_the_mean_where_a_wall_stay
         let (_, e_mean) = run(&plain, &scene, Normalisation::MeanIntensity);
         let n = auto.normalisation;
         eprintln!("seed {seed}, plain: {n:?}; RMS mean error {e_auto:.3} px, under the mean {e_mean:.3} px");
-        assert_eq!(n.used, Normalisation::Log, "seed {seed}: {n:?}");
-        assert!(n.log_static.is_some_and(|s| s <= level), "seed {seed}: {n:?}");
+        assert!(n.used == Normalisation::Log && n.tried_log, "seed {seed}: {n:?}");
+        assert!(!auto.mean_windows.contains(&true), "seed {seed}: {:?}", auto.static_fraction);
         assert!(e_auto < 0.8 * e_mean, "seed {seed}: {e_auto:.3} px under auto against {e_mean:.3} px under the mean");
 
         let walled = behind_a_wall(&mut plain);
         let (auto, e_auto) = run(&walled, &scene, Normalisation::Auto);
         let (log, e_log) = run(&walled, &scene, Normalisation::Log);
+        let (_, e_mean) = run(&walled, &scene, Normalisation::MeanIntensity);
         let n = auto.normalisation;
-        let still = log.static_fraction.iter().filter(|s| s.is_some_and(|s| s > level)).count();
+        let still: Vec<bool> = log.static_fraction.iter().map(|s| s.is_some_and(|s| s > level)).collect();
         eprintln!(
-            "seed {seed}, behind a wall: {n:?}; RMS mean error {e_auto:.3} px, under log {e_log:.3} px; {still} windows static under log"
+            "seed {seed}, behind a wall: {n:?}, by the mean {:?}; RMS mean error {e_auto:.3} px, under log {e_log:.3} px, under the mean {e_mean:.3} px",
+            auto.mean_windows
         );
-        assert_eq!(n.used, Normalisation::MeanIntensity, "seed {seed}: {n:?}");
-        assert!(n.log_static.is_some_and(|s| s > level), "seed {seed}: log was tried and refused: {n:?}");
-        assert_eq!(still, 3, "seed {seed}: the wall's column of windows: {:?}", log.static_fraction);
+        assert!(n.used == Normalisation::Log && n.tried_log, "seed {seed}: {n:?}");
+        assert_eq!(auto.mean_windows, still, "seed {seed}: the windows static under log");
+        let wall: Vec<usize> = (0..9).filter(|&i| still[i]).collect();
+        assert_eq!(wall, [0, 3, 6], "seed {seed}: the wall's column of windows: {:?}", log.static_fraction);
         assert!(e_auto < 0.6 * e_log, "seed {seed}: {e_auto:.3} px under auto against {e_log:.3} px under log");
+        assert!(e_auto < e_mean, "seed {seed}: {e_auto:.3} px under auto against {e_mean:.3} px under the mean");
     }
 }

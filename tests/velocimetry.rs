@@ -6,7 +6,7 @@ use xrheo_core::Warning;
 use xrheo_core::correlate::CorrelationSettings;
 use xrheo_core::correlate::pair_starts;
 use xrheo_core::deconvolve::{AlphaRule, DeconvolveSettings, Model, Support};
-use xrheo_core::pipeline::velocimetry::{ViewDeconvolution, deconvolve_view, static_level};
+use xrheo_core::pipeline::velocimetry::{ViewDeconvolution, deconvolve_view};
 use xrheo_core::stack::Normalisation;
 use xrheo_core::synthetic::{SceneSpec, exact_pdf};
 
@@ -329,7 +329,7 @@ fn streamed_errors(scene: Scene, seed: u64, decs: &[DeconvolveSettings]) -> Vec<
             // window's texture staying still under it.
             let n = r.normalisation;
             assert_eq!(n.used, Normalisation::Log, "seed {seed}: {n:?}");
-            assert!(n.log_static.is_some_and(|s| s <= static_level(corr.pairs)), "seed {seed}: {n:?}");
+            assert!(n.tried_log && !r.mean_windows.contains(&true), "seed {seed}: {n:?}, {:?}", r.static_fraction);
             measure_streamed(&scene, &v, &r, &corr)
         })
         .collect()

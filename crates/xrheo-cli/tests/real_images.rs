@@ -333,7 +333,7 @@ fn a_real_radiograph_moved_by_known_sub_pixel_steps_reads_them_with_the_defaults
         // The flat field stays still under the moving sample: `auto` divides by the mean
         // and does not try `log`, which leaves the flat's texture correlating at zero shift.
         assert_eq!(view["normalisation"]["used"], "mean-intensity", "{view}");
-        assert!(view["normalisation"]["log_static"].is_null(), "{view}");
+        assert_eq!(view["normalisation"]["tried_log"], false, "{view}");
         let means = window_means(&d.path().join("pdfs.h5"));
         assert!(means.iter().all(Option::is_some), "step {step:?}: every window usable: {view}");
         let errors: Vec<[f64; 2]> = means.iter().flatten().map(|m| [m[0] - step[0], m[1] - step[1]]).collect();

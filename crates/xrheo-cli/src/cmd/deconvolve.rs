@@ -148,7 +148,7 @@ pub fn settings(
 }
 
 /// The normalisation a view was given, in words.
-fn describe(n: &NormalisationChoice) -> String {
+fn describe(n: &NormalisationChoice, mean_windows: usize) -> String {
     let word =
         |n: Normalisation| serde_json::to_value(n).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
     let Some(total) = n.mean_keeps else { return format!("normalisation {}", word(n.used)) };
@@ -165,10 +165,9 @@ fn describe(n: &NormalisationChoice) -> String {
             100.0 * still
         );
     }
-    if let Some(worst) = n.log_static {
+    if n.tried_log {
         why += &format!(
-            "; tried under log, its most static window's static fraction was {worst:.2}, {} the static-texture warning's level",
-            if n.used == Normalisation::Log { "within" } else { "past" }
+            "; so log was tried, and {mean_windows} of the windows, whose texture stays still under it, are divided by the mean"
         );
     }
     format!("normalisation {} (auto: {why})", word(n.used))
@@ -304,7 +303,7 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
         if let (Some((k, of)), Some([a, b])) = (job.shard, vd.shard) {
             p.say(&format!("view {name}: shard {k}/{of}, windows {a}..{b} of {}", vd.pdfs.windows.len()));
         }
-        p.say(&format!("view {name}: {}", describe(&vd.normalisation)));
+        p.say(&format!("view {name}: {}", describe(&vd.normalisation, vd.mean_windows.iter().filter(|&&m| m).count())));
         if let (s, Some(d)) = vd.shift {
             p.say(&format!("view {name}: shift range ±{s} px (auto: the first pair's correlation peaks reach {d} px)"));
         }
@@ -349,6 +348,7 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "alpha_rule": dec.alpha_rule,
             "alpha_windows": alpha_counts(&vd),
             "normalisation": vd.normalisation,
+            "mean_windows": vd.mean_windows.iter().filter(|&&m| m).count(),
             "max_shift": vd.shift.0,
             "shift_reach": vd.shift.1,
             "grown_windows": vd.grown_windows(),

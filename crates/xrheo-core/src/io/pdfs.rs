@@ -18,8 +18,10 @@
 //!     which windows are usable, solver statuses, pixel size, dt and lag;
 //!   - attribute `choices` (JSON): what the settings left to the data came to:
 //!     `normalisation` (asked, used, and under `auto` the share of a frame's high-passed
-//!     power the temporal mean keeps, how it splits, and where `log` was tried the largest
-//!     static fraction a window showed under it), `max_shift` with the peak offset it holds,
+//!     power the temporal mean keeps, how it splits, and `tried_log`: whether `auto`
+//!     tried `log`), `mean_windows`: per window whether it was divided by the mean where
+//!     `log` was tried ([`crate::pipeline::velocimetry::ViewDeconvolution::mean_windows`]),
+//!     `max_shift` with the peak offset it holds,
 //!     `regrown`: null, or the larger shift range and per window whether it was
 //!     correlated and solved again there
 //!     ([`crate::pipeline::velocimetry::ViewDeconvolution::regrown`]), and
@@ -170,7 +172,7 @@ pub fn write_pdfs(path: &Path, exp: &Experiment, settings: &RunSettings, views: 
                 shard: t.shard,
             };
             put_str(&gv, "meta", &to_json(&meta, path)?, path)?;
-            let how = serde_json::json!({ "normalisation": t.normalisation, "max_shift": t.shift.0, "shift_reach": t.shift.1, "models": t.models, "alphas": t.alphas, "blocking": t.blocking, "regrown": t.regrown });
+            let how = serde_json::json!({ "normalisation": t.normalisation, "max_shift": t.shift.0, "shift_reach": t.shift.1, "models": t.models, "alphas": t.alphas, "blocking": t.blocking, "regrown": t.regrown, "mean_windows": t.mean_windows });
             put_str(&gv, "choices", &how.to_string(), path)?;
         }
         Ok(())
@@ -378,6 +380,16 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
     };
     let blocking = serde_json::from_value(choices["blocking"].clone()).unwrap_or(None);
     let regrown = serde_json::from_value(choices["regrown"].clone()).unwrap_or(None);
+    // Older files have no `mean_windows`: every window under the view's normalisation.
+    let mean_windows: Vec<bool> = match &choices["mean_windows"] {
+        serde_json::Value::Null => vec![false; nw],
+        m => serde_json::from_value(m.clone()).ok().filter(|m: &Vec<bool>| m.len() == nw).ok_or_else(|| {
+            Error::file(
+                path,
+                format!("views/{name}: choices: `mean_windows` is not a list of {nw} booleans (one a window)"),
+            )
+        })?,
+    };
     let shift =
         (choices["max_shift"].as_u64().unwrap_or(0) as usize, choices["shift_reach"].as_u64().map(|r| r as usize));
     Ok(ViewTable {
@@ -396,6 +408,7 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
         shift,
         regrown,
         blocking,
+        mean_windows,
         shard: meta.shard,
     })
 }

@@ -44,6 +44,8 @@ pub struct ViewTable {
     pub regrown: Option<(usize, Vec<bool>)>,
     /// [`ViewDeconvolution::blocking`].
     pub blocking: Option<Blocking>,
+    /// [`ViewDeconvolution::mean_windows`].
+    pub mean_windows: Vec<bool>,
     /// The windows `start..end` it holds when it is one shard of a run; `None` for all.
     pub shard: Option<[usize; 2]>,
 }
@@ -69,6 +71,7 @@ impl From<&ViewDeconvolution> for ViewTable {
             shift: vd.shift,
             regrown: vd.regrown.clone(),
             blocking: vd.blocking.clone(),
+            mean_windows: vd.mean_windows.clone(),
             shard: vd.shard,
         }
     }
@@ -170,6 +173,7 @@ impl ViewTable {
             shift: first.shift,
             regrown,
             blocking,
+            mean_windows: (0..n).map(|i| pick(i).mean_windows.get(i).copied().unwrap_or(false)).collect(),
             shard: None,
         })
     }

@@ -166,6 +166,11 @@ pub struct ViewDeconvolution {
     /// S = 10 px).
     #[serde(default)]
     pub regrown: Option<(usize, Vec<bool>)>,
+    /// Per window, where `auto` tried `log` ([`NormalisationChoice::tried_log`]): whether
+    /// the window was correlated under the temporal mean instead, its texture staying
+    /// still under `log` (static fraction above [`static_level`]); all `false` elsewhere.
+    #[serde(default)]
+    pub mean_windows: Vec<bool>,
     /// Seconds spent normalising (the temporal-mean pass), correlating, deconvolving.
     pub seconds: [f64; 3],
     /// The windows `start..end` this run solved when it is a shard of a larger one
@@ -248,6 +253,35 @@ pub enum Stage {
     /// piled up on the support's edge ([`ViewDeconvolution::regrown`]); not reached where
     /// none did.
     Regrow,
+}
+
+/// [`correlate_windows`] of the windows `only`, each under the normalisation it was given:
+/// the temporal mean where `mean_windows`, else what `norm` gives now (`log` where it was
+/// tried). Results in the order of `only`.
+fn correlate_each(
+    norm: &mut Normalised,
+    active: &[crate::correlate::Window],
+    only: &[usize],
+    mean_windows: &[bool],
+    corr: &CorrelationSettings,
+    lag: usize,
+    progress: &dyn Fn(usize, usize),
+) -> crate::error::Result<Vec<crate::correlate::WindowCorrelation>> {
+    let (by_mean, rest): (Vec<usize>, Vec<usize>) = only.iter().partition(|&&i| mean_windows[i]);
+    let mut out: Vec<Option<crate::correlate::WindowCorrelation>> = vec![None; mean_windows.len()];
+    if !rest.is_empty() {
+        for (i, c) in rest.iter().zip(correlate_windows(norm, active, &rest, corr, lag, progress)?) {
+            out[*i] = Some(c);
+        }
+    }
+    if !by_mean.is_empty() {
+        norm.try_log(false);
+        for (i, c) in by_mean.iter().zip(correlate_windows(norm, active, &by_mean, corr, lag, progress)?) {
+            out[*i] = Some(c);
+        }
+        norm.try_log(true);
+    }
+    Ok(only.iter().filter_map(|&i| out[i].take()).collect())
 }
 
 /// The static fraction above which a window's texture is reported as not moving over
@@ -356,25 +390,28 @@ pub fn deconvolve_shard(
     };
     let auto_shift = corr.max_shift.is_none();
     let corr = &CorrelationSettings { max_shift: Some(shift), ..*corr };
-    let correlate =
-        |norm: &mut Normalised| correlate_stack(norm, &active, corr, lag, &|d, t| progress(Stage::Correlate, d, t));
-    let mut corrs = if corr.pairs > 1 && norm.choice().tries_log() {
-        // Auto chose the mean on a stack short enough for it to bias the moving texture,
-        // with little still: `log` is kept where no window shows texture that stays still
-        // under it (one pair shows no static fraction, so it is not tried there).
-        norm.try_log(true, None);
-        let under_log = correlate(&mut norm)?;
-        let worst = under_log.iter().filter_map(|c| c.static_fraction).fold(0.0f64, f64::max);
-        if worst <= static_level(corr.pairs) {
-            norm.try_log(true, Some(worst));
-            under_log
-        } else {
-            norm.try_log(false, Some(worst));
-            correlate(&mut norm)?
+    let mut mean_windows = vec![false; active.len()];
+    let tries_log = corr.pairs > 1 && norm.choice().tries_log();
+    // Auto chose the mean on a stack short enough for it to bias the moving texture, with
+    // little still: `log` is kept for every window whose texture does not stay still under
+    // it, and the rest are correlated again under the mean (one pair shows no static
+    // fraction, so it is not tried there). Window by window, so that a shard chooses as the
+    // whole run does.
+    norm.try_log(tries_log);
+    let mut corrs = correlate_stack(&mut norm, &active, corr, lag, &|d, t| progress(Stage::Correlate, d, t))?;
+    if tries_log {
+        let level = static_level(corr.pairs);
+        let still: Vec<usize> =
+            (0..corrs.len()).filter(|&i| corrs[i].static_fraction.is_some_and(|f| f > level)).collect();
+        still.iter().for_each(|&i| mean_windows[i] = true);
+        for (&i, c) in
+            still.iter().zip(correlate_each(&mut norm, &active, &still, &mean_windows, corr, lag, &|d, t| {
+                progress(Stage::Correlate, d, t)
+            })?)
+        {
+            corrs[i] = c;
         }
-    } else {
-        correlate(&mut norm)?
-    };
+    }
     let normalisation = norm.choice();
     let t2 = std::time::Instant::now();
     let n = windows.len();
@@ -406,7 +443,8 @@ pub fn deconvolve_shard(
     let again: Vec<usize> = (0..n).filter(|&i| capped(&solved[i].0)).collect();
     if auto_shift && wider > shift && !again.is_empty() {
         let at = CorrelationSettings { max_shift: Some(wider), ..*corr };
-        let more = correlate_windows(&mut norm, &active, &again, &at, lag, &|d, t| progress(Stage::Regrow, d, t))?;
+        let more =
+            correlate_each(&mut norm, &active, &again, &mean_windows, &at, lag, &|d, t| progress(Stage::Regrow, d, t))?;
         for (&i, c) in again.iter().zip(more) {
             let r = solve(&active[i], &c);
             if r.0.as_ref().is_some_and(|d| d.status.usable()) {
@@ -523,6 +561,7 @@ pub fn deconvolve_shard(
         normalisation,
         shift: (shift, reach),
         regrown: regrown.iter().any(|&g| g).then_some((wider, regrown)),
+        mean_windows,
         seconds: [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64()],
         shard: (part.len() < n).then_some([part.start, part.end]),
     };

@@ -107,12 +107,13 @@ fn temporal_mean_keeps(src: &mut dyn FrameSource, progress: &dyn Fn(usize, usize
 /// texture appears in `L` with a negative copy at every shift the stack holds: on the
 /// 44-frame streamed shear (the mean keeps 3.05 % of the moving texture, 0.04–0.06 % of a
 /// frame stays still) the RMS error of the window means is 0.134 px divided by the mean
-/// against 0.081 px under `log` (seeds 1–5). Why it does not decide: `log` leaves what
-/// stays still to correlate at zero shift, slow grains as well as walls, and the demo's
-/// rotation seen across its axis (31 frames; 4.3 % of the moving texture kept, 0.23 % of a
-/// frame still) read 0.125 px under `log` against 0.091 px under the mean, while the
-/// 44-frame streamed rotation, for which `log` is right, has more still for what the mean
-/// takes. The still part is what the means of the stack's two halves share,
+/// against 0.081 px under `log` (seeds 1–5). Why it does not decide alone: `log` leaves
+/// what stays still to correlate at zero shift, and the demo's rotation seen across its
+/// axis (31 frames; 4.3 % of the moving texture kept, 0.23 % of a frame still, in its
+/// border windows, which hold the cylinder's edge) read 0.125 px under `log` for the whole
+/// view against 0.091 px under the mean, while the 44-frame streamed rotation, for which
+/// `log` is right, has more still for what the mean takes: the windows' static fractions
+/// under `log` tell them apart ([`AUTO_LOG_STILL`]). The still part is what the means of the stack's two halves share,
 /// `P_s = Σ h(ln⟨I⟩₁) h(ln⟨I⟩₂)` (moving texture of different frames does not correlate
 /// at zero shift); the share of the moving power kept is `(P_m − P_s) / (P_f − P_s)`, with
 /// `P_m` the power of `ln⟨I⟩_t` and `P_f` a frame's.
@@ -164,9 +165,10 @@ pub enum Normalisation {
     /// displacement (a public PIV pair moving 5 px read ≈ 0 px with the mean). Where the
     /// mean keeps that much, flat-field `log` loses nothing, and a static structure left in
     /// is reported per window by the static-texture warning instead of being silently
-    /// subtracted. Below it the mean can still bias a short stream ([`Kept`]), but `log`
-    /// biases a stack whose slow grains stay put, and what the mean's pass measures does
-    /// not tell the two apart: the choice's figures are reported for the user to judge.
+    /// subtracted. Below it the mean can still bias a short stream ([`Kept`]), and `log`
+    /// is tried there ([`NormalisationChoice::tries_log`]): the velocimetry keeps it for
+    /// every window whose texture does not stay still under it
+    /// (`pipeline::velocimetry::deconvolve_view`).
     #[default]
     Auto,
     /// `L = ln(I / mean_t I)`: the thesis' eq. 3.7.
@@ -200,8 +202,8 @@ pub const AUTO_MEAN_KEEPS: f64 = 0.25;
 /// residue) brought A and C within 0.009 of `log`'s, and the RMS error to 0.115 px only.
 /// What `log` risks is texture that stays still (walls, the sample's edge, a flat field
 /// left in), which the windows' static fractions show once correlated under it: so `log`
-/// is tried there and kept where no window's static fraction passes the static-texture
-/// warning's level.
+/// is tried there and kept for every window whose static fraction stays within the
+/// static-texture warning's level; the others are correlated again under the mean.
 pub const AUTO_TRY_LOG: f64 = 0.01;
 
 /// Largest share of what the temporal mean takes ([`Kept::total`]) that may be still
@@ -240,12 +242,12 @@ pub struct NormalisationChoice {
     /// ([`Kept::moving`]); reported, not chosen by. `None` as for `still`.
     #[serde(default)]
     pub moving_kept: Option<f64>,
-    /// Under `Auto` where the mean kept more than [`AUTO_TRY_LOG`] of the moving texture
-    /// and `log` was tried: the largest share of a window's texture that did not move under
-    /// `log` ([`crate::correlate::WindowCorrelation::static_fraction`]), which kept `log`
-    /// where it stayed within the static-texture warning's level. `None` where not tried.
+    /// Under `Auto`: whether `log` was tried ([`NormalisationChoice::tries_log`]), and so
+    /// is what `used` says for every window but those whose texture stayed still under it
+    /// (`pipeline::velocimetry::ViewDeconvolution::mean_windows`), correlated under the
+    /// mean. `false` in files written before it was recorded.
     #[serde(default)]
-    pub log_static: Option<f64>,
+    pub tried_log: bool,
     /// Frames in the stack.
     pub frames: usize,
 }
@@ -324,7 +326,7 @@ impl<'a> Normalised<'a> {
             mean_keeps: None,
             still: None,
             moving_kept: None,
-            log_static: None,
+            tried_log: false,
             frames: n,
         };
         let ln_mean = match kind {
@@ -355,20 +357,18 @@ impl<'a> Normalised<'a> {
     pub fn choice(&self) -> NormalisationChoice {
         self.choice
     }
-    /// Where [`NormalisationChoice::tries_log`]: frames are given under flat-field `log`
-    /// from here on (`true`), or again under the mean (`false`); `log_static` is recorded
-    /// in the choice. Nothing changes elsewhere.
-    pub fn try_log(&mut self, log: bool, log_static: Option<f64>) {
-        if log && self.set_aside.is_none() && self.choice.tries_log() {
+    /// Where [`NormalisationChoice::tries_log`] (or `log` was tried before): frames are
+    /// given under flat-field `log` from here on (`true`), or under the mean again
+    /// (`false`, for the windows whose texture stays still under `log`). Once tried, the
+    /// choice says `log` for the view ([`NormalisationChoice::tried_log`]).
+    pub fn try_log(&mut self, log: bool) {
+        if log && self.set_aside.is_none() && (self.choice.tried_log || self.choice.tries_log()) {
             let zeros = Array2::zeros(self.ln_mean.dim());
             self.set_aside = Some(std::mem::replace(&mut self.ln_mean, zeros));
+            self.choice.tried_log = true;
             self.choice.used = Normalisation::Log;
         } else if !log && let Some(m) = self.set_aside.take() {
             self.ln_mean = m;
-            self.choice.used = Normalisation::MeanIntensity;
-        }
-        if self.choice.asked == Normalisation::Auto {
-            self.choice.log_static = log_static.or(self.choice.log_static);
         }
     }
     /// With a precomputed mean (e.g. from a different frame range).
@@ -390,7 +390,7 @@ impl<'a> Normalised<'a> {
             mean_keeps: None,
             still: None,
             moving_kept: None,
-            log_static: None,
+            tried_log: false,
             frames,
         };
         Ok(Normalised { src, ln_mean: mean.mapv(f64::ln), choice, set_aside: None })
@@ -499,21 +499,24 @@ mod tests {
         let mut n = Normalised::with(&mut s, Normalisation::Auto, &|_, _| {}).unwrap();
         assert!(n.choice().tries_log(), "{:?}", n.choice());
         let under_mean = n.frame(3).unwrap();
-        n.try_log(true, None);
-        assert_eq!(n.choice().used, Normalisation::Log);
+        n.try_log(true);
+        assert_eq!((n.choice().used, n.choice().tried_log), (Normalisation::Log, true));
         let raw = s_frame(3);
         let under_log = n.frame(3).unwrap();
         assert!(under_log.iter().zip(raw.iter()).all(|(l, i)| (l - i.ln()).abs() < 1e-6));
-        n.try_log(false, Some(0.4));
-        assert_eq!((n.choice().used, n.choice().log_static), (Normalisation::MeanIntensity, Some(0.4)));
+        // Back to the mean for the windows that need it, and to `log` again.
+        n.try_log(false);
         assert_eq!(n.frame(3).unwrap(), under_mean);
+        assert_eq!(n.choice().used, Normalisation::Log, "the view's choice stays");
+        n.try_log(true);
+        assert_eq!(n.frame(3).unwrap(), under_log);
         // A tenth still, over a tenth of what the mean takes: not tried, and asking changes
         // nothing; nor where the mean is asked for.
         let mut s = still_and_moving(20, 0.1);
         let mut n = Normalised::with(&mut s, Normalisation::Auto, &|_, _| {}).unwrap();
         assert!(!n.choice().tries_log(), "{:?}", n.choice());
-        n.try_log(true, None);
-        assert_eq!(n.choice().used, Normalisation::MeanIntensity);
+        n.try_log(true);
+        assert_eq!((n.choice().used, n.choice().tried_log), (Normalisation::MeanIntensity, false));
         let mut s = still_and_moving(20, 0.0);
         let n = Normalised::with(&mut s, Normalisation::MeanIntensity, &|_, _| {}).unwrap();
         assert!(!n.choice().tries_log());
