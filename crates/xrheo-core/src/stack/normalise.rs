@@ -109,11 +109,12 @@ fn temporal_mean_keeps(src: &mut dyn FrameSource, progress: &dyn Fn(usize, usize
 /// frame stays still) the RMS error of the window means is 0.134 px divided by the mean
 /// against 0.081 px under `log` (seeds 1–5). Why it does not decide alone: `log` leaves
 /// what stays still to correlate at zero shift, and the demo's rotation seen across its
-/// axis (31 frames; 4.3 % of the moving texture kept, 0.23 % of a frame still, in its
-/// border windows, which hold the cylinder's edge) read 0.125 px under `log` for the whole
-/// view against 0.091 px under the mean, while the 44-frame streamed rotation, for which
-/// `log` is right, has more still for what the mean takes: the windows' static fractions
-/// under `log` tell them apart ([`AUTO_LOG_STILL`]). The still part is what the means of the stack's two halves share,
+/// axis (31 frames; 4.3 % of the moving texture kept, 0.23 % of a frame still; its border
+/// windows, which hold the cylinder's edge, read static fractions up to 0.46 under `log`)
+/// read 0.125 px under `log` for the whole view against 0.091 px under the mean, while the
+/// 44-frame streamed rotation, for which `log` is right, has more still for what the mean
+/// takes: the windows' static fractions under `log` tell them apart ([`AUTO_LOG_STILL`]).
+/// The still part is what the means of the stack's two halves share,
 /// `P_s = Σ h(ln⟨I⟩₁) h(ln⟨I⟩₂)` (moving texture of different frames does not correlate
 /// at zero shift); the share of the moving power kept is `(P_m − P_s) / (P_f − P_s)`, with
 /// `P_m` the power of `ln⟨I⟩_t` and `P_f` a frame's.
