@@ -131,6 +131,7 @@ fn bench_deconvolution(c: &mut Criterion) {
     let (a, cc) = rigid_case([3.3, -2.6], 0.01, 1);
     for (name, model, solver) in [
         ("rigid one-point", Model::Rigid, Solver::Fast),
+        ("Gaussian", Model::Gaussian, Solver::Fast),
         ("full, fast", Model::Full, Solver::Fast),
         ("full, Clarabel", Model::Full, Solver::Clarabel),
     ] {

@@ -136,7 +136,7 @@ fn alpha(rows: &mut Vec<String>) -> Vec<TradePoint> {
 }
 
 /// A rigid window (`C = A * δ(d)` plus white noise of 0, 1 and 3 % of A(0), three seeds and
-/// displacements each) by the one-point model and by the full PDF with either solver: the
+/// displacements each) by the one-point model, the Gaussian and the full PDF with either solver: the
 /// RMS error of the mean displacement against d, pixels.
 fn model(rows: &mut Vec<String>) -> Vec<TradePoint> {
     let cases: Vec<[f64; 2]> = vec![[3.3, -2.6], [-1.45, 0.8], [0.2, 4.7]];
@@ -144,6 +144,7 @@ fn model(rows: &mut Vec<String>) -> Vec<TradePoint> {
     for noise in [0.0, 0.01, 0.03] {
         for (name, model, solver) in [
             ("rigid", Model::Rigid, Solver::Fast),
+            ("Gaussian", Model::Gaussian, Solver::Fast),
             ("fast", Model::Full, Solver::Fast),
             ("QP", Model::Full, Solver::Clarabel),
         ] {
@@ -426,7 +427,7 @@ fn main() {
         ("support", "Deconvolution: PDF support half-width (fast, α = 0.01)", "L1 error of f", support),
         (
             "model",
-            "Deconvolution: one-point model against the full PDF (rigid window, noise on C)",
+            "Deconvolution: one-point and Gaussian models against the full PDF (rigid window, noise on C)",
             "RMS mean-displacement error (px)",
             model,
         ),

@@ -284,17 +284,6 @@ fn independent_layered_shear(pairs: usize) -> [f64; 5] {
     [wm, ws, rows, rms, se]
 }
 
-/// The layered shear's box and grains turning about an axis along Z through its back face
-/// (`x = −10` mm), 8 px per lag at the front: the displacement seen along the columns
-/// grows through the depth as in the shear, while the grains also cross the depth (along
-/// the beam), so each window's PDF changes over the stack.
-fn rotation(frames: usize) -> Scene {
-    let (mut scene, v, grid) = layered_shear(8.0, frames);
-    let omega = 8.0 * v.pixel_size / scene.dt / 20.0;
-    scene.flows = vec![xrheo_core::synthetic::Flow::Rotation { omega, center: [-10.0, 0.0] }];
-    (scene, v, grid)
-}
-
 /// What [`streamed_errors`] measures of one streamed scene.
 struct Streamed {
     /// Per window and image axis: the mean's error against the grain truth, and the

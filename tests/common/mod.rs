@@ -97,3 +97,14 @@ pub fn rms_mean_error(r: &xrheo_core::pipeline::velocimetry::ViewDeconvolution, 
     }
     (sq.iter().sum::<f64>() / sq.len() as f64).sqrt()
 }
+
+/// The layered shear's box and grains turning about an axis along Z through its back face
+/// (`x = −10` mm), 8 px per lag at the front: the displacement seen along the columns
+/// grows through the depth as in the shear, while the grains also cross the depth (along
+/// the beam), so each window's PDF changes over the stack.
+pub fn rotation(frames: usize) -> (SceneSpec, View, Grid) {
+    let (mut scene, v, grid) = layered_shear(8.0, frames);
+    let omega = 8.0 * v.pixel_size / scene.dt / 20.0;
+    scene.flows = vec![Flow::Rotation { omega, center: [-10.0, 0.0] }];
+    (scene, v, grid)
+}

@@ -13,7 +13,7 @@ pub fn flags(w: &Warning) -> Option<String> {
         Warning::SamplingError { needed, .. } => format!("--pairs {needed}"),
         Warning::OrderWithinNoise { .. } => "--patch (larger) or more --frames".into(),
         Warning::SearchOutside { .. } => "--max-shift (smaller), or a grid inside the image".into(),
-        Warning::SharedConfiguration { .. } => "--model band (motion along an image axis)".into(),
+        Warning::SharedConfiguration { .. } => "--model gaussian (a mean and a width per window)".into(),
         Warning::EdgeTail { .. } => "--support (a larger fixed one, where the PDF is cut short)".into(),
         Warning::Flat { .. }
         | Warning::OutsideImage { .. }

@@ -83,7 +83,7 @@ fn a_public_piv_pair_with_the_defaults_agrees_with_openpiv() {
     // The defaults, but for one pair (the stack has two frames) and 32 px windows; then
     // each PDF model forced, for the record.
     let mut defaults = None;
-    for model in [None, Some("full"), Some("rigid")] {
+    for model in [None, Some("full"), Some("rigid"), Some("gaussian")] {
         let mut args = vec!["deconvolve", "--experiment", "experiment.toml", "--out", "pdfs.h5", "--window", "32"];
         args.extend(["--pairs", "1", "--json"]);
         if let Some(m) = model {
@@ -117,6 +117,14 @@ fn a_public_piv_pair_with_the_defaults_agrees_with_openpiv() {
         let (spike, bound) =
             (view["pixel_noise_median"].as_f64().unwrap(), view["pixel_noise_bound_median"].as_f64().unwrap());
         assert!(spike > 0.1 && (spike - bound).abs() < 0.005, "pixel-noise spike {spike}, the frames' bound {bound}");
+        if model == Some("gaussian") {
+            assert!(
+                s.rows[0] < 0.3 && s.cols[0] < 0.3,
+                "the Gaussian model against the peer: {:?} {:?}",
+                s.rows,
+                s.cols
+            );
+        }
         defaults.get_or_insert(s);
     }
     let s = defaults.unwrap();
@@ -313,7 +321,7 @@ fn a_real_radiograph_moved_by_known_sub_pixel_steps_reads_them_with_the_defaults
     let absorption = (&top / &flat).mapv(f64::ln);
     let d = tempfile::tempdir().unwrap();
     std::fs::write(d.path().join("experiment.toml"), RADIOGRAPH_EXPERIMENT).unwrap();
-    let (mut worst, mut worst_one) = (0.0f64, 0.0f64);
+    let (mut worst, mut worst_one, mut worst_gauss) = (0.0f64, 0.0f64, 0.0f64);
     for (seed, step) in [(1u64, [0.3, 0.45]), (2, [-0.7, 0.2]), (3, [1.35, -0.55])] {
         // 21 frames (the default 20 pairs): the sample moved k·step under the static flat.
         let frames = (0..21).map(|k| {
@@ -351,6 +359,20 @@ fn a_real_radiograph_moved_by_known_sub_pixel_steps_reads_them_with_the_defaults
             view["band_windows"],
         );
         worst = worst.max(max);
+        // The Gaussian model at the same 20 pairs, for the record against the full PDF.
+        let args = ["deconvolve", "--experiment", "experiment.toml", "--out", "gauss.h5", "--window", "64"];
+        let j = xrheo(d.path(), &[&args[..], &["--model", "gaussian", "--json"]].concat()).json();
+        assert_eq!(j["views"][0]["gaussian_windows"], 9, "{j}");
+        let gauss = window_means(&d.path().join("gauss.h5"));
+        let max_g =
+            gauss.iter().flatten().flat_map(|m| [m[0] - step[0], m[1] - step[1]]).fold(0.0f64, |a, e| a.max(e.abs()));
+        eprintln!(
+            "  the Gaussian model: worst |mean − step| {max_g:.3} px; reported sampling error RMS {}; deconvolution {} s against {} s",
+            j["views"][0]["sampling_error_px_rms"],
+            j["views"][0]["seconds"]["deconvolve"],
+            view["seconds"]["deconvolve"]
+        );
+        worst_gauss = worst_gauss.max(max_g);
         // The first pair alone: the defaults give it the one-point model.
         let j = xrheo(
             d.path(),
@@ -377,4 +399,5 @@ fn a_real_radiograph_moved_by_known_sub_pixel_steps_reads_them_with_the_defaults
     }
     assert!(worst < 0.1, "at 20 pairs a window's mean is {worst:.3} px off the known step (bar 0.1 px)");
     assert!(worst_one < 0.3, "from one pair a window's mean is {worst_one:.3} px off the known step (bar 0.3 px)");
+    assert!(worst_gauss < 0.1, "the Gaussian model at 20 pairs: a window's mean {worst_gauss:.3} px off the step");
 }

@@ -248,7 +248,7 @@ impl fmt::Display for Warning {
             ),
             Warning::SharedConfiguration { view, growth, block, pairs } => write!(
                 f,
-                "view {view}: the sampling error of the means grows {growth:.2}× from blocks of about {block} of the {pairs} pairs to longer blocks: pairs close in time share their grains' configuration, and each image axis' reported errors were raised by that axis' growth (this is the growth of the axis with the larger errors); what the whole stack shares no block can show, so they may still be low — a longer stack, or pairs spread over it, renews the configuration; the shared cross terms also spread the PDFs: where the motion lies along an image axis, `deconvolution.model = \"band\"` removes their spread across it (a larger `deconvolution.alpha` narrows the PDFs along the motion but widens them across it; docs/results.md, the simplest model a window needs)"
+                "view {view}: the sampling error of the means grows {growth:.2}× from blocks of about {block} of the {pairs} pairs to longer blocks: pairs close in time share their grains' configuration, and each image axis' reported errors were raised by that axis' growth (this is the growth of the axis with the larger errors); what the whole stack shares no block can show, so they may still be low — a longer stack, or pairs spread over it, renews the configuration; the shared cross terms also spread the full PDFs, never narrow them: `deconvolution.model = \"gaussian\"` fits each window a mean and a width per axis, which they move both ways (docs/results.md, the simplest model a window needs)"
             ),
             Warning::SamplingError { view, rms, windows, pairs, level, needed } => write!(
                 f,

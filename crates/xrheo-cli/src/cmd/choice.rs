@@ -64,6 +64,8 @@ pub enum ModelArg {
     Rigid,
     /// The PDF on the two rows or columns that hold its mean: no spread across one axis.
     Band,
+    /// A Gaussian of its own mean and width per axis: four parameters.
+    Gaussian,
 }
 
 impl From<ModelArg> for xrheo_core::deconvolve::Model {
@@ -74,6 +76,7 @@ impl From<ModelArg> for xrheo_core::deconvolve::Model {
             ModelArg::Full => Model::Full,
             ModelArg::Rigid => Model::Rigid,
             ModelArg::Band => Model::Band,
+            ModelArg::Gaussian => Model::Gaussian,
         }
     }
 }

@@ -345,6 +345,7 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "seconds": { "mean": vd.seconds[0], "correlate": vd.seconds[1], "deconvolve": vd.seconds[2] },
             "rigid_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Rigid).count(),
             "band_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Band).count(),
+            "gaussian_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Gaussian).count(),
             "alpha_rule": dec.alpha_rule,
             "alpha_windows": alpha_counts(&vd),
             "normalisation": vd.normalisation,

@@ -33,6 +33,7 @@
 mod alpha;
 mod certificate;
 mod fista;
+mod gaussian;
 mod growth;
 mod interior;
 mod moderate;
@@ -121,6 +122,13 @@ pub enum Model {
     /// of the truth. Nor by the noise the blocks of pairs show ([`simplest`], measured
     /// there): it keeps the point wherever a spread is below the noise, and the demo's
     /// rotation lost 5 % of its tangential slope.
+    ///
+    /// Nor the Gaussian ([`Model::Gaussian`]), though on every scene measured here it read
+    /// the means closer and the widths far closer (docs/results.md): it keeps a mean and
+    /// a width, and where a window's PDF has more shape than that (two velocities through
+    /// the depth, which the matching of orthogonal views reads), only a test of the model
+    /// against the data may replace the full PDF, and none has been measured on such
+    /// windows.
     #[default]
     Auto,
     /// Always the full, regularised PDF of eq. 3.12.
@@ -131,6 +139,11 @@ pub enum Model {
     /// its mean: no spread across one image axis ([`band`]). Asked for, never chosen by
     /// [`Model::Auto`].
     Band,
+    /// An axis-aligned Gaussian of its own mean and width per axis, binned onto the support
+    /// as the grains' displacements are, fitted around C's peak: four parameters, which the
+    /// noise the pairs share moves both ways, where it can only spread the full PDF. Asked
+    /// for, never chosen by [`Model::Auto`].
+    Gaussian,
 }
 
 /// The one-point model's fit of a window ([`Model`]).
@@ -140,6 +153,16 @@ pub struct RigidFit {
     pub displacement: [f64; 2],
     /// `‖C − A * δ(d)‖ / ‖C‖` over the fitted shifts.
     pub residual: f64,
+}
+
+/// The Gaussian model's fit of a window ([`Model::Gaussian`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GaussianFit {
+    /// The mean displacement, pixels per lag (rows, columns).
+    pub mean: [f64; 2],
+    /// The Gaussian's standard deviation per axis before binning, pixels per lag: the
+    /// PDF's own width, where `f`'s includes the bins' spread.
+    pub width: [f64; 2],
 }
 
 /// Deconvolution parameters (thesis defaults: α = 0.01, p = 2).
@@ -253,7 +276,8 @@ pub struct Deconvolution {
     pub support: [usize; 2],
     /// Kernel half-widths K (rows, columns) of A used.
     pub kernel: [usize; 2],
-    /// The model `f` is: [`Model::Full`] or [`Model::Rigid`].
+    /// The model `f` is: [`Model::Full`], [`Model::Rigid`], [`Model::Band`] or
+    /// [`Model::Gaussian`].
     pub model: Model,
     /// The one-point fit, where it was kept.
     pub rigid: Option<RigidFit>,
@@ -261,6 +285,9 @@ pub struct Deconvolution {
     /// two neighbouring rows) and the first of its two lines (a support index).
     #[serde(default)]
     pub band: Option<[usize; 2]>,
+    /// The Gaussian fit, where that model was kept.
+    #[serde(default)]
+    pub gaussian: Option<GaussianFit>,
     /// The α of eq. 3.12 `f` was fitted with ([`DeconvolveSettings::alpha_rule`]).
     #[serde(default = "default_alpha")]
     pub alpha: f64,
@@ -276,6 +303,13 @@ fn default_alpha() -> f64 {
 }
 
 impl Deconvolution {
+    /// The axes across which `f` lies on two neighbouring lines, so that its width there is
+    /// the sub-pixel offset of its mean between them ([`MeanError::bound_two_line_width`]):
+    /// the band's, and the Gaussian's where its width is under 0.1 px (binned as a point).
+    pub fn two_line_axes(&self) -> Vec<usize> {
+        let gaussian = self.gaussian.map_or(vec![], |g| (0..2).filter(|&k| g.width[k] < gaussian::MIN_WIDTH).collect());
+        self.band.map(|[axis, _]| axis).into_iter().chain(gaussian).collect()
+    }
     /// `f` of `model` on the problem `p`, with its objective and residual, the seconds it
     /// took and its edge figures; no iterations, rigid fit or band (a caller sets its own).
     fn of(p: &problem::Problem, f: Array2<f64>, status: Status, fit: (f64, f64), seconds: f64, model: Model) -> Self {
@@ -293,6 +327,7 @@ impl Deconvolution {
             model,
             rigid: None,
             band: None,
+            gaussian: None,
             alpha: p.alpha,
             grown_from: None,
         }
@@ -387,6 +422,9 @@ fn fit_with(
     if set.model == Model::Rigid {
         return Ok(rigid_only(&p, t0));
     }
+    if set.model == Model::Gaussian {
+        return Ok(gaussian_only(&p, t0));
+    }
     // One FFT operator (plans, Â and the preconditioner) serves the solve and the report.
     let mut op = Conv::new(&p);
     let (f, status, iterations) = match set.solver {
@@ -411,6 +449,20 @@ fn rigid_only(p: &problem::Problem, t0: std::time::Instant) -> Deconvolution {
     Deconvolution {
         rigid: Some(RigidFit { displacement: d, residual }),
         ..Deconvolution::of(p, f, status, (objective, residual), t0.elapsed().as_secs_f64(), Model::Rigid)
+    }
+}
+
+/// The Gaussian model alone ([`Model::Gaussian`]), started from the one-point fit.
+fn gaussian_only(p: &problem::Problem, t0: std::time::Instant) -> Deconvolution {
+    let (d, _) = rigid::fit(p, rigid::start(p));
+    let (mean, sigma, rr) = gaussian::fit(p, &mut Conv::new(p), d);
+    let f = gaussian::gaussian_pdf(p.m, mean, sigma);
+    let objective = rr + p.alpha * problem::Problem::smooth(&f).0;
+    let residual = (rr / p.c.iter().map(|v| v * v).sum::<f64>().max(1e-300)).sqrt();
+    let status = if residual.is_finite() { Status::Solved } else { Status::Failed("non-finite residual".into()) };
+    Deconvolution {
+        gaussian: Some(GaussianFit { mean, width: sigma }),
+        ..Deconvolution::of(p, f, status, (objective, residual), t0.elapsed().as_secs_f64(), Model::Gaussian)
     }
 }
 

@@ -454,7 +454,7 @@ pub(super) fn pdf_mean(f: &Array2<f64>) -> [f64; 2] {
 }
 
 /// The standard deviation of `f` per axis, support points.
-fn pdf_width(f: &Array2<f64>) -> [f64; 2] {
+pub(super) fn pdf_width(f: &Array2<f64>) -> [f64; 2] {
     let m = pdf_mean(f);
     let c = [(f.nrows() / 2) as f64, (f.ncols() / 2) as f64];
     std::array::from_fn(|k| {
@@ -518,7 +518,7 @@ fn a_spread_window_forced_to_a_point_shows_it_in_the_residual() {
 }
 
 /// Standard deviation over draws of the means, and the RMS of the reported errors, per axis.
-fn spread_and_reported(means: &[[f64; 2]], reported: &[[f64; 2]]) -> [(f64, f64); 2] {
+pub(super) fn spread_and_reported(means: &[[f64; 2]], reported: &[[f64; 2]]) -> [(f64, f64); 2] {
     let n = means.len() as f64;
     std::array::from_fn(|k| {
         let mu = means.iter().map(|m| m[k]).sum::<f64>() / n;

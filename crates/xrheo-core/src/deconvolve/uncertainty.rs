@@ -41,7 +41,7 @@
 use super::fista::face_cg;
 use super::operator::Conv;
 use super::problem::{Problem, problem_on};
-use super::{Deconvolution, DeconvolveSettings, Model, rigid};
+use super::{Deconvolution, DeconvolveSettings, Model, gaussian, rigid};
 use crate::dft::Fft2;
 use crate::error::Result;
 use ndarray::{Array2, ArrayView2};
@@ -127,7 +127,8 @@ impl MeanError {
     }
     /// The width's estimates across `axis` raised, estimate by estimate, to
     /// `√(e(1 − e))` of the mean's `e` there (e at most ½): for a PDF on two lines across
-    /// that axis (the band model, [`super::Model::Band`]).
+    /// that axis (the band model, [`super::Model::Band`]; a Gaussian narrower than a tenth
+    /// of a pixel, [`super::Model::Gaussian`]).
     ///
     /// Why: the two lines' width is not a spread but the sub-pixel offset `t` of the mean
     /// between them, `√(t(1 − t))`, which changes by up to `√(e(1 − e))` when the mean
@@ -182,19 +183,27 @@ pub fn mean_error(
     let p = problem_on(a, c, set, Some(d.support))?;
     let mut op = Conv::new(&p);
     let rigid = (d.model == Model::Rigid).then(|| d.rigid.map(|r| r.displacement)).flatten();
+    let gaussian = (d.model == Model::Gaussian).then_some(d.gaussian).flatten();
     let free = match d.band {
         Some(band) => band_free(&d.f, band),
         None => free_set(&d.f),
     };
-    let (gains, jac) = match rigid {
-        Some(d) => {
+    let (gains, widths, jac) = match (rigid, gaussian) {
+        (Some(d), _) => {
             let Some((g, j)) = rigid_gains(&p, &mut op, d) else { return Ok(None) };
-            (g, Some(j))
+            (g, None, Some(j))
         }
-        None => (full_gains(&p, &mut op, &d.f, &free, Moment::Mean), None),
+        (None, Some(fit)) => {
+            let Some((g, w, j)) = gaussian::gains(&p, &mut op, fit) else { return Ok(None) };
+            (g, Some(w), Some(j))
+        }
+        _ => (
+            full_gains(&p, &mut op, &d.f, &free, Moment::Mean),
+            Some(full_gains(&p, &mut op, &d.f, &free, Moment::Width)),
+            None,
+        ),
     };
-    let widths = rigid.is_none().then(|| full_gains(&p, &mut op, &d.f, &free, Moment::Width));
-    let noise = ResidualNoise::new(&p, &mut op, &d.f, &free, jac.as_ref());
+    let noise = ResidualNoise::new(&p, &mut op, &d.f, &free, jac.as_deref());
     let residual = noise.error(&gains);
     if !residual.iter().all(|v| v.is_finite()) {
         return Ok(None);
@@ -203,7 +212,7 @@ pub fn mean_error(
     let width = widths.map(|g| MomentError { residual: noise.error(&g), blocks: block_levels(&parts, &g) });
     let width = width.filter(|w| w.residual.iter().all(|v| v.is_finite()));
     let mut e = MeanError { residual, blocks: block_levels(&parts, &gains), width };
-    if let Some([axis, _]) = d.band {
+    for axis in d.two_line_axes() {
         e.bound_two_line_width(axis);
     }
     Ok(Some(e))
@@ -266,8 +275,9 @@ fn batch_error(shifts: &[(f64, [f64; 2])]) -> [f64; 2] {
 }
 
 /// The noise the residual of `f` on `p` shows ([`MeanError::residual`]): its power
-/// spectrum and how much of noise like it the fit takes up (`jac`, the one-point model's
-/// Jacobian, for that model; else the full PDF's linearised fit on the free set `free`).
+/// spectrum and how much of noise like it the fit takes up (`jac`, the columns of a
+/// parametric model's Jacobian, for the one-point and Gaussian models; else the full PDF's
+/// linearised fit on the free set `free`).
 struct ResidualNoise {
     spectrum: Spectrum,
     power: Vec<f64>,
@@ -276,7 +286,7 @@ struct ResidualNoise {
 }
 
 impl ResidualNoise {
-    fn new(p: &Problem, op: &mut Conv, f: &Array2<f64>, free: &Array2<bool>, jac: Option<&Gains>) -> Self {
+    fn new(p: &Problem, op: &mut Conv, f: &Array2<f64>, free: &Array2<bool>, jac: Option<&[Array2<f64>]>) -> Self {
         let mut kf = Array2::zeros(p.c.dim());
         op.apply(f, &mut kf);
         let r = &kf - &p.c;
@@ -352,19 +362,33 @@ fn band_free(f: &Array2<f64>, [axis, first]: [usize; 2]) -> Array2<bool> {
     free
 }
 
-/// The part of `z` in the span of the columns `j` (least squares).
-fn project_onto(j: &Gains, z: &Array2<f64>) -> Array2<f64> {
-    let cols: Vec<&Array2<f64>> = j.iter().flatten().collect();
+/// The part of `z` in the span of the columns `jac` (least squares).
+fn project_onto(jac: &[Array2<f64>], z: &Array2<f64>) -> Array2<f64> {
+    let n = jac.len();
     let dot = |a: &Array2<f64>, b: &Array2<f64>| (a * b).sum();
-    match cols.as_slice() {
-        [a] => *a * (dot(a, z) / dot(a, a).max(1e-300)),
-        [a, b] => {
-            let (aa, ab, bb, az, bz) = (dot(a, a), dot(a, b), dot(b, b), dot(a, z), dot(b, z));
-            let det = (aa * bb - ab * ab).max(1e-300);
-            *a * ((bb * az - ab * bz) / det) + *b * ((aa * bz - ab * az) / det)
+    let gram = nalgebra::DMatrix::from_fn(n, n, |i, j| dot(&jac[i], &jac[j]));
+    let rhs = nalgebra::DVector::from_fn(n, |i, _| dot(&jac[i], z));
+    let mut out = Array2::zeros(z.dim());
+    if let Some(x) = gram.cholesky().map(|ch| ch.solve(&rhs)) {
+        for (j, &xj) in jac.iter().zip(x.iter()) {
+            out.scaled_add(xj, j);
         }
-        _ => Array2::zeros(z.dim()),
     }
+    out
+}
+
+/// The Gauss–Newton gains of the combination `target` of a parametric model's parameters:
+/// `g = J (JᵀJ)⁻¹ t`, `J`'s columns `jac` (∂ of the model's `A * f` over the fitted
+/// shifts, per parameter); `None` where `JᵀJ` is singular.
+pub(super) fn gauss_newton(jac: &[Array2<f64>], target: &[f64]) -> Option<Array2<f64>> {
+    let n = jac.len();
+    let gram = nalgebra::DMatrix::from_fn(n, n, |i, j| (&jac[i] * &jac[j]).sum());
+    let x = gram.cholesky()?.solve(&nalgebra::DVector::from_column_slice(target));
+    let mut g = Array2::zeros(jac.first()?.dim());
+    for (j, &xj) in jac.iter().zip(x.iter()) {
+        g.scaled_add(xj, j);
+    }
+    g.iter().all(|v| v.is_finite()).then_some(g)
 }
 
 /// Which moment of the PDF the gains are of.
@@ -408,11 +432,11 @@ fn full_gains(p: &Problem, op: &mut Conv, f: &Array2<f64>, free: &Array2<bool>, 
 }
 
 /// One array per image axis (`None` on an axis of radius 0).
-type Gains = [Option<Array2<f64>>; 2];
+pub(super) type Gains = [Option<Array2<f64>>; 2];
 
 /// `g` per axis for the one-point model at `d`: the Gauss–Newton `J (JᵀJ)⁻¹ e_k` with `J`
 /// held to the fit's peak region ([`rigid::peak_region`]); and `J`.
-fn rigid_gains(p: &Problem, op: &mut Conv, d: [f64; 2]) -> Option<(Gains, Gains)> {
+fn rigid_gains(p: &Problem, op: &mut Conv, d: [f64; 2]) -> Option<(Gains, Vec<Array2<f64>>)> {
     let mut model = |d: [f64; 2]| {
         let mut out = Array2::zeros(p.c.dim());
         op.apply(&rigid::point_pdf(p.m, d), &mut out);
@@ -433,22 +457,18 @@ fn rigid_gains(p: &Problem, op: &mut Conv, d: [f64; 2]) -> Option<(Gains, Gains)
             j
         })
     });
-    let dot = |a: &Array2<f64>, b: &Array2<f64>| (a * b).sum();
-    let g = match &jac {
-        [Some(a), Some(b)] => {
-            let (aa, ab, bb) = (dot(a, a), dot(a, b), dot(b, b));
-            let det = aa * bb - ab * ab;
-            if det.is_nan() || det <= 0.0 {
-                return None;
-            }
-            // (JᵀJ)⁻¹ = [bb −ab; −ab aa] / det.
-            [Some((a * bb - b * ab) / det), Some((b * aa - a * ab) / det)]
+    let cols: Vec<Array2<f64>> = jac.into_iter().flatten().collect();
+    let mut at = 0;
+    let mut g: Gains = [None, None];
+    for (k, gk) in g.iter_mut().enumerate() {
+        if p.m[k] > 0 {
+            let mut t = vec![0.0; cols.len()];
+            t[at] = 1.0;
+            at += 1;
+            *gk = Some(gauss_newton(&cols, &t)?);
         }
-        [Some(a), None] => [Some(a / dot(a, a).max(1e-300)), None],
-        [None, Some(b)] => [None, Some(b / dot(b, b).max(1e-300))],
-        [None, None] => [None, None],
-    };
-    Some((g, jac))
+    }
+    Some((g, cols))
 }
 
 /// Power spectra `|x̂(k)|²` of arrays of one shape on a grid padded to twice it (so the

@@ -25,7 +25,7 @@
 //!     `regrown`: null, or the larger shift range and per window whether it was
 //!     correlated and solved again there
 //!     ([`crate::pipeline::velocimetry::ViewDeconvolution::regrown`]), and
-//!     `models`: per window the PDF model kept (`"rigid"`, `"band"` or `"full"`, null if unsolved),
+//!     `models`: per window the PDF model kept (`"rigid"`, `"band"`, `"gaussian"` or `"full"`, null if unsolved),
 //!     `alphas`: per window the α its PDF was fitted with (null if unsolved),
 //!     `blocking`: [`crate::pipeline::velocimetry::ViewDeconvolution::blocking`];
 //!   - `support`: `[windows, 2]` each PDF's support half-widths (rows, columns), −1 where

@@ -43,7 +43,7 @@ fn solve_window(
     let dec = &DeconvolveSettings { alpha: full.alpha, ..*dec };
     let kept = match dec.model {
         Model::Band => band(c.auto.view(), c.cross.view(), &full, dec).unwrap_or_else(|_| full.clone()),
-        Model::Auto | Model::Full | Model::Rigid => full.clone(),
+        Model::Auto | Model::Full | Model::Rigid | Model::Gaussian => full.clone(),
     };
     if !(estimate && kept.status.usable()) {
         return (Some(kept), None);
@@ -55,9 +55,9 @@ fn solve_window(
     {
         e.widen(&f);
     }
-    // The band's two-line width bound again, from its mean's estimates as widened.
-    if let (Some(e), Some([axis, _])) = (e.as_mut(), kept.band) {
-        e.bound_two_line_width(axis);
+    // The two-line width bound again, from the mean's estimates as widened.
+    if let Some(e) = e.as_mut() {
+        kept.two_line_axes().into_iter().for_each(|axis| e.bound_two_line_width(axis));
     }
     (Some(kept), e)
 }
