@@ -171,9 +171,9 @@ fn golden(mut lo: f64, mut hi: f64, mut f: impl FnMut(f64) -> f64) -> (f64, f64)
 /// 0.0015 px off, on exact data with no width). Why the peak region (as the one-point
 /// fit): over all the fitted shifts the texture around the window pulls the fit as it
 /// does the point's, and the widths with it. On the 44-frame streamed shear and rotation
-/// (seeds 1–2) all the shifts read the widths along the motion 0.145 / 0.184 px RMS off
-/// the grains' and across it 0.236 / 0.261 px, the peak region 0.104 / 0.126 and 0.196 /
-/// 0.238 px.
+/// (seeds 1–2, measured before the joint iterations of [`polish`]) all the shifts read the
+/// widths along the motion 0.145 / 0.184 px RMS off the grains' and across it 0.236 /
+/// 0.261 px, the peak region 0.104 / 0.126 and 0.196 / 0.238 px.
 pub(super) fn fit(p: &Problem, op: &mut Conv, start: [f64; 2]) -> ([f64; 2], [f64; 2], f64) {
     let all = [0..=p.c.nrows() - 1, 0..=p.c.ncols() - 1];
     let region = peak_region(p, rigid::start(p));
@@ -207,13 +207,7 @@ pub(super) fn fit(p: &Problem, op: &mut Conv, start: [f64; 2]) -> ([f64; 2], [f6
 /// The model's `A * f` over the fitted shifts at the parameters `x` = (mean rows, mean
 /// columns, variance rows, variance columns).
 fn model(p: &Problem, op: &mut Conv, x: [f64; 4]) -> Array2<f64> {
-    let (r, c) = (binned(p.m[0], x[0], x[2].max(0.0).sqrt()), binned(p.m[1], x[1], x[3].max(0.0).sqrt()));
-    let mut f = Array2::zeros(p.n());
-    for &(i, wi) in &r {
-        for &(j, wj) in &c {
-            f[[i, j]] = wi * wj;
-        }
-    }
+    let f = gaussian_pdf(p.m, [x[0], x[1]], [x[2].max(0.0).sqrt(), x[3].max(0.0).sqrt()]);
     let mut out = Array2::zeros(p.c.dim());
     op.apply(&f, &mut out);
     out
