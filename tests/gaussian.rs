@@ -73,11 +73,13 @@ fn gaussian_against_full(scene: &(SceneSpec, View, Grid), seeds: &[u64]) -> [Mea
 /// motion within 0.2 px of the grains' (and within twice their error in 90 % on the two
 /// flows); across the
 /// motion, where the grains have none, its own width within 0.05 px of zero and the PDF's
-/// (the bins' spread of its mean's sub-pixel offset) under 0.4 of the full PDF's error.
-/// Measured: shear / rotation RMS mean error 0.051 / 0.068 px against 0.081 / 0.099 px,
-/// widths along worst 0.124 / 0.118 px (0.175 / 0.277), across RMS 0.133 / 0.147 px
-/// (0.426 / 0.430), within twice their reported error in every window (the full PDF's in
-/// 17.8 %); the rigid stream's widths across 0.031 px worst (0.547).
+/// (the bins' spread of its mean's sub-pixel offset) under 0.4 of the full PDF's error;
+/// the blocks' test of the Gaussian against the full PDF keeps it in at least 95 % of the
+/// windows. Measured: shear / rotation RMS mean error 0.041 / 0.061 px against 0.081 /
+/// 0.099 px, widths along worst 0.124 / 0.118 px (0.175 / 0.277), across RMS 0.130 /
+/// 0.147 px (0.426 / 0.430), within twice their reported error in every window (the full
+/// PDF's in 17.8 %), the Gaussian kept in every window; the rigid stream's widths across
+/// 0.031 px worst (0.547).
 #[test]
 fn the_gaussian_model_reads_the_means_and_widths_that_the_full_pdf_spreads() {
     for (name, scene, seeds) in [
@@ -115,12 +117,86 @@ fn the_gaussian_model_reads_the_means_and_widths_that_the_full_pdf_spreads() {
         assert!(!flow || Measured::within(&gauss.along) >= 0.9, "{name}: widths along within twice their error");
         assert!(Measured::within(&gauss.across) >= 0.9, "{name}: widths across within twice their error");
         assert!(Measured::worst(&gauss.along) <= 0.2, "{name}: widths along the motion");
-        assert!(gauss.own_across.len() == gauss.across.len(), "{name}: every window kept the Gaussian");
+        // The blocks' test keeps the Gaussian on these single-humped PDFs; it may reject one
+        // in twenty (one of 45 windows of the shear's seeds 6–10, 1.37 ν²).
+        let kept = gauss.own_across.len() as f64 / gauss.across.len() as f64;
+        assert!(kept >= 0.95, "{name}: the Gaussian kept in {:.1} % of the windows", 100.0 * kept);
         assert!(gauss.own_across.iter().all(|&w| w <= 0.05), "{name}: own widths across {:?}", gauss.own_across);
         let (g_across, f_across) = (Measured::rms(&gauss.across)[0], Measured::rms(&full.across)[0]);
         assert!(
             g_across < 0.4 * f_across,
             "{name}: widths across {g_across:.3} px RMS against the full PDF's {f_across:.3}"
         );
+    }
+}
+
+/// The CDF along the columns of `f` (centred, any odd width) on the shifts −12…12.
+fn column_cdf(f: &ndarray::Array2<f64>) -> Vec<f64> {
+    let m = (f.ncols() as i64 - 1) / 2;
+    let mut bins = [0.0; 25];
+    for (j, col) in f.columns().into_iter().enumerate() {
+        bins[(j as i64 - m + 12).clamp(0, 24) as usize] += col.sum() / f.sum();
+    }
+    bins.iter()
+        .scan(0.0, |acc, v| {
+            *acc += v;
+            Some(*acc)
+        })
+        .collect()
+}
+
+/// The distance W1 (px) between two CDFs on whole shifts.
+fn w1(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum()
+}
+
+/// A plug sliding past still grains, seen across the interface: half the depth moves 6 px
+/// per lag along the columns, half stays (44 frames, 20 pairs), so every window's PDF has
+/// two peaks. Under `model = "gaussian"` the test by the blocks' noise rejects the Gaussian
+/// in every window (it leaves more than 1 ν² of C beyond the full PDF's fit), the full PDF
+/// is kept and the warning names the windows; the kept PDF's column marginal lies closer
+/// to the grains' than the best a Gaussian could do (the grains' own mean and width).
+/// Measured over seeds 1–3: excess 1.2–9.5 ν²; the column marginal's W1 to the grains'
+/// 0.36–0.86 px window by window (0.51–0.63 px a seed's mean; the Gaussian fitted alone
+/// 1.66 px, the grains' own Gaussian 1.60 px).
+#[test]
+fn a_plug_past_still_grains_keeps_the_full_pdf_where_the_gaussian_is_asked_for() {
+    use xrheo_core::geom::Axis;
+    use xrheo_core::synthetic::Flow;
+    for seed in [1u64, 2, 3] {
+        let (sc, v, grid) = layered_shear(8.0, 44);
+        let speed = 6.0 * v.pixel_size / sc.dt;
+        let sc = SceneSpec { seed, flows: vec![Flow::Plug { speed, flow: Axis::Y, gradient: Axis::X, at: 0.0 }], ..sc };
+        let corr =
+            CorrelationSettings { window: 180, pairs: 20, highpass: Some(2.0), max_shift: None, ..Default::default() };
+        let dec = DeconvolveSettings { model: Model::Gaussian, ..Default::default() };
+        let st = render_noisy(&sc, &v, None);
+        let r = deconvolve_view(&mut st.clone(), &v, &grid, sc.dt, 1, &corr, &dec, &|_, _, _| {}).unwrap();
+        let truth = grain_truth(&sc, &v, &r, &corr);
+        let excess: Vec<f64> =
+            r.model_tests.iter().map(|t| t.expect("every window tested").gaussian_excess()).collect();
+        eprintln!("plug, seed {seed}: excess {excess:.2?}");
+        assert_eq!(r.gaussian_rejected(), r.pdfs.pdfs.len(), "seed {seed}: {excess:?}");
+        assert!(
+            r.warnings.iter().any(
+                |w| matches!(w, xrheo_core::Warning::GaussianRejected { windows, .. } if windows.len() == excess.len())
+            ),
+            "seed {seed}: {:?}",
+            r.warnings
+        );
+        for (i, pdf) in r.pdfs.pdfs.iter().enumerate() {
+            let pdf = pdf.as_ref().unwrap();
+            // The Gaussian of the grains' own mean and width along the columns.
+            let cdf = column_cdf(&truth[i]);
+            let p: Vec<f64> = (0..25).map(|k| cdf[k] - if k > 0 { cdf[k - 1] } else { 0.0 }).collect();
+            let m = p.iter().enumerate().map(|(k, p)| k as f64 * p).sum::<f64>();
+            let s = p.iter().enumerate().map(|(k, p)| (k as f64 - m).powi(2) * p).sum::<f64>().sqrt();
+            let best =
+                ndarray::Array2::from_shape_fn((1, 25), |(_, k)| (-(k as f64 - m).powi(2) / (2.0 * s * s)).exp());
+            let (kept, oracle) =
+                (w1(&column_cdf(&pdf.f), &column_cdf(&truth[i])), w1(&column_cdf(&best), &column_cdf(&truth[i])));
+            eprintln!("plug, seed {seed}, window {i}: W1 kept {kept:.3} px, best Gaussian {oracle:.3} px");
+            assert!(kept < oracle, "seed {seed}, window {i}: {kept:.3} against {oracle:.3} px");
+        }
     }
 }

@@ -17,6 +17,7 @@ pub fn flags(w: &Warning) -> Option<String> {
         Warning::EdgeTail { .. } => "--support (a larger fixed one, where the PDF is cut short)".into(),
         Warning::Flat { .. }
         | Warning::OutsideImage { .. }
+        | Warning::GaussianRejected { .. }
         | Warning::NonUnique { .. }
         | Warning::ParallelAnalysis { .. }
         | Warning::FlatPatches { .. } => return None,

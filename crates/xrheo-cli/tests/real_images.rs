@@ -362,12 +362,14 @@ fn a_real_radiograph_moved_by_known_sub_pixel_steps_reads_them_with_the_defaults
         // The Gaussian model at the same 20 pairs, for the record against the full PDF.
         let args = ["deconvolve", "--experiment", "experiment.toml", "--out", "gauss.h5", "--window", "64"];
         let j = xrheo(d.path(), &[&args[..], &["--model", "gaussian", "--json"]].concat()).json();
-        assert_eq!(j["views"][0]["gaussian_windows"], 9, "{j}");
+        // Each window keeps the Gaussian or, where the blocks' noise rejects it, the full PDF.
+        let (kept, rejected) = (&j["views"][0]["gaussian_windows"], &j["views"][0]["gaussian_rejected"]);
+        assert_eq!(kept.as_u64().unwrap() + rejected.as_u64().unwrap(), 9, "{j}");
         let gauss = window_means(&d.path().join("gauss.h5"));
         let max_g =
             gauss.iter().flatten().flat_map(|m| [m[0] - step[0], m[1] - step[1]]).fold(0.0f64, |a, e| a.max(e.abs()));
         eprintln!(
-            "  the Gaussian model: worst |mean − step| {max_g:.3} px; reported sampling error RMS {}; deconvolution {} s against {} s",
+            "  the Gaussian model: {kept} windows kept it, {rejected} the full PDF; worst |mean − step| {max_g:.3} px; reported sampling error RMS {}; deconvolution {} s against {} s",
             j["views"][0]["sampling_error_px_rms"],
             j["views"][0]["seconds"]["deconvolve"],
             view["seconds"]["deconvolve"]

@@ -93,6 +93,16 @@ pub enum Warning {
         /// The windows.
         windows: Windows,
     },
+    /// Windows where `model = "gaussian"` was asked for but C departs from the Gaussian's
+    /// model by more than the noise of its blocks of pairs: the full PDF kept there.
+    GaussianRejected {
+        /// The view.
+        view: String,
+        /// The windows.
+        windows: Windows,
+        /// Windows in the view.
+        total: usize,
+    },
     /// Windows whose texture does not move over the stack (static fraction above
     /// `threshold`).
     StaticTexture {
@@ -226,6 +236,11 @@ impl fmt::Display for Warning {
             Warning::NotConverged { view, windows } => write!(
                 f,
                 "view {view}: {} windows whose deconvolution did not converge: {windows}; they are excluded — use a larger `deconvolution.alpha` (convergence slows as α falls), raise `deconvolution.max_iter`, or `deconvolution.solver = \"clarabel\"`",
+                windows.len()
+            ),
+            Warning::GaussianRejected { view, windows, total } => write!(
+                f,
+                "view {view}: {} of {total} windows hold more shape than a mean and a width (C departs from the Gaussian's model by more than the noise of their blocks of pairs, as two velocities through the depth make it): {windows}; they keep the full PDF of `deconvolution.model = \"full\"`, with its widths",
                 windows.len()
             ),
             Warning::StaticTexture { view, windows, threshold } => write!(

@@ -346,6 +346,7 @@ pub fn execute(job: &Job, p: &Progress) -> anyhow::Result<(Vec<ViewDeconvolution
             "rigid_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Rigid).count(),
             "band_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Band).count(),
             "gaussian_windows": vd.results.iter().flatten().filter(|r| r.model == xrheo_core::deconvolve::Model::Gaussian).count(),
+            "gaussian_rejected": vd.gaussian_rejected(),
             "alpha_rule": dec.alpha_rule,
             "alpha_windows": alpha_counts(&vd),
             "normalisation": vd.normalisation,

@@ -20,7 +20,7 @@
 use super::GaussianFit;
 use super::operator::Conv;
 use super::problem::Problem;
-use super::rigid::{self, peak_region};
+use super::rigid::{self, golden, peak_region};
 use super::uncertainty::{Gains, gauss_newton};
 use ndarray::Array2;
 use std::ops::RangeInclusive;
@@ -140,27 +140,6 @@ impl<'a> Partial<'a> {
 const STEPS: usize = 24;
 const ROUNDS: usize = 2;
 
-/// The least of `f` on `[lo, hi]` by golden sections: where it is found, and its value.
-fn golden(mut lo: f64, mut hi: f64, mut f: impl FnMut(f64) -> f64) -> (f64, f64) {
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
-    let (mut f1, mut f2) = (f(x1), f(x2));
-    for _ in 0..STEPS {
-        if f1 <= f2 {
-            hi = x2;
-            (x2, f2) = (x1, f1);
-            x1 = hi - g * (hi - lo);
-            f1 = f(x1);
-        } else {
-            lo = x1;
-            (x1, f1) = (x2, f2);
-            x2 = lo + g * (hi - lo);
-            f2 = f(x2);
-        }
-    }
-    if f1 <= f2 { (x1, f1) } else { (x2, f2) }
-}
-
 /// The Gaussian fit started from `start` (pixels from the support's centre, the one-point
 /// fit): per axis in turn, the width in `[0, M]` that leaves the least `‖C − A * f‖²` with
 /// that axis' mean at its best for it within ±1.5 px of the start, over the one-point
@@ -192,8 +171,8 @@ pub(super) fn fit(p: &Problem, op: &mut Conv, start: [f64; 2]) -> ([f64; 2], [f6
             let part = Partial::new(p, k, &binned(p.m[o], mean[o], width[o]), &region);
             let lim = p.m[k] as f64;
             let (lo, hi) = ((start[k] - 1.5).max(-lim), (start[k] + 1.5).min(lim));
-            let best_mean = |s: f64| golden(lo, hi, |mu| part.residual(&binned(p.m[k], mu, s)));
-            let (s, at) = golden(0.0, lim, |s| best_mean(s).1);
+            let best_mean = |s: f64| golden(lo, hi, STEPS, |mu| part.residual(&binned(p.m[k], mu, s)));
+            let (s, at) = golden(0.0, lim, STEPS, |s| best_mean(s).1);
             // A width of zero is a bracket end that golden sections never evaluate.
             let (mu0, at0) = best_mean(0.0);
             (mean[k], width[k]) = if at0 <= at { (mu0, 0.0) } else { (best_mean(s).0, s) };

@@ -123,12 +123,14 @@ pub enum Model {
     /// there): it keeps the point wherever a spread is below the noise, and the demo's
     /// rotation lost 5 % of its tangential slope.
     ///
-    /// Nor the Gaussian ([`Model::Gaussian`]), though on every scene measured here it read
-    /// the means closer and the widths far closer (docs/results.md): it keeps a mean and
-    /// a width, and where a window's PDF has more shape than that (two velocities through
-    /// the depth, which the matching of orthogonal views reads), only a test of the model
-    /// against the data may replace the full PDF, and none has been measured on such
-    /// windows.
+    /// Nor the Gaussian ([`Model::Gaussian`]), though on the streamed scenes it read the
+    /// means closer and the widths far closer (docs/results.md), and the same test by the
+    /// blocks' noise rejects it where a window holds two velocities through the depth: C
+    /// cannot tell a flat-topped spread from a Gaussian of its width within that noise, but
+    /// the matching of orthogonal views reads the shape. Chosen by that test on the quick
+    /// demo's three views, the matched field came closer (u 0.059 → 0.038 of v_max) but
+    /// the widths' RMS error grew from 0.078 to 0.128 px and the tangential slope moved from
+    /// 1.025 to 0.942 of the truth's ([`simplest`]).
     #[default]
     Auto,
     /// Always the full, regularised PDF of eq. 3.12.
@@ -142,7 +144,10 @@ pub enum Model {
     /// An axis-aligned Gaussian of its own mean and width per axis, binned onto the support
     /// as the grains' displacements are, fitted around C's peak: four parameters, which the
     /// noise the pairs share moves both ways, where it can only spread the full PDF. Asked
-    /// for, never chosen by [`Model::Auto`].
+    /// for, never chosen by [`Model::Auto`]. In the pipeline, where a window's pairs give
+    /// two blocks or more, it is tested against the full PDF by their noise and the full
+    /// PDF kept where C holds more shape than a mean and a width ([`simplest`]);
+    /// [`deconvolve`] alone, which has no blocks, fits it everywhere.
     Gaussian,
 }
 

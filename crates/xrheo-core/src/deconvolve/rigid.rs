@@ -122,7 +122,6 @@ fn all_shifts(p: &Problem) -> [RangeInclusive<usize>; 2] {
 pub(super) fn fit(p: &Problem, start: [f64; 2]) -> ([f64; 2], f64) {
     let region = peak_region(p, start);
     let cost = |d: [f64; 2]| sparse_residual(p, &bilinear(p.m, d), &region);
-    let g = 0.5 * (5f64.sqrt() - 1.0);
     let mut d = start;
     for _ in 0..ROUNDS {
         for k in 0..2 {
@@ -131,31 +130,38 @@ pub(super) fn fit(p: &Problem, start: [f64; 2]) -> ([f64; 2], f64) {
                 continue;
             }
             let lim = p.m[k] as f64;
-            let (mut lo, mut hi) = ((start[k] - 1.5).max(-lim), (start[k] + 1.5).min(lim));
+            let (lo, hi) = ((start[k] - 1.5).max(-lim), (start[k] + 1.5).min(lim));
             let at = |x: f64, d: [f64; 2]| {
                 let mut e = d;
                 e[k] = x;
                 cost(e)
             };
-            let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
-            let (mut f1, mut f2) = (at(x1, d), at(x2, d));
-            for _ in 0..STEPS {
-                if f1 <= f2 {
-                    hi = x2;
-                    (x2, f2) = (x1, f1);
-                    x1 = hi - g * (hi - lo);
-                    f1 = at(x1, d);
-                } else {
-                    lo = x1;
-                    (x1, f1) = (x2, f2);
-                    x2 = lo + g * (hi - lo);
-                    f2 = at(x2, d);
-                }
-            }
-            d[k] = if f1 <= f2 { x1 } else { x2 };
+            d[k] = golden(lo, hi, STEPS, |x| at(x, d)).0;
         }
     }
     (d, sparse_residual(p, &bilinear(p.m, d), &all_shifts(p)))
+}
+
+/// The least of `f` on `[lo, hi]` by `steps` golden sections: where it is found, and its
+/// value.
+pub(super) fn golden(mut lo: f64, mut hi: f64, steps: usize, mut f: impl FnMut(f64) -> f64) -> (f64, f64) {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    for _ in 0..steps {
+        if f1 <= f2 {
+            hi = x2;
+            (x2, f2) = (x1, f1);
+            x1 = hi - g * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            (x1, f1) = (x2, f2);
+            x2 = lo + g * (hi - lo);
+            f2 = f(x2);
+        }
+    }
+    if f1 <= f2 { (x1, f1) } else { (x2, f2) }
 }
 
 /// `δ(d)` on the support as an array.

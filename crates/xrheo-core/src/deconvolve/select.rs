@@ -1,17 +1,26 @@
-//! The one-point model against the noise its window's pairs show; and the band model.
+//! The Gaussian model against the noise its window's pairs show; and the band model.
 //!
-//! [`simplest`] keeps the one-point model `f = δ(d)` ([`super::rigid`]) where it explains
-//! C as well as the full PDF within the noise of C's mean, `‖C − A*δ‖² − ‖C − A*f‖² ≤ ν²`
-//! (the discrepancy principle, Morozov 1966, applied to the choice of model instead of α),
-//! with `ν²` the batch-means variance of the blocks of the pairs:
-//! `ν² = B/(B−1) Σ_b w_b² ‖e_b − ē‖²`, `e_b = (C_b − C) − (A_b − A)*f` over the fitted
-//! shifts, `w_b` a block's share of the pairs. [`Model::Auto`] does not call it: at 20
-//! pairs it kept the point in 23 of 27 windows of a real radiograph moved rigidly, but also
-//! in 36 of 117 windows of the demo's rotation, whose PDFs spread through the depth (there
-//! `Δ/ν²` read −0.01–0.33 where kept, from 1.2 where not; on the radiograph mostly 0.1–1),
-//! and the demo's matched tangential slope fell from 0.998 to 0.950. At `Δ ≤ 0` the
-//! radiograph kept 2 of 27. The point was not more accurate there than the full PDF
-//! (worst 0.024 / 0.017 / 0.014 px against 0.021 / 0.022 / 0.005 px at three steps).
+//! [`simplest`] keeps the Gaussian model ([`super::gaussian`], a mean and a width per
+//! axis) where it explains C as well as the full PDF within the noise of C's mean,
+//! `‖C − A*g‖² − ‖C − A*f‖² ≤ ν²` (the discrepancy principle, Morozov 1966, applied to the
+//! choice of model instead of α), with `ν²` the batch-means variance of the blocks of the
+//! pairs: `ν² = B/(B−1) Σ_b w_b² ‖e_b − ē‖²`, `e_b = (C_b − C) − (A_b − A)*f` over the
+//! fitted shifts, `w_b` a block's share of the pairs; the full PDF where it does not.
+//! Why: a PDF of two peaks (a plug sliding past still grains, two velocities through the
+//! depth) has more shape than a mean and a width, and the Gaussian reads it as one broad
+//! hump (the column marginal's distance to the grains', W1, 1.66 px at 6 px apart against
+//! the full PDF's 0.51–0.63 px); there the excess read 1.2–9.5 ν² in every window, on the
+//! streamed shear and rotation at most 1.37 ν² (median 0.12, one window of 198 above 1).
+//! [`Model::Gaussian`] takes it in the pipeline wherever the pairs give two blocks or more.
+//! [`Model::Auto`] does not: the shape the test cannot see still reaches the matching.
+//! The same test of the one-point model (`‖C − A*δ‖²`, kept in [`ModelTest::rigid`]) kept
+//! the point in 23 of 27 windows of a real radiograph moved rigidly, but also in 36 of 117
+//! windows of the demo's rotation, whose PDFs spread through the depth, and the demo's
+//! matched tangential slope fell from 0.998 to 0.950; the Gaussian's test, on the quick
+//! demo's three views, kept the Gaussian in 86 of 108 windows, the matched field's RMS
+//! error improved (u, v, w 0.059, 0.055, 0.058 → 0.038, 0.052, 0.056 of v_max) but the
+//! widths' RMS error grew from 0.078 to 0.128 px and the slope moved from 1.025 to 0.942
+//! (docs/results.md).
 //!
 //! [`Model::Band`] (asked for, never chosen): `f` confined to the two neighbouring rows (or
 //! columns) of the support that hold the full PDF's mean, so that it keeps a sub-pixel
@@ -30,12 +39,13 @@ use super::interior::solve_clarabel_set;
 use super::operator::Conv;
 use super::problem::{Problem, problem_on};
 use super::uncertainty::{Block, block_residuals};
-use super::{Deconvolution, DeconvolveSettings, Model, Status, rigid_only};
+use super::{Deconvolution, DeconvolveSettings, Model, Status, gaussian_only, rigid_only};
 use crate::error::Result;
 use ndarray::{Array2, ArrayView2};
 
-/// What the choice between the models measured of one window: `‖C − A*f‖²` of each model
-/// over the fitted shifts, and the noise `ν²` of C's mean they are compared against.
+/// What the choice between the models measured of one window ([`simplest`]): `‖C − A*f‖²`
+/// of each model over the fitted shifts, and the noise `ν²` of C's mean they are compared
+/// against.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ModelTest {
     /// The blocks' noise `ν²` of C's mean over the fitted shifts.
@@ -44,6 +54,17 @@ pub struct ModelTest {
     pub full: f64,
     /// The one-point model's.
     pub rigid: f64,
+    /// The Gaussian model's ([`Model::Gaussian`]), on the full PDF's support.
+    #[serde(default)]
+    pub gaussian: f64,
+}
+
+impl ModelTest {
+    /// `(‖C − A*g‖² − ‖C − A*f‖²) / ν²`: how much more of C the Gaussian `g` leaves than the
+    /// full PDF `f`, in units of the noise of C's mean; the Gaussian holds at 1 or less.
+    pub fn gaussian_excess(&self) -> f64 {
+        (self.gaussian - self.full) / self.noise.max(1e-300)
+    }
 }
 
 /// `‖C − A*f‖²` over `p`'s fitted shifts.
@@ -55,9 +76,9 @@ pub(super) fn squared_residual(p: &Problem, op: &mut Conv, f: &Array2<f64>) -> f
 }
 
 /// The model kept for `full` (the full PDF of `a`, `c` as [`super::deconvolve`] gave it
-/// with `set`) by the noise of `blocks`: the one-point model where it holds within the
-/// noise, else `full`; with what was measured. `full` itself where the blocks are fewer
-/// than two or the full PDF is not usable.
+/// with `set`) by the noise of `blocks`: the Gaussian, fitted on `full`'s support, where
+/// it holds within the noise, else `full`; with what was measured. `full` itself where the
+/// blocks are fewer than two or the full PDF is not usable.
 ///
 /// # Errors
 /// As [`super::deconvolve`].
@@ -76,11 +97,12 @@ pub fn simplest(
     let mut op = Conv::new(&p);
     let Some(noise) = block_noise(a, c, blocks, &full.f, set, full.support)? else { return Ok((full.clone(), None)) };
     let rr_full = squared_residual(&p, &mut op, &full.f);
-    let point = rigid_only(&p, t0);
-    let rr_rigid = squared_residual(&p, &mut op, &point.f);
-    let test = ModelTest { noise, full: rr_full, rigid: rr_rigid };
-    if point.status.usable() && rr_rigid - rr_full <= noise {
-        return Ok((point, Some(test)));
+    let rr_rigid = squared_residual(&p, &mut op, &rigid_only(&p, t0).f);
+    let g = gaussian_only(&p, t0);
+    let rr_gaussian = squared_residual(&p, &mut op, &g.f);
+    let test = ModelTest { noise, full: rr_full, rigid: rr_rigid, gaussian: rr_gaussian };
+    if g.status.usable() && test.gaussian_excess() <= 1.0 {
+        return Ok((Deconvolution { grown_from: full.grown_from, seconds: full.seconds + g.seconds, ..g }, Some(test)));
     }
     Ok((full.clone(), Some(test)))
 }
@@ -217,8 +239,12 @@ mod tests {
     }
 
     #[test]
-    fn the_point_is_kept_where_the_noise_allows_and_the_full_pdf_elsewhere() {
-        for ((name, f), model) in cases().into_iter().zip([Model::Rigid, Model::Full, Model::Full, Model::Full]) {
+    fn the_gaussian_is_kept_where_the_noise_allows_and_the_full_pdf_elsewhere() {
+        // A point, a spread along one axis and one across both are Gaussians (the point of
+        // width zero); the mixed window's two points are not.
+        for ((name, f), model) in
+            cases().into_iter().zip([Model::Gaussian, Model::Gaussian, Model::Gaussian, Model::Full])
+        {
             for seed in [1u64, 50, 99] {
                 let (a, c, blocks) = noisy_blocks(&f, 0.01, seed);
                 let views: Vec<Block> = blocks.iter().map(|b| (a.view(), b.view(), 1)).collect();

@@ -388,7 +388,8 @@ mod tests {
         let s = scene(
             "[[scene.flows]]\nkind = \"antisymmetric\"\nu_max = 1.0\nradius = 20.0\n\
              [[scene.flows]]\nkind = \"rotation\"\nomega = 0.1\n\
-             [[scene.flows]]\nkind = \"shear\"\nrate = 0.1\nflow = \"Y\"\ngradient = \"X\"\n",
+             [[scene.flows]]\nkind = \"shear\"\nrate = 0.1\nflow = \"Y\"\ngradient = \"X\"\n\
+             [[scene.flows]]\nkind = \"plug\"\nspeed = 0.5\nflow = \"Y\"\ngradient = \"X\"\n",
         );
         assert_eq!(
             s.scene.flows,
@@ -396,6 +397,7 @@ mod tests {
                 Flow::Antisymmetric { u_max: 1.0, radius: 20.0, phi0: 0.0, center: [0.0, 0.0] },
                 Flow::Rotation { omega: 0.1, center: [0.0, 0.0] },
                 Flow::Shear { rate: 0.1, flow: crate::geom::Axis::Y, gradient: crate::geom::Axis::X, offset: 0.0 },
+                Flow::Plug { speed: 0.5, flow: crate::geom::Axis::Y, gradient: crate::geom::Axis::X, at: 0.0 },
             ]
         );
         let text =

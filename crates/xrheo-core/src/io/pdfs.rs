@@ -28,6 +28,10 @@
 //!     `models`: per window the PDF model kept (`"rigid"`, `"band"`, `"gaussian"` or `"full"`, null if unsolved),
 //!     `alphas`: per window the α its PDF was fitted with (null if unsolved),
 //!     `blocking`: [`crate::pipeline::velocimetry::ViewDeconvolution::blocking`];
+//!     `gaussian_excess`: per window under `model = "gaussian"` how much more of C the
+//!     Gaussian leaves than the full PDF, in units of the blocks' noise (the full PDF kept
+//!     above 1; null where not tested,
+//!     [`crate::deconvolve::ModelTest::gaussian_excess`]);
 //!   - `support`: `[windows, 2]` each PDF's support half-widths (rows, columns), −1 where
 //!     not solved; `error_residual`: `[windows, 2]` and `error_blocks`: `[windows, levels,
 //!     2]` the two estimates behind `sampling_error` ([`crate::deconvolve::MeanError`],
@@ -172,7 +176,7 @@ pub fn write_pdfs(path: &Path, exp: &Experiment, settings: &RunSettings, views: 
                 shard: t.shard,
             };
             put_str(&gv, "meta", &to_json(&meta, path)?, path)?;
-            let how = serde_json::json!({ "normalisation": t.normalisation, "max_shift": t.shift.0, "shift_reach": t.shift.1, "models": t.models, "alphas": t.alphas, "blocking": t.blocking, "regrown": t.regrown, "mean_windows": t.mean_windows });
+            let how = serde_json::json!({ "normalisation": t.normalisation, "max_shift": t.shift.0, "shift_reach": t.shift.1, "models": t.models, "alphas": t.alphas, "blocking": t.blocking, "regrown": t.regrown, "mean_windows": t.mean_windows, "gaussian_excess": t.gaussian_excess });
             put_str(&gv, "choices", &how.to_string(), path)?;
         }
         Ok(())
@@ -364,32 +368,15 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
         Ok(_) => serde_json::from_str(&get_str(gv, "choices", path)?)
             .map_err(|e| Error::file(path, format!("views/{name}: choices: {e}")))?,
     };
-    // Older files have no `models`: none known. One of another length is a damaged file.
-    let models: Vec<Option<crate::deconvolve::Model>> = match &choices["models"] {
-        serde_json::Value::Null => vec![None; nw],
-        m => serde_json::from_value(m.clone()).ok().filter(|m: &Vec<_>| m.len() == nw).ok_or_else(|| {
-            Error::file(path, format!("views/{name}: choices: `models` is not a list of {nw} models (one a window)"))
-        })?,
-    };
-    // Older files have no `alphas`: none recorded.
-    let alphas: Vec<Option<f64>> = match &choices["alphas"] {
-        serde_json::Value::Null => vec![None; nw],
-        a => serde_json::from_value(a.clone()).ok().filter(|a: &Vec<_>| a.len() == nw).ok_or_else(|| {
-            Error::file(path, format!("views/{name}: choices: `alphas` is not a list of {nw} values (one a window)"))
-        })?,
-    };
+    // Older files lack some lists: `models` none known, `alphas` none recorded,
+    // `mean_windows` every window under the view's normalisation, `gaussian_excess` no test.
+    // One of another length is a damaged file.
+    let models = per_window(&choices, "models", nw, None, "models", name, path)?;
+    let alphas = per_window(&choices, "alphas", nw, None, "values", name, path)?;
     let blocking = serde_json::from_value(choices["blocking"].clone()).unwrap_or(None);
     let regrown = serde_json::from_value(choices["regrown"].clone()).unwrap_or(None);
-    // Older files have no `mean_windows`: every window under the view's normalisation.
-    let mean_windows: Vec<bool> = match &choices["mean_windows"] {
-        serde_json::Value::Null => vec![false; nw],
-        m => serde_json::from_value(m.clone()).ok().filter(|m: &Vec<bool>| m.len() == nw).ok_or_else(|| {
-            Error::file(
-                path,
-                format!("views/{name}: choices: `mean_windows` is not a list of {nw} booleans (one a window)"),
-            )
-        })?,
-    };
+    let mean_windows = per_window(&choices, "mean_windows", nw, false, "booleans", name, path)?;
+    let gaussian_excess = per_window(&choices, "gaussian_excess", nw, None, "values", name, path)?;
     let shift =
         (choices["max_shift"].as_u64().unwrap_or(0) as usize, choices["shift_reach"].as_u64().map(|r| r as usize));
     Ok(ViewTable {
@@ -409,8 +396,28 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
         regrown,
         blocking,
         mean_windows,
+        gaussian_excess,
         shard: meta.shard,
     })
+}
+
+/// The list `key` of `choices`, one `what` a window of the `nw` windows of view `name`:
+/// `default` for every window where the file has none (older files).
+fn per_window<T: serde::de::DeserializeOwned + Clone>(
+    choices: &serde_json::Value,
+    key: &str,
+    nw: usize,
+    default: T,
+    what: &str,
+    name: &str,
+    path: &Path,
+) -> Result<Vec<T>> {
+    match &choices[key] {
+        serde_json::Value::Null => Ok(vec![default; nw]),
+        m => serde_json::from_value(m.clone()).ok().filter(|m: &Vec<T>| m.len() == nw).ok_or_else(|| {
+            Error::file(path, format!("views/{name}: choices: `{key}` is not a list of {nw} {what} (one a window)"))
+        }),
+    }
 }
 
 /// Joins the PDFs files of the shards of one run (each a view or a range of a view's

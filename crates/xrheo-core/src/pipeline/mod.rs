@@ -7,3 +7,4 @@ pub mod errors;
 pub mod project;
 pub mod table;
 pub mod velocimetry;
+mod window;

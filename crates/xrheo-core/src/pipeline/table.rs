@@ -46,6 +46,9 @@ pub struct ViewTable {
     pub blocking: Option<Blocking>,
     /// [`ViewDeconvolution::mean_windows`].
     pub mean_windows: Vec<bool>,
+    /// Per window [`crate::deconvolve::ModelTest::gaussian_excess`] where the Gaussian was
+    /// tested ([`ViewDeconvolution::model_tests`]).
+    pub gaussian_excess: Vec<Option<f64>>,
     /// The windows `start..end` it holds when it is one shard of a run; `None` for all.
     pub shard: Option<[usize; 2]>,
 }
@@ -72,6 +75,7 @@ impl From<&ViewDeconvolution> for ViewTable {
             regrown: vd.regrown.clone(),
             blocking: vd.blocking.clone(),
             mean_windows: vd.mean_windows.clone(),
+            gaussian_excess: vd.model_tests.iter().map(|t| t.map(|t| t.gaussian_excess())).collect(),
             shard: vd.shard,
         }
     }
@@ -174,6 +178,7 @@ impl ViewTable {
             regrown,
             blocking,
             mean_windows: (0..n).map(|i| pick(i).mean_windows.get(i).copied().unwrap_or(false)).collect(),
+            gaussian_excess: (0..n).map(|i| pick(i).gaussian_excess.get(i).copied().flatten()).collect(),
             shard: None,
         })
     }

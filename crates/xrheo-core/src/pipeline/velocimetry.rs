@@ -2,11 +2,9 @@
 //! with the quality flags and warnings of the failure regimes in docs/design.md.
 
 use super::errors::{Blocking, blocking, growth_of, sampling_errors, width_errors};
+use super::window::{Solved, solve_window};
 use crate::correlate::{CorrelationSettings, correlate_stack, correlate_windows, grid_windows, shift_from_data};
-use crate::deconvolve::{
-    AlphaRule, Deconvolution, DeconvolveSettings, MeanError, Model, PILE_UP, Status, band, deconvolve, mean_error,
-    with_cross_validated_alpha,
-};
+use crate::deconvolve::{Deconvolution, DeconvolveSettings, MeanError, Model, ModelTest, PILE_UP, Status};
 use crate::error::Result;
 use crate::geom::{Grid, View};
 use crate::pdf::Pdf;
@@ -19,48 +17,6 @@ use serde::{Deserialize, Serialize};
 /// Static fraction above which a window's texture is reported as not moving, when it also
 /// exceeds `3/pairs` (renewing texture averages to about `1/pairs`).
 pub const STATIC_WARNING: f64 = 0.25;
-
-/// One window's PDF under `dec` (under [`Model::Band`] the band from the full PDF,
-/// [`band`]), with the sampling error of its mean when `estimate`. The band's error is
-/// taken at least as large as the full PDF's, axis by axis: on its own linearisation it
-/// covered 88.9 % of the streamed rotation's errors within twice it (with the full PDF's
-/// as a bound, 92.2 %). Under [`AlphaRule::CrossValidated`] the full PDF is solved again
-/// with the α its blocks choose ([`with_cross_validated_alpha`]), and the rest follows with that α.
-fn solve_window(
-    c: &crate::correlate::WindowCorrelation,
-    dec: &DeconvolveSettings,
-    estimate: bool,
-) -> (Option<Deconvolution>, Option<MeanError>) {
-    let blocks: Vec<_> = c.blocks.iter().map(|b| (b.auto.view(), b.cross.view(), b.pairs)).collect();
-    let first = if dec.model == Model::Band { &DeconvolveSettings { model: Model::Full, ..*dec } } else { dec };
-    let Ok(full) = deconvolve(c.auto.view(), c.cross.view(), first) else { return (None, None) };
-    let full = match dec.alpha_rule {
-        AlphaRule::CrossValidated if full.model == Model::Full => {
-            with_cross_validated_alpha(c.auto.view(), c.cross.view(), &blocks, &full, first).unwrap_or(full)
-        }
-        _ => full,
-    };
-    let dec = &DeconvolveSettings { alpha: full.alpha, ..*dec };
-    let kept = match dec.model {
-        Model::Band => band(c.auto.view(), c.cross.view(), &full, dec).unwrap_or_else(|_| full.clone()),
-        Model::Auto | Model::Full | Model::Rigid | Model::Gaussian => full.clone(),
-    };
-    if !(estimate && kept.status.usable()) {
-        return (Some(kept), None);
-    }
-    let error = |d: &Deconvolution| mean_error(c.auto.view(), c.cross.view(), &blocks, d, dec).ok().flatten();
-    let mut e = error(&kept);
-    if kept.model != full.model
-        && let (Some(e), Some(f)) = (e.as_mut(), error(&full))
-    {
-        e.widen(&f);
-    }
-    // The two-line width bound again, from the mean's estimates as widened.
-    if let Some(e) = e.as_mut() {
-        kept.two_line_axes().into_iter().for_each(|axis| e.bound_two_line_width(axis));
-    }
-    (Some(kept), e)
-}
 
 /// Whether `d` piles its probability up on the support's edge: more than `edge_mass` on
 /// the outer ring, at densities near the PDF's peak ([`PILE_UP`]), motion beyond the
@@ -171,6 +127,11 @@ pub struct ViewDeconvolution {
     /// still under `log` (static fraction above [`static_level`]); all `false` elsewhere.
     #[serde(default)]
     pub mean_windows: Vec<bool>,
+    /// Per window under [`Model::Gaussian`], where the pairs gave two blocks or more: the
+    /// test of the Gaussian against the full PDF by the blocks' noise ([`crate::deconvolve::simplest`]); the
+    /// full PDF was kept where [`ModelTest::gaussian_excess`] is above 1. `None` elsewhere.
+    #[serde(default)]
+    pub model_tests: Vec<Option<ModelTest>>,
     /// Seconds spent normalising (the temporal-mean pass), correlating, deconvolving.
     pub seconds: [f64; 3],
     /// The windows `start..end` this run solved when it is a shard of a larger one
@@ -180,6 +141,12 @@ pub struct ViewDeconvolution {
 }
 
 impl ViewDeconvolution {
+    /// How many windows tested the Gaussian ([`ViewDeconvolution::model_tests`]) and kept
+    /// the full PDF.
+    pub fn gaussian_rejected(&self) -> usize {
+        let full = |r: &Option<Deconvolution>| r.as_ref().is_some_and(|d| d.model == Model::Full);
+        self.results.iter().zip(&self.model_tests).filter(|(r, t)| t.is_some() && full(r)).count()
+    }
     /// RMS over the usable windows (and their image axes with a support wider than one
     /// pixel) of [`ViewDeconvolution::sampling_error`], pixels per lag, with the number of
     /// windows; `None` without estimates.
@@ -419,12 +386,12 @@ pub fn deconvolve_shard(
     let estimate = corr.sampling_error;
     let solve = |w: &crate::correlate::Window, c: &crate::correlate::WindowCorrelation| {
         if w.excluded.is_some() || c.pairs == 0 {
-            (None, None)
+            (None, None, None)
         } else {
             solve_window(c, dec, estimate && c.quality >= corr.min_quality)
         }
     };
-    let mut solved: Vec<(Option<Deconvolution>, Option<MeanError>)> = active
+    let mut solved: Vec<Solved> = active
         .par_iter()
         .zip(corrs.par_iter())
         .map(|(w, c)| {
@@ -452,7 +419,12 @@ pub fn deconvolve_shard(
             }
         }
     }
-    let (results, mean_errors): (Vec<_>, Vec<_>) = solved.into_iter().unzip();
+    let (mut results, mut mean_errors, mut model_tests) = (Vec::new(), Vec::new(), Vec::new());
+    for (r, e, t) in solved {
+        results.push(r);
+        mean_errors.push(e);
+        model_tests.push(t);
+    }
     let supports: Vec<Option<[usize; 2]>> = results.iter().map(|r| r.as_ref().map(|r| r.support)).collect();
     let blocking = blocking(&mean_errors, &supports);
     let sampling_error = sampling_errors(&mean_errors, growth_of(blocking.as_ref()));
@@ -533,6 +505,12 @@ pub fn deconvolve_shard(
     if !w.is_empty() {
         warnings.push(Warning::EdgeTail { view: vname(), windows: w, edge_mass: dec.edge_mass, pile_up: PILE_UP });
     }
+    let w = list(&|i| {
+        flags[i].is_none() && results[i].as_ref().is_some_and(|d| d.model == Model::Full) && model_tests[i].is_some()
+    });
+    if !w.is_empty() {
+        warnings.push(Warning::GaussianRejected { view: vname(), windows: w, total: n });
+    }
     if let Some((low, high)) = magnification_range(view, grid)
         && high - low > CONE_WARNING
     {
@@ -562,6 +540,7 @@ pub fn deconvolve_shard(
         shift: (shift, reach),
         regrown: regrown.iter().any(|&g| g).then_some((wider, regrown)),
         mean_windows,
+        model_tests,
         seconds: [(t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64()],
         shard: (part.len() < n).then_some([part.start, part.end]),
     };

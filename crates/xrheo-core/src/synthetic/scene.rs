@@ -103,6 +103,22 @@ pub enum Flow {
         #[serde(default)]
         offset: f64,
     },
+    /// A plug sliding past still grains: velocity `speed` along `flow` where the coordinate
+    /// along `gradient` exceeds `at`, none below it (a silo's plug against its stagnant
+    /// zone, a shear band thinner than a grain). Seen along `gradient`, every window then
+    /// holds two velocities through the depth: a PDF of two peaks, the shape that a mean
+    /// and a width cannot hold.
+    Plug {
+        /// The plug's speed (length/s).
+        speed: f64,
+        /// The velocity component's axis.
+        flow: Axis,
+        /// The axis across the interface.
+        gradient: Axis,
+        /// The interface's coordinate along `gradient`.
+        #[serde(default)]
+        at: f64,
+    },
 }
 
 impl Flow {
@@ -121,6 +137,13 @@ impl Flow {
             Flow::Shear { rate, flow, gradient, offset } => {
                 let mut v = Vector3::zeros();
                 v[flow.index()] = rate * (p[gradient.index()] - offset);
+                v
+            }
+            Flow::Plug { speed, flow, gradient, at } => {
+                let mut v = Vector3::zeros();
+                if p[gradient.index()] > at {
+                    v[flow.index()] = speed;
+                }
                 v
             }
         }
