@@ -28,7 +28,7 @@ pub fn view_image(g: &Grid, vd: &ViewTable) -> ImageData {
     let (mut mean, mut std, mut quality, mut noise) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut sampling, mut width) = (Vec::new(), Vec::new());
     let widths = vd.width_errors();
-    let (mut rigid, mut band, mut gaussian) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut rigid, mut band, mut gaussian, mut excess) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for k in 0..dims[2] {
         for j in 0..dims[1] {
             for i in 0..dims[0] {
@@ -50,6 +50,7 @@ pub fn view_image(g: &Grid, vd: &ViewTable) -> ImageData {
                 rigid.push(model.map_or(f64::NAN, |m| if m == Model::Rigid { 1.0 } else { 0.0 }));
                 band.push(model.map_or(f64::NAN, |m| if m == Model::Band { 1.0 } else { 0.0 }));
                 gaussian.push(model.map_or(f64::NAN, |m| if m == Model::Gaussian { 1.0 } else { 0.0 }));
+                excess.push(w.zip(pdf).and_then(|(w, _)| vd.gaussian_excess[w]).unwrap_or(f64::NAN));
             }
         }
     }
@@ -67,6 +68,7 @@ pub fn view_image(g: &Grid, vd: &ViewTable) -> ImageData {
             DataArray { name: "rigid".into(), components: 1, values: rigid },
             DataArray { name: "band".into(), components: 1, values: band },
             DataArray { name: "gaussian".into(), components: 1, values: gaussian },
+            DataArray { name: "gaussian_excess".into(), components: 1, values: excess },
         ],
     }
 }
