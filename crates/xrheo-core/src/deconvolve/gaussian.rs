@@ -217,7 +217,7 @@ fn jacobian(
     op: &mut Conv,
     x: [f64; 4],
     params: &[usize],
-    [rows, cols]: &[RangeInclusive<usize>; 2],
+    region: &[RangeInclusive<usize>; 2],
 ) -> Vec<Array2<f64>> {
     params
         .iter()
@@ -227,12 +227,15 @@ fn jacobian(
             lo[q] = if q < 2 { x[q] - step } else { (x[q] - step).max(0.0) };
             hi[q] = x[q] + step;
             let mut j = (model(p, op, hi) - model(p, op, lo)) / (hi[q] - lo[q]);
-            j.indexed_iter_mut()
-                .filter(|((u, v), _)| !rows.contains(u) || !cols.contains(v))
-                .for_each(|(_, v)| *v = 0.0);
+            held_to(&mut j, region);
             j
         })
         .collect()
+}
+
+/// `a` (over the fitted shifts) with every shift outside `region` set to zero.
+fn held_to(a: &mut Array2<f64>, [rows, cols]: &[RangeInclusive<usize>; 2]) {
+    a.indexed_iter_mut().filter(|((u, v), _)| !rows.contains(u) || !cols.contains(v)).for_each(|(_, v)| *v = 0.0);
 }
 
 /// Levenberg–Marquardt iterations that finish [`fit`]'s search on all four parameters at
@@ -250,10 +253,9 @@ fn polish(
     region: &[RangeInclusive<usize>; 2],
 ) -> ([f64; 2], [f64; 2]) {
     let params: Vec<usize> = (0..4).filter(|&q| p.m[q % 2] > 0).collect();
-    let [rows, cols] = region;
     let residual = |op: &mut Conv, x: [f64; 4]| {
         let mut r = model(p, op, x) - &p.c;
-        r.indexed_iter_mut().filter(|((u, v), _)| !rows.contains(u) || !cols.contains(v)).for_each(|(_, v)| *v = 0.0);
+        held_to(&mut r, region);
         r
     };
     let ss = |r: &Array2<f64>| r.iter().map(|v| v * v).sum::<f64>();

@@ -459,8 +459,13 @@ fn rigid_only(p: &problem::Problem, t0: std::time::Instant) -> Deconvolution {
 
 /// The Gaussian model alone ([`Model::Gaussian`]), started from the one-point fit.
 fn gaussian_only(p: &problem::Problem, t0: std::time::Instant) -> Deconvolution {
-    let (d, _) = rigid::fit(p, rigid::start(p));
-    let (mean, sigma, rr) = gaussian::fit(p, &mut Conv::new(p), d);
+    gaussian_from(p, &mut Conv::new(p), rigid::fit(p, rigid::start(p)).0, t0)
+}
+
+/// The Gaussian model started from the one-point fit's displacement `start`, with `op`
+/// the operator of `p`.
+fn gaussian_from(p: &problem::Problem, op: &mut Conv, start: [f64; 2], t0: std::time::Instant) -> Deconvolution {
+    let (mean, sigma, rr) = gaussian::fit(p, op, start);
     let f = gaussian::gaussian_pdf(p.m, mean, sigma);
     let objective = rr + p.alpha * problem::Problem::smooth(&f).0;
     let residual = (rr / p.c.iter().map(|v| v * v).sum::<f64>().max(1e-300)).sqrt();

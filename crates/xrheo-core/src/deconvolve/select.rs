@@ -39,7 +39,7 @@ use super::interior::solve_clarabel_set;
 use super::operator::Conv;
 use super::problem::{Problem, problem_on};
 use super::uncertainty::{Block, block_residuals};
-use super::{Deconvolution, DeconvolveSettings, Model, Status, gaussian_only, rigid_only};
+use super::{Deconvolution, DeconvolveSettings, Model, Status, gaussian_from, rigid_only};
 use crate::error::Result;
 use ndarray::{Array2, ArrayView2};
 
@@ -97,8 +97,10 @@ pub fn simplest(
     let mut op = Conv::new(&p);
     let Some(noise) = block_noise(a, c, blocks, &full.f, set, full.support)? else { return Ok((full.clone(), None)) };
     let rr_full = squared_residual(&p, &mut op, &full.f);
-    let rr_rigid = squared_residual(&p, &mut op, &rigid_only(&p, t0).f);
-    let g = gaussian_only(&p, t0);
+    // The one-point fit is the Gaussian's start, and its residual is kept for the record.
+    let point = rigid_only(&p, t0);
+    let rr_rigid = squared_residual(&p, &mut op, &point.f);
+    let g = gaussian_from(&p, &mut op, point.rigid.map_or([0.0; 2], |r| r.displacement), t0);
     let rr_gaussian = squared_residual(&p, &mut op, &g.f);
     let test = ModelTest { noise, full: rr_full, rigid: rr_rigid, gaussian: rr_gaussian };
     if g.status.usable() && test.gaussian_excess() <= 1.0 {

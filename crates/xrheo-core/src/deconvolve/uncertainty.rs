@@ -362,33 +362,31 @@ fn band_free(f: &Array2<f64>, [axis, first]: [usize; 2]) -> Array2<bool> {
     free
 }
 
-/// The part of `z` in the span of the columns `jac` (least squares).
+/// The part of `z` in the span of the columns `jac` (least squares); zero where `JᵀJ` is
+/// singular.
 fn project_onto(jac: &[Array2<f64>], z: &Array2<f64>) -> Array2<f64> {
-    let n = jac.len();
-    let dot = |a: &Array2<f64>, b: &Array2<f64>| (a * b).sum();
-    let gram = nalgebra::DMatrix::from_fn(n, n, |i, j| dot(&jac[i], &jac[j]));
-    let rhs = nalgebra::DVector::from_fn(n, |i, _| dot(&jac[i], z));
-    let mut out = Array2::zeros(z.dim());
-    if let Some(x) = gram.cholesky().map(|ch| ch.solve(&rhs)) {
-        for (j, &xj) in jac.iter().zip(x.iter()) {
-            out.scaled_add(xj, j);
-        }
-    }
-    out
+    let along: Vec<f64> = jac.iter().map(|j| (j * z).sum()).collect();
+    normal_solution(jac, &along).unwrap_or_else(|| Array2::zeros(z.dim()))
 }
 
 /// The Gauss–Newton gains of the combination `target` of a parametric model's parameters:
 /// `g = J (JᵀJ)⁻¹ t`, `J`'s columns `jac` (∂ of the model's `A * f` over the fitted
 /// shifts, per parameter); `None` where `JᵀJ` is singular.
 pub(super) fn gauss_newton(jac: &[Array2<f64>], target: &[f64]) -> Option<Array2<f64>> {
+    normal_solution(jac, target).filter(|g| g.iter().all(|v| v.is_finite()))
+}
+
+/// `J (JᵀJ)⁻¹ b` for the columns `jac` of `J`; `None` where `JᵀJ` is singular or there
+/// are no columns.
+fn normal_solution(jac: &[Array2<f64>], b: &[f64]) -> Option<Array2<f64>> {
     let n = jac.len();
     let gram = nalgebra::DMatrix::from_fn(n, n, |i, j| (&jac[i] * &jac[j]).sum());
-    let x = gram.cholesky()?.solve(&nalgebra::DVector::from_column_slice(target));
+    let x = gram.cholesky()?.solve(&nalgebra::DVector::from_column_slice(b));
     let mut g = Array2::zeros(jac.first()?.dim());
     for (j, &xj) in jac.iter().zip(x.iter()) {
         g.scaled_add(xj, j);
     }
-    g.iter().all(|v| v.is_finite()).then_some(g)
+    Some(g)
 }
 
 /// Which moment of the PDF the gains are of.

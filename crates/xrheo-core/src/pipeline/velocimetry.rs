@@ -18,6 +18,12 @@ use serde::{Deserialize, Serialize};
 /// exceeds `3/pairs` (renewing texture averages to about `1/pairs`).
 pub const STATIC_WARNING: f64 = 0.25;
 
+/// Whether a window is usable (`flag`), tested the Gaussian (`test`) and kept the full PDF
+/// (`r`).
+fn rejects_gaussian(flag: &Option<Flag>, r: &Option<Deconvolution>, test: &Option<ModelTest>) -> bool {
+    flag.is_none() && test.is_some() && r.as_ref().is_some_and(|d| d.model == Model::Full)
+}
+
 /// Whether `d` piles its probability up on the support's edge: more than `edge_mass` on
 /// the outer ring, at densities near the PDF's peak ([`PILE_UP`]), motion beyond the
 /// support rather than a tail.
@@ -141,11 +147,12 @@ pub struct ViewDeconvolution {
 }
 
 impl ViewDeconvolution {
-    /// How many windows tested the Gaussian ([`ViewDeconvolution::model_tests`]) and kept
-    /// the full PDF.
+    /// How many usable windows tested the Gaussian ([`ViewDeconvolution::model_tests`])
+    /// and kept the full PDF: those [`Warning::GaussianRejected`] names.
     pub fn gaussian_rejected(&self) -> usize {
-        let full = |r: &Option<Deconvolution>| r.as_ref().is_some_and(|d| d.model == Model::Full);
-        self.results.iter().zip(&self.model_tests).filter(|(r, t)| t.is_some() && full(r)).count()
+        (0..self.results.len())
+            .filter(|&i| rejects_gaussian(&self.flags[i], &self.results[i], &self.model_tests[i]))
+            .count()
     }
     /// RMS over the usable windows (and their image axes with a support wider than one
     /// pixel) of [`ViewDeconvolution::sampling_error`], pixels per lag, with the number of
@@ -505,9 +512,7 @@ pub fn deconvolve_shard(
     if !w.is_empty() {
         warnings.push(Warning::EdgeTail { view: vname(), windows: w, edge_mass: dec.edge_mass, pile_up: PILE_UP });
     }
-    let w = list(&|i| {
-        flags[i].is_none() && results[i].as_ref().is_some_and(|d| d.model == Model::Full) && model_tests[i].is_some()
-    });
+    let w = list(&|i| rejects_gaussian(&flags[i], &results[i], &model_tests[i]));
     if !w.is_empty() {
         warnings.push(Warning::GaussianRejected { view: vname(), windows: w, total: n });
     }
