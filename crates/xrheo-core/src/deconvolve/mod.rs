@@ -129,8 +129,8 @@ pub enum Model {
     /// cannot tell a flat-topped spread from a Gaussian of its width within that noise, but
     /// the matching of orthogonal views reads the shape. Chosen by that test on the quick
     /// demo's three views, the matched field came closer (u 0.059 → 0.038 of v_max) but
-    /// the widths' RMS error grew from 0.078 to 0.128 px and the tangential slope moved from
-    /// 1.025 to 0.942 of the truth's ([`simplest`]).
+    /// the widths' RMS error grew from 0.078 to 0.124 px and the tangential slope moved from
+    /// 1.025 to 0.903 of the truth's ([`simplest`]).
     #[default]
     Auto,
     /// Always the full, regularised PDF of eq. 3.12.
@@ -141,9 +141,10 @@ pub enum Model {
     /// its mean: no spread across one image axis ([`band`]). Asked for, never chosen by
     /// [`Model::Auto`].
     Band,
-    /// An axis-aligned Gaussian of its own mean and width per axis, binned onto the support
-    /// as the grains' displacements are, fitted around C's peak: four parameters, which the
-    /// noise the pairs share moves both ways, where it can only spread the full PDF. Asked
+    /// A Gaussian of its own mean and width per axis and the correlation between the axes,
+    /// binned onto the support as the grains' displacements are, fitted around C's peak:
+    /// four or five parameters, which the noise the pairs share moves both ways, where it
+    /// can only spread the full PDF. Asked
     /// for, never chosen by [`Model::Auto`]. In the pipeline, where a window's pairs give
     /// two blocks or more, it is tested against the full PDF by their noise and the full
     /// PDF kept where C holds more shape than a mean and a width ([`simplest`]);
@@ -168,6 +169,10 @@ pub struct GaussianFit {
     /// The Gaussian's standard deviation per axis before binning, pixels per lag: the
     /// PDF's own width, where `f`'s includes the bins' spread.
     pub width: [f64; 2],
+    /// The correlation of its two axes: 0 where either width is under 0.1 px (an axis that
+    /// narrow bins as a point, and its correlation moves nothing).
+    #[serde(default)]
+    pub correlation: f64,
 }
 
 /// Deconvolution parameters (thesis defaults: α = 0.01, p = 2).
@@ -465,13 +470,13 @@ fn gaussian_only(p: &problem::Problem, t0: std::time::Instant) -> Deconvolution 
 /// The Gaussian model started from the one-point fit's displacement `start`, with `op`
 /// the operator of `p`.
 fn gaussian_from(p: &problem::Problem, op: &mut Conv, start: [f64; 2], t0: std::time::Instant) -> Deconvolution {
-    let (mean, sigma, rr) = gaussian::fit(p, op, start);
-    let f = gaussian::gaussian_pdf(p.m, mean, sigma);
+    let (mean, sigma, correlation, rr) = gaussian::fit(p, op, start);
+    let f = gaussian::gaussian_pdf(p.m, mean, sigma, correlation);
     let objective = rr + p.alpha * problem::Problem::smooth(&f).0;
     let residual = (rr / p.c.iter().map(|v| v * v).sum::<f64>().max(1e-300)).sqrt();
     let status = if residual.is_finite() { Status::Solved } else { Status::Failed("non-finite residual".into()) };
     Deconvolution {
-        gaussian: Some(GaussianFit { mean, width: sigma }),
+        gaussian: Some(GaussianFit { mean, width: sigma, correlation }),
         ..Deconvolution::of(p, f, status, (objective, residual), t0.elapsed().as_secs_f64(), Model::Gaussian)
     }
 }

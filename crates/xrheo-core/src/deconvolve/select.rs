@@ -17,9 +17,9 @@
 //! the point in 23 of 27 windows of a real radiograph moved rigidly, but also in 36 of 117
 //! windows of the demo's rotation, whose PDFs spread through the depth, and the demo's
 //! matched tangential slope fell from 0.998 to 0.950; the Gaussian's test, on the quick
-//! demo's three views, kept the Gaussian in 86 of 108 windows, the matched field's RMS
-//! error improved (u, v, w 0.059, 0.055, 0.058 → 0.038, 0.052, 0.056 of v_max) but the
-//! widths' RMS error grew from 0.078 to 0.128 px and the slope moved from 1.025 to 0.942
+//! demo's three views, kept the Gaussian in all 108 windows, the matched field's RMS
+//! error improved (u, v, w 0.059, 0.055, 0.058 → 0.038, 0.048, 0.051 of v_max) but the
+//! widths' RMS error grew from 0.078 to 0.124 px and the slope moved from 1.025 to 0.903
 //! (docs/results.md).
 //!
 //! [`Model::Band`] (asked for, never chosen): `f` confined to the two neighbouring rows (or
