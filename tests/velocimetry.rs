@@ -377,9 +377,10 @@ const SEEDS: u64 = 10;
 /// within 0.5–2× of the RMS error. The band model (`model = "band"`: their motion lies
 /// along the columns) keeps the width across the motion within ½ px of the grains' zero,
 /// where the full PDF's is over twice the 0.2 px bar off. The widths' reported errors
-/// cover at least 90 % of the widths' errors within twice them along the motion (both
-/// models) and across it (the band); the full PDF's width across is too large in every
-/// window, a bias that its error bar does not see. `SEED0=k` runs seeds k…k+9 instead of
+/// cover at least 90 % of the widths' errors within twice them along the motion and across
+/// it, for both models: the full PDF's width across is too large in every window, a bias
+/// its error bar sees through its distance to the Gaussian model
+/// ([`xrheo_core::deconvolve::MeanError::model`]). `SEED0=k` runs seeds k…k+9 instead of
 /// 1…10.
 #[test]
 fn streamed_scenes_get_error_bars_that_cover_the_error() {
@@ -431,7 +432,7 @@ fn streamed_scenes_get_error_bars_that_cover_the_error() {
         );
         // The widths' errors: along the motion the reported error covers the error; across
         // it, where the grains have no spread, the full PDF's width is too large in every
-        // window, a bias its error bar does not see, and the band's is covered.
+        // window, and its error bar covers that through the distance to the Gaussian.
         let cover = |w: &[(f64, f64)]| {
             let n = w.len() as f64;
             let (e2, r2) = w.iter().fold((0.0, 0.0), |(a, b), (e, r)| (a + e * e, b + r * r));
@@ -452,7 +453,7 @@ fn streamed_scenes_get_error_bars_that_cover_the_error() {
                 w.iter().map(|x| x.0).sum::<f64>() / w.len() as f64
             );
         }
-        for (i, what) in [(0, "full"), (1, "band"), (3, "band")] {
+        for (i, what) in [(0, "full"), (1, "band"), (2, "full"), (3, "band")] {
             let [within, rms, rep] = covered[i];
             assert!(within >= 0.9, "{name}: {what}: {:.1} % of the widths within twice their error", 100.0 * within);
             assert!(rep > 0.5 * rms, "{name}: {what}: widths' error reported {rep} against an RMS error {rms}");

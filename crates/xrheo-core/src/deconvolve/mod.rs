@@ -48,7 +48,7 @@ pub use alpha::{ALPHAS, AlphaChoice, AlphaRule, cross_validated, with_cross_vali
 pub use growth::GROWTH;
 pub use moderate::Prior;
 pub use problem::{AUTO_MARGIN, auto_support};
-pub use select::{ModelTest, band, simplest};
+pub use select::{ModelTest, band, disagreement, simplest};
 pub use uncertainty::{Block, MeanError, MomentError, mean_error};
 
 use crate::error::{Error, Result};

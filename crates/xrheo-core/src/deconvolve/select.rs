@@ -109,6 +109,53 @@ pub fn simplest(
     Ok((full.clone(), Some(test)))
 }
 
+/// How far the full PDF `full` of `a`, `c` (as [`super::deconvolve`] gave it with `set`)
+/// lies from the Gaussian model fitted to the same C on its support: per axis (rows,
+/// columns) `|mean_f − mean_g|` and `|σ_f − σ_g|`, pixels per lag, the PDFs' binned
+/// moments. `None` where `full` is not the usable full PDF or the Gaussian fit is not
+/// usable. What [`MeanError::model`](super::MeanError::model) holds.
+///
+/// Why the Gaussian: its mean and width are free parameters that the noise moves both
+/// ways, where the full PDF's constraint `f ≥ 0` makes spread of it; on the 44-frame
+/// streamed shear and rotation (seeds 1–10, 20 pairs) twice the full PDF's reported mean
+/// errors covered 93.9 / 90.6 % of the errors and its widths' across the motion 17.8 %;
+/// with each error at least this distance, 100 / 99.4 % and 98.9 %, the means' reported
+/// RMS 1.28 / 1.10× the error's (docs/results.md).
+///
+/// # Errors
+/// As [`super::deconvolve`].
+pub fn disagreement(
+    a: ArrayView2<f64>,
+    c: ArrayView2<f64>,
+    full: &Deconvolution,
+    set: &DeconvolveSettings,
+) -> Result<Option<([f64; 2], [f64; 2])>> {
+    if !full.status.usable() || full.model != Model::Full {
+        return Ok(None);
+    }
+    let t0 = std::time::Instant::now();
+    let p = problem_on(a, c, set, Some(full.support))?;
+    let mut op = Conv::new(&p);
+    let point = rigid_only(&p, t0);
+    let g = gaussian_from(&p, &mut op, point.rigid.map_or([0.0; 2], |r| r.displacement), t0);
+    if !g.status.usable() {
+        return Ok(None);
+    }
+    let (mf, mg) = (mean_and_width(&full.f), mean_and_width(&g.f));
+    Ok(Some((std::array::from_fn(|k| (mf[k].0 - mg[k].0).abs()), std::array::from_fn(|k| (mf[k].1 - mg[k].1).abs()))))
+}
+
+/// The mean and standard deviation of `f` per axis (rows, columns), in support indices.
+fn mean_and_width(f: &Array2<f64>) -> [(f64, f64); 2] {
+    let mass = f.sum().max(1e-300);
+    std::array::from_fn(|k| {
+        let at = |ij: (usize, usize)| [ij.0, ij.1][k] as f64;
+        let mean = f.indexed_iter().map(|(ij, v)| at(ij) * v).sum::<f64>() / mass;
+        let var = f.indexed_iter().map(|(ij, v)| (at(ij) - mean).powi(2) * v).sum::<f64>() / mass;
+        (mean, var.max(0.0).sqrt())
+    })
+}
+
 /// The band model ([`Model::Band`]) from `full`, the full PDF of `a`, `c` under `set`:
 /// the two lines across either axis that hold `full`'s mean, the axis whose band leaves the
 /// smaller residual. `full` itself where it is not usable or both axes have one point.
@@ -149,13 +196,10 @@ pub fn band(
     })
 }
 
-/// The mean of `f` per axis, in support indices.
+/// The mean of `f` per axis, in support indices, held to the support of half-widths `m`.
 fn moments(f: &Array2<f64>, m: [usize; 2]) -> [f64; 2] {
-    let mass = f.sum().max(1e-300);
-    std::array::from_fn(|k| {
-        let x = f.indexed_iter().map(|(ij, v)| [ij.0, ij.1][k] as f64 * v).sum::<f64>() / mass;
-        x.clamp(0.0, 2.0 * m[k] as f64)
-    })
+    let mw = mean_and_width(f);
+    std::array::from_fn(|k| mw[k].0.clamp(0.0, 2.0 * m[k] as f64))
 }
 
 /// The PDF of eq. 3.12 confined to the two lines across `axis` (rows for 0) that hold
@@ -266,6 +310,29 @@ mod tests {
         let full = deconvolve(a.view(), c.view(), &DeconvolveSettings { model: Model::Full, ..settings() }).unwrap();
         let (kept, test) = simplest(a.view(), c.view(), &[], &full, &settings()).unwrap();
         assert!(test.is_none() && kept == full);
+    }
+
+    /// The full PDF's distance to the Gaussian, noiseless: its means within 0.01 px of the
+    /// Gaussian's where the PDF is one (a point, a spread along one axis, one across both),
+    /// over 0.05 px where it is two points (whose Gaussian reads one hump); none for the
+    /// one-point model.
+    #[test]
+    fn the_distance_to_the_gaussian_is_small_where_the_pdf_is_one() {
+        for (name, f) in cases() {
+            let (a, c, _) = noisy_blocks(&f, 0.0, 1);
+            let full =
+                deconvolve(a.view(), c.view(), &DeconvolveSettings { model: Model::Full, ..settings() }).unwrap();
+            let (mean, width) = disagreement(a.view(), c.view(), &full, &settings()).unwrap().expect("a distance");
+            eprintln!("{name}: distance of the means {mean:?}, of the widths {width:?}");
+            if name == "mixed" {
+                assert!(mean.iter().any(|&d| d > 0.05), "{name}: {mean:?}");
+            } else {
+                assert!(mean.iter().all(|&d| d < 0.01), "{name}: {mean:?}");
+            }
+            let point =
+                deconvolve(a.view(), c.view(), &DeconvolveSettings { model: Model::Rigid, ..settings() }).unwrap();
+            assert!(disagreement(a.view(), c.view(), &point, &settings()).unwrap().is_none());
+        }
     }
 
     #[test]

@@ -81,6 +81,15 @@ pub struct MeanError {
     /// over 1 px across a motion that has none).
     #[serde(default)]
     pub width: Option<MomentError>,
+    /// How far the full PDF's mean lies from the Gaussian model's fitted to the same C, per
+    /// axis ([`super::disagreement`]); `None` for the other models and where not measured.
+    /// Why: the two estimates above linearise the full PDF about its free points, and the
+    /// constraint `f ≥ 0` that holds the rest at zero turns noise into one-signed spread
+    /// (0.43 px across streamed motions that have none), which moves the mean where
+    /// neither estimate looks; the Gaussian's parameters have no such bound. The reported
+    /// error is at least it ([`crate::pipeline::errors::sampling_errors`]).
+    #[serde(default)]
+    pub model: Option<[f64; 2]>,
 }
 
 /// The two standard errors of one moment of a PDF per axis, as in [`MeanError`].
@@ -90,6 +99,9 @@ pub struct MomentError {
     pub residual: [f64; 2],
     /// From the blocks, shortest first ([`MeanError::blocks`]).
     pub blocks: Vec<[f64; 2]>,
+    /// The full PDF's distance to the Gaussian model ([`MeanError::model`]).
+    #[serde(default)]
+    pub model: Option<[f64; 2]>,
 }
 
 impl MomentError {
@@ -149,7 +161,7 @@ impl MeanError {
     }
     /// The mean's two estimates as a [`MomentError`].
     pub fn moment(&self) -> MomentError {
-        MomentError { residual: self.residual, blocks: self.blocks.clone() }
+        MomentError { residual: self.residual, blocks: self.blocks.clone(), model: self.model }
     }
 }
 
@@ -209,9 +221,10 @@ pub fn mean_error(
         return Ok(None);
     }
     let parts = block_residuals(a, c, blocks, &d.f, set, d.support)?;
-    let width = widths.map(|g| MomentError { residual: noise.error(&g), blocks: block_levels(&parts, &g) });
+    let width =
+        widths.map(|g| MomentError { residual: noise.error(&g), blocks: block_levels(&parts, &g), model: None });
     let width = width.filter(|w| w.residual.iter().all(|v| v.is_finite()));
-    let mut e = MeanError { residual, blocks: block_levels(&parts, &gains), width };
+    let mut e = MeanError { residual, blocks: block_levels(&parts, &gains), width, model: None };
     for axis in d.two_line_axes() {
         e.bound_two_line_width(axis);
     }
@@ -560,15 +573,16 @@ mod tests {
     /// larger own estimate left alone, a mean error above ½ held at ½.
     #[test]
     fn two_lines_width_error_is_at_least_what_the_mean_error_moves_it_by() {
-        let width = MomentError { residual: [0.01, 0.02], blocks: vec![[0.01, 0.02], [0.9, 0.02]] };
-        let mut e = MeanError { residual: [0.04, 0.1], blocks: vec![[0.09, 0.1], [0.7, 0.1]], width: Some(width) };
+        let width = MomentError { residual: [0.01, 0.02], blocks: vec![[0.01, 0.02], [0.9, 0.02]], model: None };
+        let mut e =
+            MeanError { residual: [0.04, 0.1], blocks: vec![[0.09, 0.1], [0.7, 0.1]], width: Some(width), model: None };
         e.bound_two_line_width(0);
         let w = e.width.unwrap();
         let two_lines = |t: f64| (t * (1.0 - t)).sqrt();
         assert!((w.residual[0] - (two_lines(0.04) - two_lines(0.0))).abs() < 1e-12, "{w:?}");
         assert!((w.blocks[0][0] - two_lines(0.09)).abs() < 1e-12 && w.blocks[1][0] == 0.9, "{w:?}");
         assert_eq!((w.residual[1], w.blocks[0][1], w.blocks[1][1]), (0.02, 0.02, 0.02));
-        let mut far = MeanError { residual: [0.8, 0.0], blocks: vec![], width: Some(w) };
+        let mut far = MeanError { residual: [0.8, 0.0], blocks: vec![], width: Some(w), model: None };
         far.bound_two_line_width(0);
         assert_eq!(far.width.unwrap().residual[0], 0.5);
     }

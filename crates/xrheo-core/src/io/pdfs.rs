@@ -39,7 +39,10 @@
 //!     `width_error`: `[windows, 2]` the sampling error of each PDF's standard deviation
 //!     along (rows, columns), pixels per lag, combined as `sampling_error` is (NaN where not
 //!     estimated, and for the one-point model, whose width is not fitted), with its two
-//!     estimates `width_residual` and `width_blocks` alike;
+//!     estimates `width_residual` and `width_blocks` alike; `error_model` and
+//!     `width_model`: `[windows, 2]` the full PDF's distance to the Gaussian model, the
+//!     least both errors are taken to be ([`crate::deconvolve::MeanError::model`]; NaN
+//!     where not measured, absent where none was);
 //! - root attribute `settings` (JSON: the correlation and deconvolution settings and the
 //!   lag), which the shards of one run must share; a view's `meta` names `shard`, the
 //!   windows `[start, end)` a shard holds (`null` when it holds them all).
@@ -151,6 +154,12 @@ pub fn write_pdfs(path: &Path, exp: &Experiment, settings: &RunSettings, views: 
             {
                 let m: Vec<Option<MomentError>> = t.errors.iter().map(|e| e.as_ref().and_then(moment)).collect();
                 write(&format!("{prefix}_residual"), pairs(&|i| m[i].as_ref().map(|e| e.residual)).view().into_dyn())?;
+                if m.iter().flatten().any(|e| e.model.is_some()) {
+                    write(
+                        &format!("{prefix}_model"),
+                        pairs(&|i| m[i].as_ref().and_then(|e| e.model)).view().into_dyn(),
+                    )?;
+                }
                 let levels = m.iter().flatten().map(|e| e.blocks.len()).max().unwrap_or(0);
                 if levels > 0 {
                     let blocks = Array3::from_shape_fn((nw, levels, 2), |(i, l, k)| {
@@ -340,12 +349,15 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
                     .ok_or_else(|| bad(&name, &format!("[{nw}, levels, 2]")))?,
             ),
         };
+        // Older files have no distances to the Gaussian model: none measured.
+        let model = pairs(&format!("{prefix}_model"))?;
         Ok(pairs(&format!("{prefix}_residual"))?
             .into_iter()
             .enumerate()
             .map(|(i, r)| {
                 r.map(|residual| MomentError {
                     residual,
+                    model: model[i],
                     blocks: blocks.as_ref().map_or(Vec::new(), |b| {
                         b.slice(s![i, .., ..])
                             .outer_iter()
@@ -361,7 +373,7 @@ fn read_view(gv: &hdf5::Group, name: &str, path: &Path) -> Result<ViewTable> {
     let errors = moments("error")?
         .into_iter()
         .zip(moments("width")?)
-        .map(|(m, width)| m.map(|m| MeanError { residual: m.residual, blocks: m.blocks, width }))
+        .map(|(m, width)| m.map(|m| MeanError { residual: m.residual, blocks: m.blocks, width, model: m.model }))
         .collect();
     let choices: serde_json::Value = match gv.attr("choices") {
         Err(_) => serde_json::Value::Null,

@@ -73,7 +73,11 @@ pub fn blocking(errors: &[Option<MeanError>], supports: &[Option<[usize; 2]>]) -
 /// [`super::velocimetry::ViewDeconvolution::sampling_error`] from the windows' estimates and the view's
 /// blocking `growth` per axis: per axis the larger of the residual's error and the shortest
 /// blocks' error, moderated by the view's other windows ([`Prior`]), times that axis'
-/// growth. Each is a lower bound under its own blind spot.
+/// growth. Each is a lower bound under its own blind spot. Where the full PDF's distance
+/// to the Gaussian model was measured ([`MeanError::model`]) the error is at least that
+/// distance: within the noise it says nothing more, beyond it it bounds what the
+/// constraint `f ≥ 0` moved. (Added in quadrature instead, it read the 201-frame
+/// streamed shear's error 2.0× over, against 1.8× without it.)
 pub fn sampling_errors(errors: &[Option<MeanError>], growth: [f64; 2]) -> Vec<Option<[f64; 2]>> {
     combined(&errors.iter().map(|e| e.as_ref().map(MeanError::moment)).collect::<Vec<_>>(), growth)
 }
@@ -86,7 +90,7 @@ pub fn width_errors(errors: &[Option<MeanError>], growth: [f64; 2]) -> Vec<Optio
     combined(&errors.iter().map(|e| e.as_ref().and_then(|e| e.width.clone())).collect::<Vec<_>>(), growth)
 }
 
-/// Per window and axis `max(residual, growth · s̃)`, `s̃` the shortest blocks' error
+/// Per window and axis `max(residual, growth · s̃, model)`, `s̃` the shortest blocks' error
 /// moderated by a prior fitted, axis by axis, to the windows with the most block levels.
 fn combined(moments: &[Option<MomentError>], growth: [f64; 2]) -> Vec<Option<[f64; 2]>> {
     let levels = moments.iter().flatten().map(|m| m.blocks.len()).max().unwrap_or(0);
@@ -105,7 +109,8 @@ fn combined(moments: &[Option<MomentError>], growth: [f64; 2]) -> Vec<Option<[f6
                         Some(p) if own > 0.0 => p.moderate(own * own, m.dof()).sqrt(),
                         _ => own,
                     };
-                    m.residual[k].max(growth[k] * blocks)
+                    let sampled = m.residual[k].max(growth[k] * blocks);
+                    m.model.map_or(sampled, |d| sampled.max(d[k]))
                 })
             })
         })
@@ -118,7 +123,7 @@ mod tests {
 
     fn estimate(residual: f64, shortest: f64) -> Option<MeanError> {
         let blocks = vec![[shortest, shortest], [shortest * 1.2; 2], [shortest * 1.3; 2]];
-        Some(MeanError { residual: [residual; 2], blocks, width: None })
+        Some(MeanError { residual: [residual; 2], blocks, width: None, model: None })
     }
 
     /// Windows of one view whose blocks' errors scatter about one level take errors close
@@ -154,13 +159,25 @@ mod tests {
         assert_eq!(sampling_errors(&[None, estimate(0.0, 0.1)], [1.0; 2])[0], None);
     }
 
+    /// The full PDF's distance to the Gaussian is a floor of its error, not added to it:
+    /// where it is below the noise's estimate the error is that estimate.
+    #[test]
+    fn the_distance_to_the_gaussian_is_the_errors_floor() {
+        let with = |model: [f64; 2]| estimate(0.2, 0.0).map(|e| MeanError { model: Some(model), ..e });
+        let e = sampling_errors(&[with([0.5, 0.1]), estimate(0.2, 0.0)], [1.0; 2]);
+        assert_eq!(e[0], Some([0.5, 0.2]));
+        assert_eq!(e[1], Some([0.2, 0.2]));
+    }
+
     /// Each axis grows by its own blocks' errors: rows that double with the block length
     /// and columns that stay put give growths 2 and 1; a window with one support point
     /// along the rows leaves the rows' RMS alone, and the axis' growth scales that axis'
     /// errors only; the view's warning takes the growth of the axis with the larger errors.
     #[test]
     fn each_axis_grows_by_its_own_blocks() {
-        let e = |b: [f64; 2]| Some(MeanError { residual: [0.0; 2], blocks: vec![b, [2.0 * b[0], b[1]]], width: None });
+        let e = |b: [f64; 2]| {
+            Some(MeanError { residual: [0.0; 2], blocks: vec![b, [2.0 * b[0], b[1]]], width: None, model: None })
+        };
         let errors = [e([0.1, 0.1]), e([0.1, 0.1]), e([5.0, 0.1])];
         let b = blocking(&errors, &[Some([3, 3]), Some([3, 3]), Some([0, 3])]).unwrap();
         assert_eq!(b.growth, [2.0, 1.0]);

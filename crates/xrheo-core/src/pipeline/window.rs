@@ -2,8 +2,8 @@
 //! the sampling error of its mean.
 
 use crate::deconvolve::{
-    AlphaRule, Deconvolution, DeconvolveSettings, MeanError, Model, ModelTest, band, deconvolve, mean_error, simplest,
-    with_cross_validated_alpha,
+    AlphaRule, Deconvolution, DeconvolveSettings, MeanError, Model, ModelTest, band, deconvolve, disagreement,
+    mean_error, simplest, with_cross_validated_alpha,
 };
 
 /// What [`solve_window`] gives of one window: its PDF, the sampling error of its mean, and
@@ -56,6 +56,15 @@ pub(super) fn solve_window(
     // The two-line width bound again, from the mean's estimates as widened.
     if let Some(e) = e.as_mut() {
         kept.two_line_axes().into_iter().for_each(|axis| e.bound_two_line_width(axis));
+    }
+    // The full PDF's distance to the Gaussian, where positivity may have moved it.
+    if let Some(e) = e.as_mut()
+        && let Ok(Some((mean, width))) = disagreement(c.auto.view(), c.cross.view(), &kept, dec)
+    {
+        e.model = Some(mean);
+        if let Some(w) = e.width.as_mut() {
+            w.model = Some(width);
+        }
     }
     (Some(kept), e, test)
 }
