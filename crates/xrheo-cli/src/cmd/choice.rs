@@ -64,8 +64,9 @@ pub enum ModelArg {
     Rigid,
     /// The PDF on the two rows or columns that hold its mean: no spread across one axis.
     Band,
-    /// A Gaussian of its own mean and width per axis (four parameters), kept where it
-    /// explains C within the noise of the window's blocks of pairs, the full PDF elsewhere.
+    /// A Gaussian of its own mean and width per axis and, where both spread, the axes'
+    /// correlation (four or five parameters), kept where it explains C within the noise
+    /// of the window's blocks of pairs, the full PDF elsewhere.
     Gaussian,
 }
 

@@ -81,12 +81,13 @@ pub(super) fn gaussian_pdf(m: [usize; 2], mean: [f64; 2], sigma: [f64; 2], rho: 
     let cols = product.then(|| binned(m[1], mean[1], sigma[1]));
     let (slope, spread2) = (rho * sigma[1] / sigma[0], sigma[1] * sigma[1] * (1.0 - rho * rho).max(0.0));
     for &(i, wi) in &rows {
+        let own;
         let given = match &cols {
-            Some(c) => c.clone(),
+            Some(c) => c,
             None => {
-                let d = i as f64 - m[0] as f64 - mean[0];
-                let (e, var) = hat_moments(d, sigma[0]);
-                binned(m[1], mean[1] + slope * e, (spread2 + slope * slope * var).sqrt())
+                let (e, var) = hat_moments(i as f64 - m[0] as f64 - mean[0], sigma[0]);
+                own = binned(m[1], mean[1] + slope * e, (spread2 + slope * slope * var).sqrt());
+                &own
             }
         };
         given.iter().for_each(|&(j, wj)| f[[i, j]] = wi * wj);

@@ -39,7 +39,7 @@ use super::interior::solve_clarabel_set;
 use super::operator::Conv;
 use super::problem::{Problem, problem_on};
 use super::uncertainty::{Block, block_residuals};
-use super::{Deconvolution, DeconvolveSettings, Model, Status, gaussian_from, rigid_only};
+use super::{Deconvolution, DeconvolveSettings, Model, Status, gaussian_from, gaussian_only, rigid_only};
 use crate::error::Result;
 use ndarray::{Array2, ArrayView2};
 
@@ -133,11 +133,7 @@ pub fn disagreement(
     if !full.status.usable() || full.model != Model::Full {
         return Ok(None);
     }
-    let t0 = std::time::Instant::now();
-    let p = problem_on(a, c, set, Some(full.support))?;
-    let mut op = Conv::new(&p);
-    let point = rigid_only(&p, t0);
-    let g = gaussian_from(&p, &mut op, point.rigid.map_or([0.0; 2], |r| r.displacement), t0);
+    let g = gaussian_only(&problem_on(a, c, set, Some(full.support))?, std::time::Instant::now());
     if !g.status.usable() {
         return Ok(None);
     }
