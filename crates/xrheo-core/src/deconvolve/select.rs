@@ -118,7 +118,7 @@ pub fn simplest(
 /// Why the Gaussian: its mean and width are free parameters that the noise moves both
 /// ways, where the full PDF's constraint `f ≥ 0` makes spread of it; on the 44-frame
 /// streamed shear and rotation (seeds 1–10, 20 pairs) twice the full PDF's reported mean
-/// errors covered 93.9 / 90.6 % of the errors and its widths' across the motion 17.8 %;
+/// errors covered 93.9 / 90.6 % of the errors and its widths' across the motion 11–18 %;
 /// with each error at least this distance, 100 / 99.4 % and 98.9 %, the means' reported
 /// RMS 1.28 / 1.10× the error's (docs/results.md).
 ///
